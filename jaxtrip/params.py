@@ -110,6 +110,11 @@ class WellParams:
     n_hb: float = param(0.7, symbol="n_hb", unit="-", doc="Herschel-Bulkley flow index", bounds=(0.1, 1.5))
     p_atm: float = param(1e5, symbol="p_atm", unit="Pa", doc="atmospheric pressure", positive=True)
     p_choke: float = param(0.0, symbol="", unit="Pa", doc="annulus top back-pressure above atmospheric (choke / MPD); 0 = open to atmosphere", nonneg=True)
+    p_vap: float = param(2.3e3, symbol="", unit="Pa", nonneg=True,
+                         doc="vapour pressure of the mud (absolute), used when bore_cavitation is on")
+    bore_cavitation: bool = static_field(False, doc="let a cavity open under the closed pipe top when the bore "
+                                                    "pressure there would fall below p_vap (off = thesis model: "
+                                                    "the liquid column is linear-elastic)")
     pipe_top_open: bool = static_field(False, doc="pipe interior open to atmosphere at the top (default: closed, pump off)")
 
     @property
