@@ -1,0 +1,342 @@
+"""The ``jaxtrip`` command line.
+
+Subcommands are registered in :data:`SUBCOMMANDS` (name -> setup function). A setup function
+receives the argparse subparsers object, adds its own parser and sets ``func``
+(``func(args) -> int``, the exit status) with ``parser.set_defaults(func=...)``. Heavy modules are imported inside ``func`` only, so that
+``--help`` and configuration errors stay fast. To add a subcommand::
+
+    @subcommand("sweep")
+    def _setup_sweep(sub):
+        p = sub.add_parser("sweep", help="...", description="...", epilog=example("jaxtrip sweep ..."),
+                           formatter_class=HelpFormatter)
+        add_config_arguments(p)
+        p.set_defaults(func=_cmd_sweep)
+
+``ConfigError`` (anywhere) and ``ValueError`` raised while loading/validating a config end the
+command with ``error: <message>`` on stderr and exit status 2, without a traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+__all__ = ["main", "SUBCOMMANDS", "subcommand", "add_config_arguments", "load_cli_config",
+           "default_out_dir", "HelpFormatter", "example", "EXIT_OK", "EXIT_USAGE"]
+
+EXIT_OK = 0
+#: Exit status for invalid configurations and command-line usage errors (as argparse).
+EXIT_USAGE = 2
+#: Folder under which results go by default: ``results/<run name>/``.
+RESULTS_DIR = Path("results")
+
+DESCRIPTION = """\
+jaxtrip simulates heave-compensated tripping on a floating drilling rig: the drawworks
+(DC motor, drum, block and tackle, crown-mounted compensator), the drill string and the
+mud column in the well (surge/swab pressures at the bit), the rig's heave in irregular
+waves, the motion sensors and the hoisting controller, all in JAX (batched with vmap,
+differentiable with grad).
+
+A run is described by a TOML config file that overrides parameter defaults (see
+`jaxtrip params` for every parameter, its unit and default) and names what to run in
+its [run] table (kind = "hoist" | "string_well" | "coupled" | "trip"). Any value can be
+overridden on the command line with --set KEY=VALUE. Configs are validated before any
+compute; an invalid one stops with a one-line error and exit status 2.
+
+Results (trace CSVs, figures, the resolved config and a manifest) go to
+results/<config name>/ unless --out says otherwise."""
+
+
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Keeps the layout of descriptions and examples."""
+
+
+def example(*lines: str) -> str:
+    """An ``epilog`` listing example command lines."""
+    return "examples:\n" + "\n".join(f"  {ln}" for ln in lines)
+
+
+#: Registered subcommands: name -> setup(subparsers). Order is the order in ``--help``.
+SUBCOMMANDS: dict[str, Callable[[Any], None]] = {}
+
+
+def subcommand(name: str) -> Callable[[Callable[[Any], None]], Callable[[Any], None]]:
+    """Decorator registering a subcommand setup function under ``name``."""
+    def deco(fn: Callable[[Any], None]) -> Callable[[Any], None]:
+        SUBCOMMANDS[name] = fn
+        return fn
+    return deco
+
+
+def add_config_arguments(p: argparse.ArgumentParser, *, out: bool = True) -> None:
+    """CONFIG, ``--set KEY=VALUE`` (repeatable), ``--out DIR`` and ``--quiet``, shared by the
+    subcommands that run a config."""
+    p.add_argument("config", metavar="CONFIG.toml", help="run configuration (TOML)")
+    p.add_argument("--set", dest="overrides", metavar="KEY=VALUE", action="append", default=[],
+                   help="override a config value after the file, e.g. --set well.tau_0=7.5, --set mode=constant, "
+                        "--set Hs=4 (VALUE is read as TOML, else as a bare string); repeatable, later wins")
+    if out:
+        p.add_argument("--out", metavar="DIR", default=None,
+                       help="output folder (default: results/<config name>/)")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+
+
+def load_cli_config(args: argparse.Namespace):
+    """Load and validate ``args.config`` with ``args.overrides`` (raises ``ConfigError``)."""
+    from .config import load_config
+
+    return load_config(args.config, list(getattr(args, "overrides", []) or []))
+
+
+def default_out_dir(cfg, out: str | os.PathLike | None = None) -> Path:
+    """``out`` if given, else ``results/<cfg.name>/``."""
+    return Path(out) if out is not None else RESULTS_DIR / cfg.name
+
+
+class _ConfigStage(Exception):
+    """Wraps a ValueError raised while loading/validating a config (reported, exit 2)."""
+
+
+@contextlib.contextmanager
+def config_stage():
+    """Inside this block a ``ValueError`` is a configuration error (exit 2, no traceback)."""
+    try:
+        yield
+    except ValueError as e:
+        raise _ConfigStage(str(e)) from e
+
+
+def _say(args: argparse.Namespace, *msg: Any) -> None:
+    if not getattr(args, "quiet", False):
+        print(*msg)
+
+
+# ----------------------------------------------------------------------------------------------
+# simulate
+
+def _register_model_checks() -> None:
+    """Import :mod:`jaxtrip.runs`, whose import registers the model's config checks (CFL limit,
+    reference feasibility, ...) in :data:`jaxtrip.config.extra_checks`."""
+    import jaxtrip.runs  # noqa: F401
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .config import resolved_toml, validate
+    from .io import atomic_write_text
+
+    with config_stage():
+        cfg = load_cli_config(args)  # basic checks first: fast, without importing the model
+    _register_model_checks()
+    from .runs import run_simulation
+
+    with config_stage():
+        validate(cfg)  # again, now with the checks the model modules registered
+    out_dir = default_out_dir(cfg, args.out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out_dir / "config.resolved.toml", resolved_toml(cfg))
+    _say(args, f"jaxtrip: running '{cfg.name}' (kind = {cfg.kind}, mode = {cfg.mode or '-'}) -> {out_dir}/")
+    if args.quiet:
+        with open(os.devnull, "w") as devnull, contextlib.redirect_stdout(devnull):
+            result = run_simulation(cfg, out_dir)
+    else:
+        result = run_simulation(cfg, out_dir)
+    if isinstance(result, dict):
+        for key, val in result.items():
+            if isinstance(val, (str, os.PathLike)):
+                _say(args, f"  {key}: {val}")
+    _say(args, f"jaxtrip: results in {out_dir}/")
+    return EXIT_OK
+
+
+@subcommand("simulate")
+def _setup_simulate(sub: Any) -> None:
+    p = sub.add_parser(
+        "simulate", formatter_class=HelpFormatter,
+        help="run one simulation from a TOML config",
+        description=(
+            "Load CONFIG.toml, apply --set overrides, validate everything, then run the simulation\n"
+            "named by [run] kind (hoist, string_well, coupled or trip; default trip). Writes trace\n"
+            "CSVs, figures, config.resolved.toml (every parameter as used) and a manifest to --out\n"
+            "(default results/<config name>/)."),
+        epilog=example(
+            "jaxtrip simulate sweeps/trip_active.toml",
+            "jaxtrip simulate run.toml --out results/test --set Hs=4 --set mode=active_cmc",
+            "jaxtrip simulate run.toml --set well.tau_0=7.5 --set run.seed=3 --quiet"))
+    add_config_arguments(p)
+    p.set_defaults(func=_cmd_simulate)
+
+
+# ----------------------------------------------------------------------------------------------
+# check
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from .config import resolved_toml, validate
+
+    with config_stage():
+        cfg = load_cli_config(args)
+    try:
+        _register_model_checks()
+    except ModuleNotFoundError as e:  # model not installed yet: the basic checks only
+        if e.name != "jaxtrip.runs":
+            raise
+    with config_stage():
+        validate(cfg)
+    if args.print:
+        sys.stdout.write(resolved_toml(cfg))
+    else:
+        _say(args, f"{args.config}: ok (run '{cfg.name}', kind = {cfg.kind}, mode = {cfg.mode or '-'})")
+    return EXIT_OK
+
+
+@subcommand("check")
+def _setup_check(sub: Any) -> None:
+    p = sub.add_parser(
+        "check", formatter_class=HelpFormatter,
+        help="validate a config without running it",
+        description=("Load and validate CONFIG.toml with its --set overrides, exactly as `simulate` would,\n"
+                     "but run nothing. Exit status 0 when valid, 2 (with a one-line error) when not.\n"
+                     "--print writes the fully resolved config (every parameter) to stdout."),
+        epilog=example("jaxtrip check run.toml",
+                       "jaxtrip check run.toml --set dt=0.002 --print > resolved.toml"))
+    add_config_arguments(p, out=False)
+    p.add_argument("--print", action="store_true", help="print the resolved config as TOML")
+    p.set_defaults(func=_cmd_check)
+
+
+# ----------------------------------------------------------------------------------------------
+# params
+
+def _short(v: Any) -> str:
+    from .config import format_value
+
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return format_value(v, 40)
+
+
+def params_text(pattern: str | None = None) -> str:
+    """Every parameter (optionally only names containing ``pattern``) as aligned text."""
+    from .config import ALIASES, KINDS, RESERVED_TABLES, RUN_KEYS, describe_params, group_docs, param_rule
+    from .params import MODES
+
+    rows = [r for r in describe_params() if not pattern or pattern.lower() in r.name.lower()]
+    if not rows:
+        return f"no parameter name contains {pattern!r}\n"
+    head = ("name", "default", "unit", "symbol")
+    cells = [(r.name, _short(r.default), r.unit or "", r.symbol or "") for r in rows]
+    w = [max(len(c[i]) for c in [head, *cells]) for i in range(4)]
+    lines: list[str] = [f"  {head[0]:<{w[0]}}  {head[1]:<{w[1]}}  {head[2]:<{w[2]}}  {head[3]:<{w[3]}}  meaning (rule)"]
+    docs = group_docs()
+    group = None
+    for r, c in zip(rows, cells):
+        g = r.name.split(".", 1)[0]
+        if g != group:
+            group = g
+            lines += ["", f"[{g}]  {docs.get(g, '')}"]
+        rule = param_rule(r.name)
+        doc = r.doc + (f" ({rule})" if rule else "")
+        lines.append(f"  {c[0]:<{w[0]}}  {c[1]:<{w[1]}}  {c[2]:<{w[2]}}  {c[3]:<{w[3]}}  {doc}")
+    if not pattern:
+        lines += ["", "Top-level keys:",
+                  "  mode = " + " | ".join(f'"{m}"' for m in MODES)
+                  + "   sets control.active / control.cmc_free: "
+                  + ", ".join(f"{m} = ({a:g}, {c:g})" for m, (a, c) in MODES.items()),
+                  "  aliases: " + ", ".join(f"{a} -> {k}" for a, k in ALIASES.items()),
+                  "[run]  " + ", ".join(RUN_KEYS) + "; kind = " + " | ".join(f'"{k}"' for k in KINDS)
+                  + ' (default "trip"), seed = integer >= 0 (default 0), name defaults to the file name',
+                  "Reserved tables (read by other subcommands): " + ", ".join(f"[{t}]" for t in RESERVED_TABLES)]
+    return "\n".join(lines) + "\n"
+
+
+def params_markdown(pattern: str | None = None) -> str:
+    """Every parameter as a Markdown table (for the README)."""
+    from .config import describe_params, param_rule
+
+    def esc(s: str) -> str:
+        return s.replace("|", "\\|")
+
+    out = ["| name | default | unit | symbol | description |", "|---|---|---|---|---|"]
+    for r in describe_params():
+        if pattern and pattern.lower() not in r.name.lower():
+            continue
+        rule = param_rule(r.name)
+        doc = r.doc + (f" ({rule})" if rule else "")
+        out.append(f"| `{r.name}` | `{esc(_short(r.default))}` | {esc(r.unit)} | {esc(r.symbol)} | {esc(doc)} |")
+    return "\n".join(out) + "\n"
+
+
+def _cmd_params(args: argparse.Namespace) -> int:
+    text = params_markdown(args.pattern) if args.format == "markdown" else params_text(args.pattern)
+    sys.stdout.write(text)
+    return EXIT_OK
+
+
+@subcommand("params")
+def _setup_params(sub: Any) -> None:
+    p = sub.add_parser(
+        "params", formatter_class=HelpFormatter,
+        help="list every parameter with its default, unit, symbol and meaning",
+        description=("List every parameter a config can set, by its dotted name (group.field), with its\n"
+                     "default, SI unit, thesis symbol, meaning and validity rule; then the top-level keys\n"
+                     "(mode, aliases) and the [run] options."),
+        epilog=example("jaxtrip params", "jaxtrip params well.", "jaxtrip params --format markdown > PARAMS.md"))
+    p.add_argument("pattern", nargs="?", default=None, help="only names containing this text (case-insensitive)")
+    p.add_argument("--format", choices=("text", "markdown"), default="text", help="output format")
+    p.set_defaults(func=_cmd_params)
+
+
+# ----------------------------------------------------------------------------------------------
+# main
+
+def build_parser() -> argparse.ArgumentParser:
+    """The top-level parser with every registered subcommand."""
+    from . import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="jaxtrip", formatter_class=argparse.RawDescriptionHelpFormatter, description=DESCRIPTION,
+        epilog=example("jaxtrip params well.",
+                       "jaxtrip check run.toml",
+                       "jaxtrip simulate run.toml --set Hs=4 --set mode=active_cmc",
+                       "jaxtrip <subcommand> --help"))
+    parser.add_argument("--version", action="version", version=f"jaxtrip {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="<subcommand>", title="subcommands")
+    for setup in SUBCOMMANDS.values():
+        setup(sub)
+    return parser
+
+
+def _error(message: str) -> int:
+    print(f"error: {message}", file=sys.stderr)
+    return EXIT_USAGE
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``jaxtrip`` console script; returns the exit status."""
+    from .config import ConfigError
+
+    parser = build_parser()
+    args = parser.parse_args(list(argv) if argv is not None else None)
+    if not getattr(args, "func", None):
+        parser.print_help(sys.stderr)
+        return EXIT_USAGE
+    try:
+        return int(args.func(args) or 0)
+    except ConfigError as e:
+        return _error(str(e))
+    except _ConfigStage as e:
+        return _error(str(e))
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # e.g. `jaxtrip params | head`
+        with contextlib.suppress(OSError):
+            sys.stdout = open(os.devnull, "w")
+        return EXIT_OK
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,250 @@
+"""Result files: atomic writes, trace CSVs and the run manifest.
+
+Every writer here writes to a temporary file in the destination's folder and then
+``os.replace``-s it over the destination, so a reader (or a crashed run) never sees a
+half-written file. Parent folders are created as needed.
+
+Trace CSVs have one header row of column names that carry their unit (``t_s``,
+``power_kW``, ``p_bh_bar``), the time column ``t_s`` first, then one row per sample.
+"""
+from __future__ import annotations
+
+import contextlib
+import csv
+import dataclasses
+import datetime as _dt
+import io as _io
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+__all__ = [
+    "atomic_open", "atomic_write_text", "atomic_write_bytes", "atomic_write_json", "atomic_write_csv",
+    "write_trace_csv", "read_trace_csv", "manifest", "write_manifest", "git_commit", "git_info", "to_jsonable",
+    "TIME_COLUMN",
+]
+
+#: Name of the time column of every trace CSV (always written first).
+TIME_COLUMN = "t_s"
+#: Default number format of trace CSVs (compact; ~float32 precision).
+TRACE_FMT = "%.7g"
+
+
+def _file_mode() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+_MODE = _file_mode()
+
+
+@contextlib.contextmanager
+def atomic_open(path: str | os.PathLike, mode: str = "w", *, encoding: str | None = "utf-8",
+                newline: str | None = None) -> Iterator[IO]:
+    """Open a temporary file next to ``path`` for writing; on a clean exit it is flushed,
+    fsync-ed and renamed onto ``path``; on an exception it is removed and ``path`` is left
+    as it was. ``mode`` is ``'w'`` (text) or ``'wb'`` (bytes)."""
+    if mode not in ("w", "wb"):
+        raise ValueError(f"atomic_open mode must be 'w' or 'wb', got {mode!r}")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        if mode == "wb":
+            f = os.fdopen(fd, "wb")
+        else:
+            f = os.fdopen(fd, "w", encoding=encoding, newline=newline)
+        with f:
+            yield f
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, _MODE)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path: str | os.PathLike, text: str, *, encoding: str = "utf-8") -> Path:
+    """Write ``text`` to ``path`` atomically; returns the path."""
+    with atomic_open(path, "w", encoding=encoding, newline="") as f:
+        f.write(text)
+    return Path(path)
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically; returns the path."""
+    with atomic_open(path, "wb") as f:
+        f.write(data)
+    return Path(path)
+
+
+def to_jsonable(obj: Any) -> Any:
+    """Plain JSON types from numpy / JAX scalars and arrays, paths, dataclasses, tuples, sets."""
+    if obj is None or isinstance(obj, (bool, int, float, str)):
+        return obj
+    if isinstance(obj, Mapping):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple, set, frozenset)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, os.PathLike):
+        return os.fspath(obj)
+    if isinstance(obj, (_dt.datetime, _dt.date, _dt.time)):
+        return obj.isoformat()
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: to_jsonable(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, (np.generic, np.ndarray)) or (hasattr(obj, "__array__") and hasattr(obj, "shape")):
+        a = np.asarray(obj)
+        return a.item() if a.ndim == 0 else a.tolist()
+    return str(obj)
+
+
+def atomic_write_json(path: str | os.PathLike, obj: Any, *, indent: int = 2) -> Path:
+    """Write ``obj`` as JSON atomically (numpy/JAX values converted; NaN written as ``NaN``)."""
+    return atomic_write_text(path, json.dumps(to_jsonable(obj), indent=indent) + "\n")
+
+
+def atomic_write_csv(path: str | os.PathLike, header: Sequence[str], rows: Iterable[Sequence[Any]]) -> Path:
+    """Write a generic CSV (header row, then ``rows``) atomically."""
+    with atomic_open(path, "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(list(header))
+        for row in rows:
+            w.writerow([to_jsonable(x) for x in row])
+    return Path(path)
+
+
+def write_trace_csv(path: str | os.PathLike, columns: Mapping[str, Any], *,
+                    fmt: str | Mapping[str, str] = TRACE_FMT) -> Path:
+    """Write equal-length 1-D columns (``t_s`` first, then the others in the given order).
+
+    ``columns`` maps names with units (``power_kW``, ``p_bh_bar``) to arrays (numpy or JAX);
+    ``fmt`` is a printf format for every float column or a mapping name -> format (missing
+    names use :data:`TRACE_FMT`). Integer and boolean columns are written as integers.
+    """
+    if TIME_COLUMN not in columns:
+        raise ValueError(f"write_trace_csv needs a {TIME_COLUMN!r} column; got {list(columns)}")
+    names = [TIME_COLUMN] + [n for n in columns if n != TIME_COLUMN]
+    arrays = []
+    n_rows = None
+    for name in names:
+        if not name or any(c in name for c in ',"\n\r'):
+            raise ValueError(f"trace column name {name!r} must be non-empty without commas, quotes or newlines")
+        a = np.asarray(columns[name])
+        if a.ndim != 1:
+            raise ValueError(f"trace column {name!r} must be 1-D, got shape {a.shape}")
+        if n_rows is None:
+            n_rows = a.shape[0]
+        elif a.shape[0] != n_rows:
+            raise ValueError(f"trace column {name!r} has {a.shape[0]} rows, {TIME_COLUMN!r} has {n_rows}")
+        arrays.append(a)
+    fmts = []
+    for name, a in zip(names, arrays):
+        if a.dtype.kind in "biu":
+            fmts.append("%d")
+        else:
+            fmts.append(fmt.get(name, TRACE_FMT) if isinstance(fmt, Mapping) else fmt)
+    buf = _io.StringIO()
+    buf.write(",".join(names) + "\n")
+    if n_rows:
+        cols = [np.char.mod(f, a.astype(np.int64) if a.dtype.kind in "biu" else a.astype(np.float64))
+                for f, a in zip(fmts, arrays)]
+        buf.write("\n".join(",".join(row) for row in zip(*cols)))
+        buf.write("\n")
+    return atomic_write_text(path, buf.getvalue())
+
+
+def read_trace_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """Read a trace CSV back: column name -> float64 array, in file order."""
+    with open(path, encoding="utf-8", newline="") as f:
+        header = f.readline().strip()
+        if not header:
+            raise ValueError(f"{path}: empty trace CSV (no header row)")
+        names = header.split(",")
+        data = np.loadtxt(f, delimiter=",", ndmin=2, dtype=np.float64)
+    if data.size == 0:
+        data = np.empty((0, len(names)))
+    if data.shape[1] != len(names):
+        raise ValueError(f"{path}: {data.shape[1]} values per row but {len(names)} column names")
+    return {n: data[:, j].copy() for j, n in enumerate(names)}
+
+
+def git_info(path: str | os.PathLike | None = None) -> tuple[str, bool | None]:
+    """(commit hash, dirty) of the git checkout holding ``path`` (default: this package);
+    dirty = tracked files changed since that commit. ``('unknown', None)`` outside git or on
+    any error: provenance never fails a run."""
+    where = Path(path) if path is not None else Path(__file__).resolve().parent
+    if where.is_file():
+        where = where.parent
+    env = {**os.environ, "GIT_OPTIONAL_LOCKS": "0", "LC_ALL": "C"}
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True,
+                              timeout=5, env=env)
+        if head.returncode != 0 or not head.stdout.strip():
+            return "unknown", None
+        commit = head.stdout.strip()
+        st = subprocess.run(["git", "--no-optional-locks", "status", "--porcelain", "--untracked-files=no"],
+                            cwd=where, capture_output=True, text=True, timeout=5, env=env)
+        return commit, (bool(st.stdout.strip()) if st.returncode == 0 else None)
+    except Exception:  # noqa: BLE001
+        return "unknown", None
+
+
+def git_commit(path: str | os.PathLike | None = None) -> str:
+    """The commit hash of the git checkout holding ``path``, or ``'unknown'``."""
+    return git_info(path)[0]
+
+
+def manifest(extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Provenance of a run: jaxtrip / JAX / Python versions, git commit (and whether tracked
+    files differ from it), devices, default dtype, platform, command line and a UTC timestamp;
+    ``extra`` entries (made JSON-able) are added on top."""
+    from . import __version__
+
+    commit, dirty = git_info()
+    out: dict[str, Any] = {
+        "jaxtrip_version": __version__,
+        "git_commit": commit,
+        "git_dirty": dirty,
+        "timestamp": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "python_version": platform.python_version(),
+        "platform": platform.platform(),
+        "command": list(sys.argv),
+    }
+    try:
+        import jax
+
+        out["jax_version"] = jax.__version__
+        try:
+            import jaxlib
+
+            out["jaxlib_version"] = getattr(jaxlib, "__version__", "unknown")
+        except Exception:  # noqa: BLE001
+            out["jaxlib_version"] = "unknown"
+        try:
+            out["default_backend"] = jax.default_backend()
+            out["devices"] = [f"{d.platform}:{d.id} {getattr(d, 'device_kind', '')}".strip() for d in jax.devices()]
+        except Exception as e:  # noqa: BLE001
+            out["default_backend"] = "unknown"
+            out["devices"] = [f"unavailable ({type(e).__name__})"]
+        out["default_dtype"] = "float64" if jax.config.jax_enable_x64 else "float32"
+    except Exception:  # noqa: BLE001
+        out.update(jax_version="unknown", devices=[], default_dtype="unknown")
+    if extra:
+        out.update(to_jsonable(dict(extra)))
+    return out
+
+
+def write_manifest(path: str | os.PathLike, extra: Mapping[str, Any] | None = None) -> Path:
+    """:func:`manifest` written atomically as JSON."""
+    return atomic_write_json(path, manifest(extra))

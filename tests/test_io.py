@@ -1,0 +1,101 @@
+"""Atomic writes, trace CSVs, manifest and figures."""
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+from jaxtrip import io as jio
+from jaxtrip.plotting import plot_panels
+
+
+def _no_temp_files(folder):
+    return [p.name for p in folder.iterdir() if p.name.endswith(".tmp")] == []
+
+
+def test_atomic_writes(tmp_path):
+    p = jio.atomic_write_text(tmp_path / "sub" / "a.txt", "hello\n")
+    assert p.read_text() == "hello\n"
+    jio.atomic_write_text(p, "replaced")
+    assert p.read_text() == "replaced"
+    b = jio.atomic_write_bytes(tmp_path / "b.bin", b"\x00\x01")
+    assert b.read_bytes() == b"\x00\x01"
+    j = jio.atomic_write_json(tmp_path / "c.json", {"x": np.float32(1.5), "a": np.arange(3), "p": tmp_path})
+    assert json.loads(j.read_text()) == {"x": 1.5, "a": [0, 1, 2], "p": str(tmp_path)}
+    c = jio.atomic_write_csv(tmp_path / "d.csv", ["a", "b"], [[1, "x"], [2, "y"]])
+    assert c.read_text() == "a,b\n1,x\n2,y\n"
+    assert _no_temp_files(tmp_path) and _no_temp_files(tmp_path / "sub")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert os.stat(p).st_mode & 0o777 == 0o666 & ~umask  # as open() would make it, not mkstemp's 0600
+
+
+def test_atomic_write_failure_keeps_old_file(tmp_path):
+    p = jio.atomic_write_text(tmp_path / "a.txt", "old")
+    with pytest.raises(RuntimeError):
+        with jio.atomic_open(p) as f:
+            f.write("partial")
+            raise RuntimeError("boom")
+    assert p.read_text() == "old"
+    assert _no_temp_files(tmp_path)
+
+
+def test_trace_csv_round_trip(tmp_path):
+    t = np.arange(2001) * 0.005
+    cols = {"power_kW": np.sin(t) * 1234.5678, "t_s": t, "p_bh_bar": 180.0 + 1e-3 * np.cos(t),
+            "layer": (t > 5).astype(int)}
+    p = jio.write_trace_csv(tmp_path / "trace.csv", cols)
+    lines = p.read_text().splitlines()
+    assert lines[0] == "t_s,power_kW,p_bh_bar,layer"  # t_s first, then in order
+    assert lines[1].startswith("0,0,180.001,0")
+    back = jio.read_trace_csv(p)
+    assert list(back) == ["t_s", "power_kW", "p_bh_bar", "layer"]
+    for k, v in cols.items():
+        np.testing.assert_allclose(back[k], v, rtol=1e-6, atol=1e-9)
+    assert _no_temp_files(tmp_path)
+
+
+def test_trace_csv_accepts_jax_and_nonfinite(tmp_path):
+    import jax.numpy as jnp
+
+    p = jio.write_trace_csv(tmp_path / "t.csv", {"t_s": jnp.arange(3.0), "x_m": jnp.array([jnp.nan, jnp.inf, 1.0])})
+    back = jio.read_trace_csv(p)
+    assert np.isnan(back["x_m"][0]) and np.isinf(back["x_m"][1]) and back["x_m"][2] == 1.0
+
+
+def test_trace_csv_errors(tmp_path):
+    with pytest.raises(ValueError, match="'t_s'"):
+        jio.write_trace_csv(tmp_path / "x.csv", {"t": np.arange(3)})
+    with pytest.raises(ValueError, match="has 2 rows"):
+        jio.write_trace_csv(tmp_path / "x.csv", {"t_s": np.arange(3.0), "a": np.arange(2.0)})
+    with pytest.raises(ValueError, match="1-D"):
+        jio.write_trace_csv(tmp_path / "x.csv", {"t_s": np.zeros((2, 2))})
+
+
+def test_manifest(tmp_path):
+    m = jio.manifest({"run": "x", "value": np.float64(2.0)})
+    for key in ("jaxtrip_version", "git_commit", "jax_version", "devices", "default_dtype", "python_version",
+                "timestamp"):
+        assert key in m, key
+    assert m["run"] == "x" and m["value"] == 2.0
+    assert isinstance(m["git_commit"], str) and m["git_commit"] and m["git_dirty"] in (True, False, None)
+    json.dumps(m)
+    assert jio.git_info(tmp_path) == ("unknown", None)  # not a git checkout: no failure
+
+
+def test_plot_panels(tmp_path):
+    t = np.linspace(0.0, 10.0, 501)
+    panels = [
+        {"title": "heave", "ylabel": "z [m]", "series": [("rig", np.sin(t), {"color": "C0"}), ("bit", 0.1 * np.cos(t))]},
+        {"ylabel": "power [kW]", "series": [("P", t ** 2, {"linestyle": "--"}),
+                                            ("sampled", np.ones(11), {"t": np.linspace(0, 10, 11), "marker": "o"})],
+         "hlines": [(50.0, "P_max")]},
+    ]
+    p = plot_panels(tmp_path / "figs" / "trace.png", t, panels, title="test run")
+    data = p.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
+    assert _no_temp_files(tmp_path / "figs")
+    with pytest.raises(ValueError, match="samples"):
+        plot_panels(tmp_path / "bad.png", t, [{"series": [("y", np.ones(3))]}])
