@@ -74,7 +74,7 @@ class HoistParams:
     l_d: float = param(2.082, symbol="l_d", unit="m", doc="width of the wire drum", positive=True)
     r_d0: float = param(0.8, symbol="r_d0", unit="m", doc="radius of the empty drum", positive=True)
     J_d0: float = param(7950.0, symbol="J_d0", unit="kg*m^2", doc="moment of inertia of the empty drum", positive=True)
-    spooled0: float = param(420.0, symbol="l_dl(0)", unit="m", nonneg=True,
+    spooled0: float = param(410.0, symbol="l_dl(0)", unit="m", nonneg=True,
                             doc="drill line spooled on the drum at t = 0 (not in the thesis; chosen so that "
                                 "the 600 V validation run completes layer 2 about 8 s in, as Section 4.1 reports)")
     friction_v_eps: float = param(1e-3, symbol="", unit="rad/s", positive=True,
