@@ -202,7 +202,7 @@ class SimParams:
 
     dt: float = static_field(5e-3, symbol="Delta t", unit="s", positive=True, doc="plant time step")
     n_cells: int = static_field(32, symbol="", unit="-", positive=True, doc="hydraulic cells along the string length")
-    duration: float = static_field(60.0, symbol="", unit="s", positive=True, doc="simulated time after t = 0")
+    duration: float = static_field(50.0, symbol="", unit="s", positive=True, doc="simulated time after t = 0")
     dtype: str = static_field("float32", choices=("float32", "float64"), doc="floating-point precision")
     u_hoist: float = param(600.0, symbol="u", unit="V", doc="constant motor voltage for open-loop runs (Sections 4.1, 4.3)")
     F_hl_const: float = param(2000.0 * 9.81, symbol="F_hl", unit="N", doc="constant hook load for the hoist-only run (2 t)", nonneg=True)
