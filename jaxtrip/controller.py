@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from .hoist import DesignModel
+from .hoist import DesignModel, design_model, drum_geometry
 from .params import ControlParams, HoistParams
 from .pytree import pytree_dataclass
 
@@ -93,15 +93,18 @@ def init_controller(spooled0, dtype=jnp.float32) -> ControllerState:
                            spooled_est=jnp.asarray(spooled0, dtype), started=z)
 
 
-def control_step(cs: ControllerState, gains: Gains, cp: ControlParams, *, omega_meas, v_rig_hat,
-                 a_rig_hat, F_hl_lp, F_hl_meas, f_lp, v_ref, a_ref, j_ref, i_a, m_t, g, dt_c):
+def control_step(cs: ControllerState, hp: HoistParams, cp: ControlParams, *, omega_meas, v_rig_hat,
+                 a_rig_hat, F_hl_lp, F_hl_meas, f_lp, v_ref, a_ref, j_ref, i_a, g, dt_c):
     """One controller tick (5.22). Returns ``(state, u_cmd, info)``.
 
     ``omega_meas``: encoder; ``v_rig_hat``/``a_rig_hat``: heave-filter estimates;
     ``F_hl_lp``: low-passed load cell; ``F_hl_meas``: its latest raw sample (for the
     low-pass derivative); ``i_a``: armature current (known to the drive), for the power
-    limit seen by the anti-windup.
+    limit seen by the anti-windup. The gains and gamma follow the drive's spooled-length
+    estimate (the drum layer), integrated from the encoder.
     """
+    gains = controller_gains(design_model(hp, cs.spooled_est, g), hp, cp.zeta, cp.omega_b)
+    m_t = hp.m_t
     active = cp.active
     v_rig = active * v_rig_hat
     a_rig = active * a_rig_hat
@@ -120,10 +123,12 @@ def control_step(cs: ControllerState, gains: Gains, cp: ControlParams, *, omega_
     limited = jnp.abs(u_cmd - u_unlim) > 1e-6 * (1.0 + jnp.abs(u_unlim))
     pushing = jnp.sign(err) == jnp.sign(u_unlim - u_cmd)
     integrate = jnp.where(limited & pushing, 0.0, 1.0)
+    r_d = drum_geometry(hp, cs.spooled_est)["r_d"]
     new = ControllerState(integral=cs.integral + integrate * err * dt_c, prev_error=err,
-                          prev_a_rig=a_rig, spooled_est=cs.spooled_est,
+                          prev_a_rig=a_rig, spooled_est=cs.spooled_est + dt_c * r_d * hp.n_g * omega_meas,
                           started=jnp.ones_like(cs.started))
-    info = {"v_trip_est": v_trip_hat, "error": err, "u_unlimited": u_unlim, "limited": limited}
+    info = {"v_trip_est": v_trip_hat, "error": err, "u_unlimited": u_unlim, "limited": limited,
+            "gains": gains}
     return new, u_cmd, info
 
 

@@ -44,7 +44,7 @@ from . import heave_filter as hf
 from . import hoist
 from . import sensors
 from . import waves
-from .controller import control_step, controller_gains, drive_voltage, init_controller
+from .controller import control_step, drive_voltage, init_controller
 from .params import Params
 from .pytree import pytree_dataclass
 from .reference import make_reference, reference
@@ -174,8 +174,6 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     n_ticks = n_blocks_total * tpb
     n_hl = int(math.ceil(n_ticks * spt / hl_every)) + 1
     noise = sensors.noise_streams(k_noise, tl["n_mru_pre"] + n_ticks, n_hl, n_ticks, dtype)
-    gains0 = controller_gains(hoist.design_model(hp, hp.spooled0, params.well.g), hp,
-                              cp.zeta, cp.omega_b)
     F_hl0 = F_hl_static
     alpha_lp = 1.0 - jnp.exp(-2.0 * jnp.pi * sp.f_lp_hl / sp.f_hl)
     t1, t2 = ref.t1, ref.t2
@@ -262,9 +260,9 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
         w_meas = sensors.encoder_from_noise(lp.plant.hoist.omega_m, z_enc, sp)
         rs = reference(ref, t_tick)
         ctrl, u_cmd, info = control_step(
-            lp.ctrl, gains0, cp, omega_meas=w_meas, v_rig_hat=v_rig_hat, a_rig_hat=a_rig_hat,
+            lp.ctrl, hp, cp, omega_meas=w_meas, v_rig_hat=v_rig_hat, a_rig_hat=a_rig_hat,
             F_hl_lp=lp.hl_lp, F_hl_meas=lp.hl_raw, f_lp=sp.f_lp_hl, v_ref=rs.velocity,
-            a_ref=rs.acceleration, j_ref=rs.jerk, i_a=lp.plant.hoist.i_a, m_t=hp.m_t,
+            a_ref=rs.acceleration, j_ref=rs.jerk, i_a=lp.plant.hoist.i_a,
             g=params.well.g, dt_c=spt * dt)
         lp = dataclasses.replace(lp, ctrl=ctrl, hfs=hfs, u_cmd=u_cmd, v_trip_est=info["v_trip_est"])
         return jax.lax.scan(lambda c, j: plant_substep(c, j, tick_index, z_hl), lp, jnp.arange(spt))
