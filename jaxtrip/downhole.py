@@ -54,7 +54,7 @@ import jax.numpy as jnp
 
 from .params import WellParams
 from .pytree import pytree_dataclass, static_field
-from .rheology import HBTable, hb_table, implicit_friction_update, viscous_stress
+from .rheology import V_SECANT, HBTable, hb_table, implicit_friction_update
 
 __all__ = ["DownholeGrid", "DownholeState", "make_grid", "static_state", "hook_load",
            "bottom_hole_pressure", "downhole_step", "check_cfl", "grid_sizes", "wave_speeds"]
@@ -378,10 +378,8 @@ def downhole_step(state: DownholeState, v_top, grid: DownholeGrid, dt: float):
     imp_a = dt * grid.width_a * ell * tau_p                  # Poiseuille share on the pipe, N*s
     # Couette increment on the pipe, viscous only (the yield is carried by the Poiseuille
     # part): drag coefficient from the secant viscosity at the old speed, applied implicitly
-    s_old = jnp.abs(vp_old)
-    moving = s_old > 1e-9
-    s_safe = jnp.where(moving, s_old, 1.0)
-    eta_c = jnp.where(moving, grid.K_hb * (s_safe / grid.gap_a) ** grid.n_hb / s_safe, 0.0)
+    s_old = jnp.sqrt(vp_old * vp_old + V_SECANT * V_SECANT)    # bounded secant, see rheology
+    eta_c = grid.K_hb * (s_old / grid.gap_a) ** grid.n_hb / s_old
     drag_c = dt * grid.width_a * ell * eta_c                 # N*s per m/s
 
     # 3) bore flows relative to the pipe, pipe-frame inertia, implicit HB friction

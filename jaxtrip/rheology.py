@@ -42,10 +42,12 @@ import jax.numpy as jnp
 from .pytree import pytree_dataclass, static_field
 
 __all__ = ["HBTable", "hb_table", "u_pipe", "u_slot", "wall_stress", "viscous_stress",
-           "implicit_friction_update", "TAU0_FLOOR"]
+           "implicit_friction_update", "TAU0_FLOOR", "V_SECANT"]
 
 #: Yield stresses below this are replaced by it (Pa) so the dimensionless form stays finite.
 TAU0_FLOOR = 1e-4
+#: Speed (m/s) below which the secant viscosity of the implicit update is held constant.
+V_SECANT = 1e-4
 _LOGY_LO, _LOGY_HI, _NTAB = -14.0, 16.0, 121
 
 
@@ -143,8 +145,11 @@ def implicit_friction_update(x_star, x_old, c, tab: HBTable):
     where tau_w_used = (x_star - x_new)/c is the wall stress actually applied over the step
     (its reaction acts on the wall).
     """
-    sx = jnp.abs(x_old)
-    c_visc = viscous_stress(sx, tab) / jnp.maximum(sx, 1e-6)   # secant viscosity, Pa*s/m
+    # secant viscosity at the old speed, Pa*s/m; the speed is floored smoothly at V_SECANT so
+    # that the coefficient and its derivative stay bounded (HB shear stress rises like
+    # u^(n/(n+1)) from the yield point, whose slope is infinite at rest)
+    sx = jnp.sqrt(x_old * x_old + V_SECANT * V_SECANT)
+    c_visc = viscous_stress(sx, tab) / sx
     mag = jnp.maximum(jnp.abs(x_star) - c * tab.tau_0, 0.0) / (1.0 + c * c_visc)
     x_new = jnp.sign(x_star) * mag
     return x_new, (x_star - x_new) / c

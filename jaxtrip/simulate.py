@@ -136,11 +136,23 @@ def _metrics_init(dtype):
     big = jnp.asarray(1e30, dtype)
     z = jnp.zeros((), dtype)
     return dict(p_win_max=-big, p_win_min=big, p_min=big, p_max=-big, power_peak=z,
-                sat_steps=z, n_steps=z, bit_rise_end=z, diverged=jnp.zeros((), bool))
+                sat_steps=z, n_steps=z, bit_rise_end=z, diverged=jnp.zeros((), bool),
+                # smooth statistics over the window for gradient-based tuning
+                hi_max=-big, hi_sum=z, lo_max=-big, lo_sum=z, win_n=z, win_sum=z, win_sum2=z,
+                sat_excess2=z)
+
+
+def _lse_update(m, s, x, mask, name):
+    """Online log-sum-exp: running max ``m`` and sum ``s`` of exp(x - m) over masked samples."""
+    m_new = jnp.where(mask, jnp.maximum(m, x), m)
+    shift = jnp.where(mask, jnp.minimum(m - m_new, 0.0), 0.0)
+    s_new = jnp.where(mask, s * jnp.exp(shift) + jnp.exp(jnp.where(mask, x - m_new, 0.0)), s)
+    return {f"{name}_max": m_new, f"{name}_sum": s_new}
 
 
 def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0, twin: bool = False,
-                  chi_gammas: tuple = (), t_plant_preroll: float = 10.0, rao=None, field=None):
+                  chi_gammas: tuple = (), t_plant_preroll: float = 10.0, rao=None, field=None,
+                  soft_tau: float = 1e4, checkpoint: bool = False):
     """Run one closed-loop trip (ch. 7). Returns ``(metrics, trace)``.
 
     ``wave_scale`` multiplies the rig motion (0 gives the no-wave twin with the same
@@ -155,6 +167,13 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     ``p_min_rel``/``p_max_rel`` over the recorded run; ``peak_power`` |u i_a|;
     ``saturated_frac`` of plant steps whose applied voltage differs from the command;
     ``bit_travel``; ``trip_time`` t3 - t0; ``t1``, ``t2``; ``diverged``.
+
+    Smooth statistics for tuning (differentiable almost everywhere): ``soft_dp``, a soft
+    range over the window, tau * (log-sum-exp of (p - p_s)/tau + log-sum-exp of -(p - p_s)/tau),
+    which lies in [dp_bh, dp_bh + 2 tau log n] and tends to dp_bh as ``soft_tau`` -> 0;
+    ``p_win_std`` (std of p over the window); ``sat_excess_rms`` (rms of (u_cmd - u)/u_max).
+    ``checkpoint=True`` rematerialises each 1 s block in the backward pass (memory ~ one
+    block's activations plus the per-block carries).
     """
     dtype = _dtype(params)
     tl = timeline(params, t_plant_preroll)
@@ -226,6 +245,13 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
             n_steps=acc["n_steps"] + jnp.where(recorded, 1.0, 0.0),
             bit_rise_end=plant_new.downhole.bit_rise,
             diverged=acc["diverged"] | ~jnp.isfinite(p_bh) | (jnp.abs(p_bh - p_static) > 1e8),
+            # online log-sum-exp of +-(p - p_static)/tau over the window (running-max form)
+            **_lse_update(acc["hi_max"], acc["hi_sum"], (p_bh - p_static) / soft_tau, in_win, "hi"),
+            **_lse_update(acc["lo_max"], acc["lo_sum"], -(p_bh - p_static) / soft_tau, in_win, "lo"),
+            win_n=acc["win_n"] + jnp.where(in_win, 1.0, 0.0),
+            win_sum=acc["win_sum"] + jnp.where(in_win, p_bh - p_static, 0.0),
+            win_sum2=acc["win_sum2"] + jnp.where(in_win, (p_bh - p_static) ** 2, 0.0),
+            sat_excess2=acc["sat_excess2"] + jnp.where(recorded, ((lp.u_cmd - u) / cp.u_max) ** 2, 0.0),
         )
         new = dataclasses.replace(lp, plant=plant_new, phasor=ph, hl_raw=hl_raw, hl_lp=hl_lp, acc=acc)
         rec = None
@@ -270,6 +296,9 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     def block(lp: _Loop, xs):
         lp, ys = jax.lax.scan(tick, lp, xs)
         return dataclasses.replace(lp, hfs=hf.update_cutoff(lp.hfs, sp)), ys
+
+    if checkpoint:
+        block = jax.checkpoint(block)
 
     # load-cell noise for the (at most one) sample inside each tick
     hl_idx = np.minimum(((np.arange(n_ticks) + 1) * spt) // hl_every, n_hl - 1)
@@ -318,6 +347,14 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
         bit_travel=acc["bit_rise_end"], trip_time=ref.t3 - ref.t0, t1=t1, t2=t2,
         diverged=acc["diverged"] | diverged_twin, p_static=p_static,
     )
+    n_w = jnp.maximum(acc["win_n"], 1.0)
+    has_win = acc["win_n"] > 0
+    soft_hi = jnp.where(has_win, acc["hi_max"], 0.0) + jnp.log(jnp.where(has_win, acc["hi_sum"], 1.0))
+    soft_lo = jnp.where(has_win, acc["lo_max"], 0.0) + jnp.log(jnp.where(has_win, acc["lo_sum"], 1.0))
+    metrics["soft_dp"] = jnp.where(has_win, soft_tau * (soft_hi + soft_lo), 0.0)
+    mean_w = acc["win_sum"] / n_w
+    metrics["p_win_std"] = jnp.sqrt(jnp.maximum(acc["win_sum2"] / n_w - mean_w ** 2, 1e-30))
+    metrics["sat_excess_rms"] = jnp.sqrt(jnp.maximum(acc["sat_excess2"] / n_rec, 1e-30))
     if chi_gammas:
         p_rel = p_dec.reshape(-1) - p_static
         t_dec = (t_begin + dt * (1 + jnp.arange(n_blocks_total * steps_per_block)))[::decim]
