@@ -1,0 +1,145 @@
+"""Throughput benchmark of the reference scenario: ``jaxtrip bench``.
+
+The reference scenario is the 1 m/s, Hs 6 m active trip at the default resolution (32 cells,
+dt = 5 ms) and dtype. Each measurement compiles the batched run once (``compile_s``: the
+first call, lowering + XLA compile + first run minus one steady run), then times steady
+calls (``wall_s``, best of ``--repeat``). ``sim_seconds`` counts every plant second a
+scenario integrates (the recorded duration plus the 10 s plant pre-roll);
+``sim_seconds_per_wall_second`` = batch * sim_seconds / wall_s. The gradient measurement is
+one ``value_and_grad`` of the mean soft delta p over the batch with respect to
+(zeta, omega_b, a_peak), with block checkpointing.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import platform
+import sys
+import time
+
+__all__ = ["measure", "step_cost", "main_args"]
+
+PRE_ROLL_S = 10.0
+
+
+def _params(sim_seconds: float, dtype: str, n_cells: int | None = None):
+    from .params import Params
+    p = Params()
+    sim = dataclasses.replace(p.sim, duration=float(sim_seconds), dtype=dtype,
+                              n_cells=n_cells or p.sim.n_cells)
+    return dataclasses.replace(p, sim=sim)
+
+
+def _device() -> str:
+    import jax
+    d = jax.devices()[0]
+    kind = getattr(d, "device_kind", d.platform)
+    return f"{d.platform}:{kind} x{len(jax.devices())} ({platform.processor() or platform.machine()})"
+
+
+def measure(batch: int, sim_seconds: float = 50.0, dtype: str = "float32", grad: bool = False,
+            repeat: int = 2, n_cells: int | None = None) -> dict:
+    """One benchmark row (dict of the fields listed in the module docstring)."""
+    import jax
+    import jax.numpy as jnp
+
+    from .simulate import simulate_trip
+
+    ctx = jax.enable_x64(True) if dtype == "float64" else _null()
+    with ctx:
+        p = _params(sim_seconds, dtype, n_cells)
+        keys = jax.random.split(jax.random.PRNGKey(0), batch)
+        if grad:
+            def loss(theta):
+                z, wb, a = theta
+                q = dataclasses.replace(
+                    p, control=dataclasses.replace(p.control, zeta=z, omega_b=wb),
+                    trip=dataclasses.replace(p.trip, a_peak=a))
+                m = jax.vmap(lambda k: simulate_trip(q, k, checkpoint=True)[0])(keys)
+                return jnp.mean(m["soft_dp"])
+            fn = jax.jit(jax.value_and_grad(loss))
+            args = (jnp.asarray([1.0, 8.0, 0.25], jnp.float64 if dtype == "float64" else jnp.float32),)
+        else:
+            fn = jax.jit(jax.vmap(lambda k: simulate_trip(p, k)[0]))
+            args = (keys,)
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(*args))
+        first = time.perf_counter() - t0
+        walls = []
+        for _ in range(max(1, repeat)):
+            t0 = time.perf_counter()
+            jax.block_until_ready(fn(*args))
+            walls.append(time.perf_counter() - t0)
+        wall = min(walls)
+    sim_total = float(sim_seconds) + PRE_ROLL_S
+    return {
+        "batch": batch, "n_cells": int(p.sim.n_cells), "dtype": dtype, "dt_s": float(p.sim.dt),
+        "sim_seconds": sim_total, "recorded_seconds": float(sim_seconds),
+        "measurement": "grad" if grad else "forward",
+        "compile_s": round(max(first - wall, 0.0), 3), "wall_s": round(wall, 4),
+        "sim_seconds_per_wall_second": round(batch * sim_total / wall, 1),
+        "scenario_steps_per_s": round(batch * sim_total / float(p.sim.dt) / wall, 0),
+        "device": _device(), "jax_version": jax.__version__,
+    }
+
+
+class _null:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+
+def step_cost(dtype: str = "float32") -> dict:
+    """XLA cost analysis of one plant step (hoist + string/well + drive limiter + rig heave)
+    of one scenario: flops, transcendentals and bytes accessed."""
+    import jax
+    import jax.numpy as jnp
+
+    from . import downhole as dh
+    from . import waves
+    from .simulate import _plant_step, static_plant
+
+    p = _params(50.0, dtype)
+    dt_ = jnp.float64 if dtype == "float64" else jnp.float32
+    grid = dh.make_grid(p.well, p.sim.n_cells, dt_)
+    plant, F0, i_hold = static_plant(p, grid, dt_)
+    field = waves.realise(jax.random.PRNGKey(0), p.waves.Hs, p.waves.Tp, p.waves, dtype=dt_)
+    ph = waves.heave_phasors(field, jnp.asarray(0.0, dt_), float(p.sim.dt))
+
+    def one(plant, ph):
+        ph, z, v, a = waves.advance(ph)
+        plant, _, _ = _plant_step(plant, jnp.asarray(300.0, dt_), (z, v, a), p, grid, F0, float(p.sim.dt))
+        return plant, ph
+
+    compiled = jax.jit(one).lower(plant, ph).compile()
+    ca = compiled.cost_analysis()
+    ca = ca[0] if isinstance(ca, (list, tuple)) else ca
+    return {k: float(ca.get(k, float("nan"))) for k in ("flops", "transcendentals", "bytes accessed")}
+
+
+def main_args(args: argparse.Namespace) -> int:
+    rows = []
+    dtypes = args.dtype or ["float32"]
+    for dtype in dtypes:
+        for b in args.batch:
+            rows.append(measure(b, args.sim_seconds, dtype, repeat=args.repeat, n_cells=args.n_cells))
+            _emit(rows[-1], args.json)
+    if args.grad:
+        rows.append(measure(args.grad, args.sim_seconds, dtypes[0], grad=True, repeat=1, n_cells=args.n_cells))
+        _emit(rows[-1], args.json)
+    if args.cost:
+        c = step_cost(dtypes[0])
+        c["measurement"] = "xla_cost_per_plant_step"
+        _emit(c, args.json)
+    return 0
+
+
+def _emit(row: dict, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(row), flush=True)
+    else:
+        print("  ".join(f"{k}={v}" for k, v in row.items()), flush=True)
+    sys.stdout.flush()
