@@ -111,7 +111,8 @@ def step_cost(dtype: str = "float32") -> dict:
 
     def one(plant, ph):
         ph, z, v, a = waves.advance(ph)
-        plant, _, _ = _plant_step(plant, jnp.asarray(300.0, dt_), (z, v, a), p, grid, F0, float(p.sim.dt))
+        plant, _, _, _ = _plant_step(plant, jnp.asarray(300.0, dt_), (z, v, a), p, grid, F0, float(p.sim.dt),
+                                    limit_power=True)
         return plant, ph
 
     compiled = jax.jit(one).lower(plant, ph).compile()

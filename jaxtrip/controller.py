@@ -31,6 +31,15 @@ plant step by the simulation, :func:`drive_voltage`) keeps |u i_a| <= P_max. Ant
 the integrator freezes while the command is limited and the error would push it further.
 The drive tracks its spooled drill-line length from the encoder, so gamma (and the gains)
 follow the drum layer.
+
+Integral gain. (5.21) sets K_i = omega_n/10 * K_p. Here it is applied to the loop's total
+stiffness, K_i = omega_n/10 * (D + K_p) = M omega_n^3 / 10: for omega_n^2 < a0/a2 (about
+5.7 rad/s with Table 4.1) the printed rule gives K_p < 0 and K_i < 0, an unstable
+integrator; at the default design (zeta 1, omega_b 8) this K_i is 26% above the printed one.
+
+Sampling. (5.19)-(5.20) are a continuous-time design: with the 10 Hz zero-order hold and the
+backward-difference derivative, the sampled loop loses stability above omega_n / f_c ~ 1.6;
+configs with omega_n / f_c > 1.5 are refused (:func:`check_sampling`).
 """
 from __future__ import annotations
 
@@ -41,7 +50,10 @@ from .params import ControlParams, HoistParams
 from .pytree import pytree_dataclass
 
 __all__ = ["Gains", "ControllerState", "controller_gains", "bandwidth_factor", "init_controller",
-           "control_step", "drive_voltage"]
+           "control_step", "drive_voltage", "power_limited_voltage", "check_sampling", "MAX_WN_OVER_FC"]
+
+#: Largest omega_n / f_c accepted (the sampled loop is unstable beyond ~1.6).
+MAX_WN_OVER_FC = 1.5
 
 
 @pytree_dataclass
@@ -71,7 +83,7 @@ def controller_gains(dm: DesignModel, hp: HoistParams, zeta, omega_b) -> Gains:
     omega_n = omega_b / bandwidth_factor(zeta)
     Kp = (dm.a2_locked * omega_n ** 2 - dm.a0_locked) / gk            # (5.19)
     Kd = (2.0 * zeta * omega_n * dm.a2_locked - dm.a1_locked) / gk   # (5.20)
-    Ki = omega_n / 10.0 * Kp                                          # (5.21)
+    Ki = omega_n / 10.0 * (Kp + dm.a0_locked / gk)                   # (5.21) on D + K_p, module doc
     return Gains(Kp=Kp, Ki=Ki, Kd=Kd, omega_n=omega_n, M=dm.a2_locked / gk, C=dm.a1_locked / gk,
                  D=dm.a0_locked / gk, hl1=hp.L_a / hp.K_t, hl0=hp.R_a / hp.K_t, gamma=dm.gamma)
 
@@ -132,8 +144,40 @@ def control_step(cs: ControllerState, hp: HoistParams, cp: ControlParams, *, ome
     return new, u_cmd, info
 
 
+def check_sampling(zeta: float, omega_b: float, f_c: float) -> None:
+    """Refuse a design the 10 Hz sampled loop cannot follow (ValueError naming control.omega_b)."""
+    wn = float(omega_b) / float(bandwidth_factor(float(zeta)))
+    if wn / f_c > MAX_WN_OVER_FC:
+        wb_max = MAX_WN_OVER_FC * f_c * float(bandwidth_factor(float(zeta)))
+        raise ValueError(
+            f"control.omega_b = {omega_b:g} rad/s with control.zeta = {zeta:g} gives omega_n = {wn:.1f} rad/s, "
+            f"too fast for the {f_c:g} Hz controller (omega_n / f_c = {wn / f_c:.2f} > {MAX_WN_OVER_FC}); "
+            f"use omega_b <= {wb_max:.2f} rad/s")
+
+
+def power_limited_voltage(u_cmd, c0, c1, cp: ControlParams):
+    """Voltage closest to ``u_cmd`` with |u| <= u_max and |u i_a| <= P_max at the END of the
+    plant step, where the drive knows its current responds as i_a = c0 + c1 u (exact for the
+    linearly implicit hoist step). Candidates: the clipped command, the roots of
+    u (c0 + c1 u) = +-P_max, and 0 (always feasible)."""
+    u = jnp.clip(u_cmd, -cp.u_max, cp.u_max)
+    c1 = jnp.maximum(c1, 1e-9)
+    cands = [u, jnp.zeros_like(u)]
+    for s in (1.0, -1.0):
+        disc = c0 * c0 + 4.0 * c1 * s * cp.P_max
+        sq = jnp.sqrt(jnp.maximum(disc, 0.0))
+        for r in ((-c0 + sq) / (2.0 * c1), (-c0 - sq) / (2.0 * c1)):
+            cands.append(jnp.where(disc >= 0.0, r, 0.0))
+    cands = jnp.stack(cands)
+    power = jnp.abs(cands * (c0 + c1 * cands))
+    ok = (power <= cp.P_max * (1.0 + 1e-5)) & (jnp.abs(cands) <= cp.u_max * (1.0 + 1e-7))
+    dist = jnp.where(ok, jnp.abs(cands - u_cmd), jnp.inf)
+    return cands[jnp.argmin(dist)]
+
+
 def drive_voltage(u_cmd, i_a, cp: ControlParams):
-    """Voltage the drive applies: clipped to +-u_max and to |u i_a| <= P_max."""
+    """Voltage limit at a controller tick: +-u_max and |u i_a| <= P_max at the present current
+    (the plant applies the exact end-of-step limit, :func:`power_limited_voltage`)."""
     u = jnp.clip(u_cmd, -cp.u_max, cp.u_max)
     u_pow = cp.P_max / jnp.maximum(jnp.abs(i_a), 1e-3)
     return jnp.clip(u, -u_pow, u_pow)

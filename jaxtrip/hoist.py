@@ -70,6 +70,8 @@ Modelling decisions (and where they refine the thesis)
 """
 from __future__ import annotations
 
+import dataclasses
+
 import math
 from typing import Any, Callable
 
@@ -354,6 +356,17 @@ def hoist_step(state: HoistState, inputs: HoistInputs, hp: HoistParams, cmc_free
     return HoistState(i_a=i_pred - g_i * w1, omega_m=w1,
                       spooled=state.spooled + dt * F["geo"]["r_d"] * hp.n_g * w1,
                       crown_stroke=s + dt * sd1, crown_stroke_rate=sd1)
+
+
+def current_response(state: HoistState, inputs: HoistInputs, hp: HoistParams, cmc_free, dt):
+    """(c0, c1) with the end-of-step armature current of :func:`hoist_step` = c0 + c1 * u.
+
+    The step is linearly implicit, so the new current is affine in the step's voltage; the
+    drive uses this to limit the power at the end of the step exactly.
+    """
+    i0 = hoist_step(state, dataclasses.replace(inputs, u=jnp.zeros_like(inputs.F_hl)), hp, cmc_free, dt).i_a
+    i1 = hoist_step(state, dataclasses.replace(inputs, u=jnp.ones_like(inputs.F_hl)), hp, cmc_free, dt).i_a
+    return i0, i1 - i0
 
 
 # ----------------------------------------------------------------------------------------------

@@ -39,6 +39,12 @@ def check_numerics(cfg: RunConfig) -> None:
             downhole.check_cfl(p.well, p.sim.n_cells, float(p.sim.dt))
         except ValueError as e:
             raise ConfigError("sim.dt", p.sim.dt, str(e).split(": ", 1)[-1]) from None
+    if cfg.kind == "trip":
+        from .controller import check_sampling
+        try:
+            check_sampling(float(np.max(p.control.zeta)), float(np.max(p.control.omega_b)), p.control.f_c)
+        except ValueError as e:
+            raise ConfigError("control.omega_b", p.control.omega_b, str(e).split(": ", 1)[-1]) from None
     if cfg.kind in ("trip", "string_well") and float(np.max(p.trip.v_peak)) > 0:
         from .reference import check_reference
         try:

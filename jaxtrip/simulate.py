@@ -44,7 +44,7 @@ from . import heave_filter as hf
 from . import hoist
 from . import sensors
 from . import waves
-from .controller import control_step, drive_voltage, init_controller
+from .controller import control_step, init_controller, power_limited_voltage
 from .params import Params
 from .pytree import pytree_dataclass
 from .reference import make_reference, reference
@@ -105,17 +105,26 @@ def static_plant(params: Params, grid, dtype):
     return PlantState(hoist=hs, downhole=ds), F_hl, i_hold
 
 
-def _plant_step(ps: PlantState, u, rig, params: Params, grid, F_hl0, dt):
-    """Hoist step with the present hook load, then the string/well with the new block velocity."""
+def _plant_step(ps: PlantState, u, rig, params: Params, grid, F_hl0, dt, limit_power: bool = False):
+    """Hoist step with the present hook load, then the string/well with the new block velocity.
+
+    ``limit_power``: ``u`` is the controller's command and the drive applies the voltage
+    closest to it that keeps |u i_a| <= P_max at the end of the step. Returns
+    ``(state, v_block, F_hl, u_applied)``.
+    """
     hp = params.hoist
     z, v, a = rig
     F_hl = dh.hook_load(ps.downhole, grid)
     inp = hoist.HoistInputs(u=u, F_hl=F_hl, z_wt=z, v_wt=v, a_wt=a, F_hl0=F_hl0, g=params.well.g)
+    if limit_power:
+        c0, c1 = hoist.current_response(ps.hoist, inp, hp, params.control.cmc_free, dt)
+        u = power_limited_voltage(u, c0, c1, params.control)
+        inp = dataclasses.replace(inp, u=u)
     hs = hoist.hoist_step(ps.hoist, inp, hp, params.control.cmc_free, dt)
     gam = hoist.gamma_of(hp, hoist.drum_geometry(hp, hs.spooled)["r_d"])
     v_block = v + gam * hs.omega_m + hs.crown_stroke_rate
     ds, info = dh.downhole_step(ps.downhole, v_block, grid, dt)
-    return PlantState(hoist=hs, downhole=ds), v_block, F_hl
+    return PlantState(hoist=hs, downhole=ds), v_block, F_hl, u
 
 
 # --------------------------------------------------------------------------- trip
@@ -125,7 +134,7 @@ class _Loop:
     ctrl: Any
     hfs: Any
     phasor: Any
-    u_cmd: Any
+    u_cmd: Any        # the controller's unlimited command (the drive limits it every step)
     hl_raw: Any
     hl_lp: Any
     v_trip_est: Any   # controller's tripping-velocity estimate (for the trace)
@@ -195,7 +204,12 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     noise = sensors.noise_streams(k_noise, tl["n_mru_pre"] + n_ticks, n_hl, n_ticks, dtype)
     F_hl0 = F_hl_static
     alpha_lp = 1.0 - jnp.exp(-2.0 * jnp.pi * sp.f_lp_hl / sp.f_hl)
-    t1, t2 = ref.t1, ref.t2
+    # metric window: the constant-reference phase [t1, t2]; a position hold (v_peak = 0, so
+    # t1 = t2) uses the whole run after the reference start instead
+    moving = ref.t2 > ref.t1
+    t_end = t_begin + (tl["n_pre"] + tl["n_blocks"]) * float(tl["ticks_per_block"] * tl["steps_per_tick"]) * dt
+    t1 = jnp.where(moving, ref.t1, ref.t0)
+    t2 = jnp.where(moving, ref.t2, t_end)
 
     def init_loop(scale):
         fld = waves.WaveField(omega=field.omega, amplitude=field.amplitude * scale, phase=field.phase)
@@ -221,8 +235,8 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
         ph, zr, vr, ar = waves.advance(lp.phasor)
         t_new = t_begin + (j_global + 1) * dt
         rig = _faded(zr, vr, ar, t_new, t_begin, t_fade)
-        u = drive_voltage(lp.u_cmd, lp.plant.hoist.i_a, cp)
-        plant_new, v_block, _ = _plant_step(lp.plant, u, rig, params, grid, F_hl0, dt)
+        plant_new, v_block, _, u = _plant_step(lp.plant, lp.u_cmd, rig, params, grid, F_hl0, dt,
+                                               limit_power=True)
         # load cell: sample and hold at f_hl, low-pass at each new sample
         take = ((j_global + 1) % hl_every) == 0
         F_true = dh.hook_load(plant_new.downhole, grid)
@@ -234,7 +248,7 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
         acc = lp.acc
         in_win = (t_new >= t1) & (t_new <= t2)
         recorded = t_new >= 0.0
-        sat = jnp.abs(u - lp.u_cmd) > 1e-3 * (1.0 + jnp.abs(lp.u_cmd))
+        sat = jnp.abs(u - lp.u_cmd) > 1e-3 * (1.0 + jnp.abs(lp.u_cmd))   # drive limited the command
         acc = dict(
             p_win_max=jnp.where(in_win, jnp.maximum(acc["p_win_max"], p_bh), acc["p_win_max"]),
             p_win_min=jnp.where(in_win, jnp.minimum(acc["p_win_min"], p_bh), acc["p_win_min"]),
@@ -290,7 +304,7 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
             F_hl_lp=lp.hl_lp, F_hl_meas=lp.hl_raw, f_lp=sp.f_lp_hl, v_ref=rs.velocity,
             a_ref=rs.acceleration, j_ref=rs.jerk, i_a=lp.plant.hoist.i_a,
             g=params.well.g, dt_c=spt * dt)
-        lp = dataclasses.replace(lp, ctrl=ctrl, hfs=hfs, u_cmd=u_cmd, v_trip_est=info["v_trip_est"])
+        lp = dataclasses.replace(lp, ctrl=ctrl, hfs=hfs, u_cmd=info["u_unlimited"], v_trip_est=info["v_trip_est"])
         return jax.lax.scan(lambda c, j: plant_substep(c, j, tick_index, z_hl), lp, jnp.arange(spt))
 
     def block(lp: _Loop, xs):
@@ -327,8 +341,8 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
 
         (pair, sq, _), (p_dec, recs) = jax.lax.scan(outer, (pair0, jnp.zeros((), dtype), 0), xs)
         final = jax.tree_util.tree_map(lambda a: a[0], pair)
-        n_win = jnp.maximum(jnp.round((t2 - t1) / dt), 1.0)
-        rms_persist = jnp.sqrt(sq / n_win)
+        n_win = jnp.maximum(pair.acc["win_n"][0], 1.0)
+        rms_persist = jnp.sqrt(jnp.maximum(sq / n_win, 1e-30))
         diverged_twin = pair.acc["diverged"][1]
     else:
         def outer(lp, x):
@@ -412,7 +426,7 @@ def simulate_coupled_open_loop(params: Params, record_every: int = 2):
     def body(ps, k):
         t = (k + 1) * dt
         rig = waves.heave(field, jnp.asarray(t, dtype))
-        ps, v_block, F_hl = _plant_step(ps, u, rig, params, grid, F_hl0, dt)
+        ps, v_block, F_hl, _ = _plant_step(ps, u, rig, params, grid, F_hl0, dt)
         ho, dso = ps.hoist, ps.downhole
         p = dh.bottom_hole_pressure(dso, grid)
         z_rel = 2.0 / hp.n_lines * (ho.spooled - hp.spooled0) + ho.crown_stroke
