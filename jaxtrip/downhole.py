@@ -143,6 +143,7 @@ class DownholeGrid:
     beta_bb: jnp.ndarray
     K_hb: jnp.ndarray
     n_hb: jnp.ndarray
+    couette_k: jnp.ndarray        # (n+1,) K / gap^n: Couette shear K (v/gap)^n = couette_k v^n
     tab_a: HBTable
     tab_i: HBTable
     orifice_k: jnp.ndarray        # Pa/(m/s)^2 on bore velocity: rho/2 (A_i/(C_d A_tfa))^2
@@ -232,7 +233,7 @@ def make_grid(well: WellParams, n_cells: int, dtype=jnp.float32) -> DownholeGrid
         gap_a=r_w - r_o_face, perim_i=2.0 * jnp.pi * r_i, x_shoulder0=L_d - L_bha,
         rho_a=rho_a, rho_i=rho_i, rho_bb=f(well.rho_bb),
         beta_a=f(well.beta_a), beta_i=f(well.beta_d), beta_bb=f(well.beta_bb),
-        K_hb=K, n_hb=n_hb, tab_a=tab_a, tab_i=tab_i, orifice_k=orifice_k,
+        K_hb=K, n_hb=n_hb, couette_k=K * jnp.exp(-n_hb * jnp.log(r_w - r_o_face)), tab_a=tab_a, tab_i=tab_i, orifice_k=orifice_k,
         g_axial=g * cos_t, x_bit0=x_bit0, V_bb0=A_w * f(well.L_bb), p_top=p_top, p_atm=p_atm,
         p_bb_static_bit0=p_top + rho_a * g * cos_t * x_bit0, L_bb0=f(well.L_bb),
         mu_w=f(well.mu_w), p_vap=f(well.p_vap), pipe_top_open=bool(well.pipe_top_open),
@@ -378,8 +379,9 @@ def downhole_step(state: DownholeState, v_top, grid: DownholeGrid, dt: float):
     imp_a = dt * grid.width_a * ell * tau_p                  # Poiseuille share on the pipe, N*s
     # Couette increment on the pipe, viscous only (the yield is carried by the Poiseuille
     # part): drag coefficient from the secant viscosity at the old speed, applied implicitly
-    s_old = jnp.sqrt(vp_old * vp_old + V_SECANT * V_SECANT)    # bounded secant, see rheology
-    eta_c = grid.K_hb * (s_old / grid.gap_a) ** grid.n_hb / s_old
+    # K (s/h)^n / s with the speed floored smoothly (bounded secant, see rheology)
+    log_s = 0.5 * jnp.log(vp_old * vp_old + V_SECANT * V_SECANT)
+    eta_c = grid.couette_k * jnp.exp((grid.n_hb - 1.0) * log_s)
     drag_c = dt * grid.width_a * ell * eta_c                 # N*s per m/s
 
     # 3) bore flows relative to the pipe, pipe-frame inertia, implicit HB friction
