@@ -16,8 +16,11 @@ Time line of a ``trip`` run (all static, from ``Params``)::
   transient; the controller runs from the start.
 * Loops: an outer ``lax.scan`` over 1 s blocks (the heave filter re-estimates its cutoff once
   per block), a middle scan over control ticks (``f_c`` = 10 Hz: MRU, encoder, heave filter,
-  controller; zero-order hold on the voltage) and an inner scan over plant steps (``dt``):
-  drive limiter, hoist step, string/well step, rig heave by phasor rotation, load cell
+  controller; zero-order hold on the voltage; the rig heave is advanced exactly by one phasor
+  rotation per tick) and an inner scan over plant steps (``dt``), where the rig heave comes
+  from the quintic Hermite interpolant of (z, v, a) at the two ticks (measured at Hs 6 m:
+  1e-5 m in position, 1e-5 m/s in velocity, 3e-4 m/s^2 in acceleration):
+  drive limiter, hoist step, string/well step, load cell
   sampled and held at 4 Hz with its low-pass.
 
 Integration. The plant uses its own one-evaluation-per-step scheme: semi-implicit
@@ -80,6 +83,21 @@ def fade(t, t_begin, t_fade):
     df = 30.0 * x * x * (1.0 - x) ** 2 / t_fade
     ddf = 60.0 * x * (1.0 - x) * (1.0 - 2.0 * x) / t_fade ** 2
     return f, df, ddf
+
+
+def _hermite_weights(n: int, h: float):
+    """Quintic Hermite weights (n, 6) for z, v, a at s = (j+1)/n of an interval of length h,
+    applied to the nodes [z0, h v0, h^2 a0, z1, h v1, h^2 a1]."""
+    s = (np.arange(n) + 1.0) / n
+    # basis polynomials and their first two derivatives with respect to s
+    P = [(1, 0, 0, -10, 15, -6), (0, 1, 0, -6, 8, -3), (0, 0, 0.5, -1.5, 1.5, -0.5),
+         (0, 0, 0, 10, -15, 6), (0, 0, 0, -4, 7, -3), (0, 0, 0, 0.5, -1, 0.5)]
+    P = np.asarray(P, dtype=np.float64)                       # (6 basis, 6 powers)
+    pw = np.arange(6)
+    S0 = s[:, None] ** pw
+    S1 = np.where(pw > 0, pw * s[:, None] ** np.maximum(pw - 1, 0), 0.0)
+    S2 = np.where(pw > 1, pw * (pw - 1) * s[:, None] ** np.maximum(pw - 2, 0), 0.0)
+    return S0 @ P.T, S1 @ P.T / h, S2 @ P.T / h ** 2
 
 
 def _faded(z, v, a, t, t_begin, t_fade):
@@ -225,16 +243,16 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
             z0 = jnp.zeros((), dtype)
             hfs = dataclasses.replace(hfs, q=z0, v=z0, a_prev=z0, w_c=hfs.w_target)
         return _Loop(plant=plant0, ctrl=init_controller(hp.spooled0, dtype), hfs=hfs,
-                     phasor=waves.heave_phasors(fld, jnp.asarray(t_begin, dtype), dt),
+                     phasor=waves.heave_phasors(fld, jnp.asarray(t_begin, dtype), spt * dt),
                      u_cmd=jnp.asarray(hp.R_a * i_hold, dtype),
                      hl_raw=jnp.asarray(F_hl_static, dtype), hl_lp=jnp.asarray(F_hl_static, dtype),
                      v_trip_est=jnp.zeros((), dtype), acc=_metrics_init(dtype))
 
-    def plant_substep(lp: _Loop, j_in_tick, tick_index, z_hl):
+    def plant_substep(lp: _Loop, xs_step, tick_index, z_hl, nodes):
+        j_in_tick, wz, wv, wa = xs_step
         j_global = tick_index * spt + j_in_tick
-        ph, zr, vr, ar = waves.advance(lp.phasor)
         t_new = t_begin + (j_global + 1) * dt
-        rig = _faded(zr, vr, ar, t_new, t_begin, t_fade)
+        rig = _faded(wz @ nodes, wv @ nodes, wa @ nodes, t_new, t_begin, t_fade)
         plant_new, v_block, _, u = _plant_step(lp.plant, lp.u_cmd, rig, params, grid, F_hl0, dt,
                                                limit_power=True)
         # load cell: sample and hold at f_hl, low-pass at each new sample
@@ -267,7 +285,7 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
             win_sum2=acc["win_sum2"] + jnp.where(in_win, (p_bh - p_static) ** 2, 0.0),
             sat_excess2=acc["sat_excess2"] + jnp.where(recorded, ((lp.u_cmd - u) / cp.u_max) ** 2, 0.0),
         )
-        new = dataclasses.replace(lp, plant=plant_new, phasor=ph, hl_raw=hl_raw, hl_lp=hl_lp, acc=acc)
+        new = dataclasses.replace(lp, plant=plant_new, hl_raw=hl_raw, hl_lp=hl_lp, acc=acc)
         rec = None
         if record_every:
             rs = reference(ref, t_new)
@@ -284,6 +302,9 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
                        z_block_rel_m=2.0 / hp.n_lines * (ho.spooled - hp.spooled0) + ho.crown_stroke,
                        crown_stroke_m=ho.crown_stroke)
         return new, (p_bh, rec)
+
+    h_c = spt * dt
+    hermite = (jnp.arange(spt), *(jnp.asarray(w, dtype) for w in _hermite_weights(spt, h_c)))
 
     def rig_at(ph, t):
         z, v, a = waves.phasor_values(ph)
@@ -305,7 +326,12 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
             a_ref=rs.acceleration, j_ref=rs.jerk, i_a=lp.plant.hoist.i_a,
             g=params.well.g, dt_c=spt * dt)
         lp = dataclasses.replace(lp, ctrl=ctrl, hfs=hfs, u_cmd=info["u_unlimited"], v_trip_est=info["v_trip_est"])
-        return jax.lax.scan(lambda c, j: plant_substep(c, j, tick_index, z_hl), lp, jnp.arange(spt))
+        # rig heave at this tick and the next, for the Hermite interpolant of the substeps
+        z0, v0, a0 = waves.phasor_values(lp.phasor)
+        ph1, z1, v1, a1 = waves.advance(lp.phasor)
+        nodes = jnp.stack([z0, h_c * v0, h_c * h_c * a0, z1, h_c * v1, h_c * h_c * a1])
+        lp, ys = jax.lax.scan(lambda c, x: plant_substep(c, x, tick_index, z_hl, nodes), lp, hermite)
+        return dataclasses.replace(lp, phasor=ph1), ys
 
     def block(lp: _Loop, xs):
         lp, ys = jax.lax.scan(tick, lp, xs)
