@@ -290,6 +290,7 @@ def _setup_params(sub: Any) -> None:
 
 
 subcommand("sweep")(lambda sub: __import__("jaxtrip.sweep", fromlist=["_setup_sweep"])._setup_sweep(sub))  # jaxtrip/sweep.py
+subcommand("tune")(lambda sub: __import__("jaxtrip.tuning", fromlist=["_setup_tune"])._setup_tune(sub))  # jaxtrip/tuning.py
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:

@@ -416,6 +416,9 @@ def realise(key, Hs, Tp, sea: SeaStateParams = SeaStateParams(), rao=None,
     Hs^2/16 at Tp = 12 s, more for short Tp (the thesis grid did the same).
     """
     table = _resolve_rao(rao, sea)
+    # the table in the run's precision (a jitted callee must not see a mix of precisions)
+    table = RaoTable(omega=jnp.asarray(table.omega, dtype), amplitude=jnp.asarray(table.amplitude, dtype),
+                     source=table.source)
     omega, d_omega = frequency_grid(sea, dtype)
     return _realise(key, jnp.asarray(Hs, dtype), jnp.asarray(Tp, dtype), omega, d_omega, table)
 

@@ -1,0 +1,1565 @@
+"""Parameter sweeps: many closed-loop trips compiled once, vmapped, chunked, spread over devices, resumable.
+
+A sweep is an ordinary run config (the base scenario) with a ``[sweep]`` table naming the
+axes. The Cartesian product of the axes (optionally with some axes zipped together) times
+the seeds is the scenario grid; every scenario is one :func:`jaxtrip.simulate.simulate_trip`
+run with its metrics computed in the compiled graph::
+
+    # sweeps/example.toml
+    Tp = 12.0                    # base values (any parameter), overridden by the axes
+    a_peak = 0.25
+
+    [run]
+    title = "Delta p vs Hs"
+    seed = 0                     # first seed when [sweep] seeds is a count
+
+    [sweep]
+    mode = ["active", "constant"]          # named axes: mode, v_peak, a_peak, Hs, Tp, zeta, omega_b
+    v_peak = [0.5, 1.0, 1.5]
+    Hs = [0.0, 6.0, 10.0]
+    "well.tau_0" = [5.0, 7.5]              # any parameter by its dotted name (well.tau_0 = [...] too)
+    seeds = 20                             # a count (run.seed + 0..19) or a list [3, 7, 11]
+    zip = [["Hs", "Tp"]]                   # optional: axes that vary together (equal lengths)
+    twin = false                           # no-wave twin for the rms persistence (8.4); 2x the cost
+    chi_gammas = [1.0, 1.5, 2.0]           # position-hold measure chi(gamma) (8.1); default for v_peak = 0
+    chunk_size = 256                       # scenarios per checkpointed chunk file
+    lanes = 16                             # scenarios vectorised per device in one compiled call
+    duration_margin = 5.0                  # s after the longest trip's end t3
+    tables = ["table_8_2"]                 # report kinds; default: derived from the axes
+    figures = ["table_8_2"]                # default: the same as tables
+
+Run it with ``jaxtrip sweep sweeps/example.toml [--out DIR] [--resume] [--set KEY=VALUE]``
+or from Python with :func:`run_sweep`. Outputs in DIR (default ``results/<config name>/``):
+``summary.csv`` (and ``summary.parquet`` with pyarrow), one row per scenario; ``tables.md``
+(statistics over the seeds of each cell: mean, std, 95 % CI of the mean, P95; and the report
+tables); labelled PNG figures; ``config.resolved.toml``; ``manifest.json``; ``fit.json`` for
+the acceleration report; ``chunks/`` (one ``chunk_NNNNN.npz`` per finished chunk plus
+``fingerprint.json``), from which ``--resume`` continues an interrupted sweep.
+
+Definitions and conventions
+---------------------------
+* Scenario order: the axes in the order written (the first varies slowest; a zip group sits
+  where its first member is), seeds last (fastest), so the seeds of a cell are contiguous.
+* PRNG: scenario seed ``s`` uses ``jax.random.key(s)`` for its waves and sensor noise, the
+  same key as ``jaxtrip simulate`` with ``[run] seed = s`` (common random numbers: the same
+  seed gives the same sea across modes and velocities).
+* Every numeric parameter is an input of the compiled function (none is folded in as a
+  constant), so a scenario's numbers do not depend on which other parameters are swept or
+  on the other scenarios in its batch. Results are bit-identical for any chunk size, device
+  count or process count at the same ``lanes``; they can differ from a single
+  ``jaxtrip simulate`` run in the last float32 digits (different compiled graph).
+* Structural (static) parameters (``sim.dt``, ``sim.n_cells``, ``sim.dtype``, sensor rates,
+  ``waves.n_freq``, ...) may be swept too: the scenarios are grouped by their static values
+  and each group is compiled once. The simulated duration of a group is
+  ``ceil(max t3 + duration_margin)`` over its scenarios (t3 from
+  :func:`jaxtrip.reference.make_reference`), raised to ``sim.duration`` when the config sets
+  that explicitly; each scenario's dp/rms window is still its own [t1, t2]. Metrics taken
+  over the whole recorded run (p_min/p_max, peak power, saturated fraction) therefore refer
+  to the group's duration, which is reported in the ``duration_s`` column.
+* Position hold (``v_peak = 0``): the reference has no constant-velocity window
+  (t0 = t1 = t2 = t3), so ``dp_bh_bar`` is ``p_max_rel - p_min_rel`` over the whole recorded
+  run [0, T] (the run after the plant pre-roll, which already includes the first t_start
+  seconds) and ``rms_persist_bar`` is NaN; ``chi_<gamma>`` and ``rms_hold_bar`` use
+  [t_start, T] (computed by simulate_trip).
+* Status: ``diverged`` when simulate_trip flags divergence or any metric that should be
+  finite is not; all of that row's metric columns are then NaN. Other rows are unaffected.
+* Summary units: pressures in bar (``*_bar``), power in kW, lengths in m, times in s.
+
+Devices
+-------
+Each compiled call runs ``lanes`` scenarios (vmapped); the lane batches of a chunk are dealt
+round-robin to every local device (one executable per device, asynchronous dispatch), so
+``XLA_FLAGS=--xla_force_host_platform_device_count=N`` on CPU, or several GPUs, are all used.
+An SPMD program partitioned over a device mesh (``jax.sharding`` + ``shard_map``) was tried
+and rejected: XLA compiles it slightly differently from the one-device program, which changes
+the last float32 bits of the results with the device count.
+
+Multi-host
+----------
+For sweeps that outgrow one machine, start the same command on every host with
+``--coordinator HOST:PORT --num-processes N --process-id I`` (which calls
+``jax.distributed.initialize``), or call ``jax.distributed.initialize`` yourself before
+:func:`run_sweep`. DIR must be on a file system all hosts share. Process ``I`` computes the
+chunks ``k`` with ``k % N == I`` on its local devices and writes their chunk files; process
+0 then waits for every chunk file (``--wait-timeout``) and assembles the outputs. A host that
+dies leaves its chunks missing: rerun with ``--resume`` (on any number of hosts).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import difflib
+import hashlib
+import io as _io
+import itertools
+import json
+import math
+import numbers
+import os
+import statistics
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .cli import (EXIT_OK, HelpFormatter, add_config_arguments, config_stage, default_out_dir, example,
+                  load_cli_config, subcommand)
+from .config import (ALIASES, ConfigError, RunConfig, UnknownKeyError, check_param, get_param, param_names,
+                     set_params, validate)
+from .params import MODES, Params
+
+__all__ = ["expand_grid", "plan_sweep", "run_sweep", "summarise", "tables_markdown", "write_figures",
+           "cell_stats", "t_quantile", "quadratic_fit", "SweepPlan", "REPORT_KINDS", "SUMMARY_COLUMNS",
+           "METRIC_COLUMNS"]
+
+#: Named scenario axes (always columns of the summary) -> dotted parameter name.
+NAMED_AXES: dict[str, str | None] = {
+    "mode": None, "v_peak": "trip.v_peak", "a_peak": "trip.a_peak", "Hs": "waves.Hs", "Tp": "waves.Tp",
+    "zeta": "control.zeta", "omega_b": "control.omega_b",
+}
+_COLUMN_OF = {v: k for k, v in NAMED_AXES.items() if v}
+#: Options of the [sweep] table (everything else is an axis).
+OPTION_KEYS = ("seeds", "seed", "zip", "twin", "chi_gammas", "chunk_size", "lanes", "duration_margin",
+               "tables", "figures")
+#: Report kinds for [sweep] tables / figures.
+REPORT_KINDS = ("table_8_2", "persistence", "acceleration", "position_control")
+_KIND_ALIASES = {"modes": "table_8_2", "fig_8_3": "table_8_2", "fig_8_6": "persistence", "fig_8_4": "acceleration",
+                 "table_8_1": "position_control", "fig_8_1": "position_control"}
+DEFAULT_CHUNK = 256
+DEFAULT_MARGIN = 5.0
+HOLD_GAMMAS = (1.0, 1.5, 2.0)
+
+#: Metric columns of summary.csv (chi_* and rms_hold_bar added for position-hold sweeps).
+METRIC_COLUMNS = ("dp_bh_bar", "rms_persist_bar", "p_min_rel_bar", "p_max_rel_bar", "peak_power_kW",
+                  "saturated_frac", "bit_travel_m", "trip_time_s", "t1_s", "t2_s")
+#: The leading columns of summary.csv.
+SUMMARY_COLUMNS = ("scenario", "mode", "v_peak", "a_peak", "Hs", "Tp", "seed", "zeta", "omega_b")
+_UNITS = {"v_peak": "m/s", "a_peak": "m/s^2", "Hs": "m", "Tp": "s", "zeta": "-", "omega_b": "rad/s",
+          "dp_bh_bar": "bar", "rms_persist_bar": "bar", "p_min_rel_bar": "bar", "p_max_rel_bar": "bar",
+          "peak_power_kW": "kW", "saturated_frac": "-", "bit_travel_m": "m", "trip_time_s": "s",
+          "t1_s": "s", "t2_s": "s", "rms_hold_bar": "bar", "duration_s": "s"}
+_LABELS = {"dp_bh_bar": "bottom-hole pressure variation dp [bar]",
+           "rms_persist_bar": "rms persistence [bar]", "p_min_rel_bar": "min p_bh - p_static [bar]",
+           "p_max_rel_bar": "max p_bh - p_static [bar]", "peak_power_kW": "peak motor power [kW]",
+           "saturated_frac": "saturated fraction [-]", "bit_travel_m": "bit travel [m]",
+           "trip_time_s": "trip time [s]", "rms_hold_bar": "rms of p_bh about its mean [bar]",
+           "Hs": "significant wave height Hs [m]", "a_peak": "peak tripping acceleration a_peak [m/s^2]",
+           "v_peak": "peak tripping velocity v_peak [m/s]"}
+# raw metrics of simulate_trip taken into the summary, in this order
+_RAW = ("dp_bh", "rms_persist", "p_min_rel", "p_max_rel", "peak_power", "saturated_frac", "bit_travel",
+        "trip_time", "t1", "t2", "p_static", "diverged")
+
+
+# ==============================================================================================
+# parsing the [sweep] table
+
+def _fields():
+    from .config import _FIELDS  # the registry of dotted names -> dataclass fields
+
+    return _FIELDS
+
+
+def _is_static(key: str) -> bool:
+    return bool(_fields()[key].metadata.get("static", False))
+
+
+def _param_groups() -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(Params))
+
+
+def _flatten_sweep(sw: Mapping) -> dict[str, Any]:
+    """[sweep] entries with nested group tables (``well.tau_0 = [...]`` in TOML) as dotted keys."""
+    out: dict[str, Any] = {}
+    groups = _param_groups()
+    for k, v in sw.items():
+        k = str(k).strip()
+        if isinstance(v, Mapping) and k in groups:
+            for kk, vv in _flatten_sweep(v).items():
+                out[f"{k}.{kk}"] = vv
+        else:
+            out[k] = v
+    return out
+
+
+def _suggest(key: str) -> str:
+    valid = list(OPTION_KEYS) + list(NAMED_AXES) + list(ALIASES) + param_names()
+    close = difflib.get_close_matches(key, valid, n=1, cutoff=0.6)
+    if not close:
+        leaf = key.rsplit(".", 1)[-1]
+        same = [k for k in valid if k.rsplit(".", 1)[-1].lower() == leaf.lower()]
+        close = same[:1]
+    if close:
+        return f"did you mean 'sweep.{close[0]}'?"
+    return ("a [sweep] key is an option (" + ", ".join(OPTION_KEYS) + "), a named axis ("
+            + ", ".join(NAMED_AXES) + ") or a parameter's dotted name (`jaxtrip params`)")
+
+
+def _as_list(key: str, value: Any) -> list:
+    if isinstance(value, (list, tuple)):
+        if len(value) == 0:
+            raise ConfigError(key, value, "empty axis: give at least one value")
+        return list(value)
+    if isinstance(value, Mapping):
+        raise ConfigError(key, value, "expected a value or a list of values, got a table")
+    return [value]
+
+
+def _int_option(key: str, v: Any, lo: int = 1) -> int:
+    if isinstance(v, bool) or not isinstance(v, numbers.Integral):
+        raise ConfigError(key, v, f"expected an integer >= {lo}")
+    if v < lo:
+        raise ConfigError(key, v, f"must be >= {lo}")
+    return int(v)
+
+
+def _float_list(key: str, v: Any, *, positive: bool = True) -> tuple[float, ...]:
+    vals = v if isinstance(v, (list, tuple)) else [v]
+    out = []
+    for x in vals:
+        if isinstance(x, bool) or not isinstance(x, numbers.Real) or not math.isfinite(float(x)):
+            raise ConfigError(key, v, "expected a list of finite numbers")
+        if positive and x <= 0:
+            raise ConfigError(key, v, "every value must be > 0")
+        out.append(float(x))
+    return tuple(out)
+
+
+def _kinds(key: str, v: Any) -> tuple[str, ...]:
+    vals = v if isinstance(v, (list, tuple)) else [v]
+    out = []
+    for x in vals:
+        if not isinstance(x, str):
+            raise ConfigError(key, v, "expected a list of report names: " + ", ".join(REPORT_KINDS))
+        name = _KIND_ALIASES.get(x, x)
+        if name not in REPORT_KINDS:
+            raise ConfigError(key, x, "unknown report; expected one of " + ", ".join(REPORT_KINDS)
+                              + " (aliases: " + ", ".join(_KIND_ALIASES) + ")")
+        if name not in out:
+            out.append(name)
+    return tuple(out)
+
+
+@dataclasses.dataclass
+class _Axis:
+    written: str            # as written in [sweep]
+    column: str             # summary column
+    key: str | None         # dotted parameter name (None for mode)
+    values: list
+
+
+def _parse_sweep(cfg: RunConfig) -> tuple[list[_Axis], list[list[str]], list[int], dict]:
+    sw = cfg.sweep
+    if sw is None:
+        raise ConfigError("sweep", None, "a sweep config needs a [sweep] table naming its axes")
+    entries = _flatten_sweep(sw)
+    axes: list[_Axis] = []
+    by_column: dict[str, _Axis] = {}
+    opts: dict[str, Any] = {}
+    seeds_val = None
+    seeds_key = None
+    for k, v in entries.items():
+        skey = f"sweep.{k}"
+        if k in ("seeds", "seed"):
+            if seeds_key is not None:
+                raise ConfigError(skey, v, f"conflicts with 'sweep.{seeds_key}'; give only one")
+            seeds_key, seeds_val = k, v
+            continue
+        if k in OPTION_KEYS:
+            opts[k] = (skey, v)
+            continue
+        if k == "mode":
+            vals = _as_list(skey, v)
+            for m in vals:
+                if not isinstance(m, str) or m not in MODES:
+                    raise ConfigError(skey, m, "unknown mode; expected one of " + ", ".join(MODES))
+            ax = _Axis(k, "mode", None, vals)
+        else:
+            canon = ALIASES.get(k, k)
+            if canon not in _fields():
+                raise UnknownKeyError(skey, v, _suggest(k))
+            vals = _as_list(skey, v)
+            checked = []
+            for x in vals:
+                try:
+                    checked.append(check_param(canon, x))
+                except ConfigError as e:
+                    raise ConfigError(skey, x, e.message + (f" ({canon})" if canon != k else "")) from None
+            ax = _Axis(k, _COLUMN_OF.get(canon, canon), canon, checked)
+        if ax.column in by_column:
+            raise ConfigError(skey, v, f"the same axis as 'sweep.{by_column[ax.column].written}'; give only one")
+        flag_axes = {"control.active", "control.cmc_free"}
+        if (ax.key in flag_axes and "mode" in by_column) or (ax.column == "mode" and flag_axes & set(by_column)):
+            raise ConfigError(skey, v, "a mode axis and control.active / control.cmc_free axes cannot be combined")
+        by_column[ax.column] = ax
+        axes.append(ax)
+    # seeds
+    if seeds_val is None:
+        seeds = [int(cfg.seed)]
+    elif isinstance(seeds_val, (list, tuple)):
+        key = f"sweep.{seeds_key}"
+        if not seeds_val:
+            raise ConfigError(key, seeds_val, "empty axis: give at least one seed")
+        seeds = []
+        for s in seeds_val:
+            if isinstance(s, bool) or not isinstance(s, numbers.Integral) or s < 0 or s >= 2 ** 31:
+                raise ConfigError(key, s, "seeds must be integers in [0, 2^31)")
+            seeds.append(int(s))
+        if len(set(seeds)) != len(seeds):
+            raise ConfigError(key, seeds_val, "seeds must be distinct")
+    else:
+        n = _int_option(f"sweep.{seeds_key}", seeds_val, 1)
+        seeds = [int(cfg.seed) + i for i in range(n)]
+        if seeds[-1] >= 2 ** 31:
+            raise ConfigError(f"sweep.{seeds_key}", seeds_val, "seeds (run.seed + count) must stay below 2^31")
+    # zip groups
+    zips: list[list[str]] = []
+    if "zip" in opts:
+        key, z = opts.pop("zip")
+        if isinstance(z, (list, tuple)) and z and all(isinstance(x, str) for x in z):
+            z = [z]
+        if not isinstance(z, (list, tuple)) or not all(isinstance(g, (list, tuple)) for g in z):
+            raise ConfigError(key, z, 'expected a list of lists of axis names, e.g. [["Hs", "Tp"]]')
+        used: set[str] = set()
+        names = {a.written: a for a in axes} | {a.column: a for a in axes} | {a.key: a for a in axes if a.key}
+        for g in z:
+            cols = []
+            for name in g:
+                if name in ("seeds", "seed"):
+                    raise ConfigError(key, name, "seeds cannot be zipped (they multiply every cell)")
+                if name not in names:
+                    raise ConfigError(key, name, "names no axis of this sweep; axes: "
+                                      + ", ".join(a.written for a in axes))
+                col = names[name].column
+                if col in used:
+                    raise ConfigError(key, name, "axis appears in more than one zip group")
+                used.add(col)
+                cols.append(col)
+            lens = {c: len(by_column[c].values) for c in cols}
+            if len(set(lens.values())) > 1:
+                raise ConfigError(key, list(g), "zipped axes need equal lengths, got "
+                                  + ", ".join(f"{c}: {n}" for c, n in lens.items()))
+            if cols:
+                zips.append(cols)
+    options: dict[str, Any] = {}
+    for k, (key, v) in opts.items():
+        if k == "twin":
+            if not isinstance(v, bool):
+                raise ConfigError(key, v, "expected true or false")
+            options["twin"] = v
+        elif k == "chi_gammas":
+            options["chi_gammas"] = _float_list(key, v)
+        elif k == "chunk_size":
+            options["chunk_size"] = _int_option(key, v, 1)
+        elif k == "lanes":
+            options["lanes"] = _int_option(key, v, 1)
+        elif k == "duration_margin":
+            if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v) or v < 0:
+                raise ConfigError(key, v, "expected a number >= 0 s")
+            options["duration_margin"] = float(v)
+        elif k in ("tables", "figures"):
+            options[k] = _kinds(key, v)
+    return axes, zips, seeds, options
+
+
+def _mode_name(active: float, cmc: float) -> str:
+    for name, (a, c) in MODES.items():
+        if float(a) == float(active) and float(c) == float(cmc):
+            return name
+    return "custom"
+
+
+def _grid(cfg: RunConfig):
+    """(grid DataFrame, axes, options); the grid has every scenario as a row."""
+    import pandas as pd
+
+    axes, zips, seeds, options = _parse_sweep(cfg)
+    by_col = {a.column: a for a in axes}
+    zip_of = {c: i for i, g in enumerate(zips) for c in g}
+    factors: list[list[dict]] = []
+    done: set[int] = set()
+    for a in axes:
+        if a.column in zip_of:
+            gi = zip_of[a.column]
+            if gi in done:
+                continue
+            done.add(gi)
+            cols = zips[gi]
+            n = len(by_col[cols[0]].values)
+            factors.append([{c: by_col[c].values[i] for c in cols} for i in range(n)])
+        else:
+            factors.append([{a.column: v} for v in a.values])
+    factors.append([{"seed": s} for s in seeds])
+    base = cfg.params
+    const = {"mode": _mode_name(float(np.asarray(base.control.active)), float(np.asarray(base.control.cmc_free)))}
+    for col, key in NAMED_AXES.items():
+        if key:
+            const[col] = float(get_param(base, key))
+    rows = []
+    for combo in itertools.product(*factors):
+        r = dict(const)
+        for d in combo:
+            r.update(d)
+        rows.append(r)
+    extra = [a.column for a in axes if a.column not in NAMED_AXES]
+    cols = [c for c in SUMMARY_COLUMNS if c != "scenario"] + extra
+    df = pd.DataFrame(rows, columns=cols)
+    df.index = pd.RangeIndex(len(df), name="scenario")
+    return df, axes, options
+
+
+def expand_grid(cfg: RunConfig):
+    """The scenarios of ``cfg``'s [sweep] table as a ``pandas.DataFrame``, one row per scenario
+    (index ``scenario``): columns mode, v_peak, a_peak, Hs, Tp, seed, zeta, omega_b (base values
+    where not swept), then any other swept parameter by its dotted name. Raises
+    :class:`~jaxtrip.config.ConfigError` for an invalid [sweep] table (no model checks: see
+    :func:`plan_sweep`)."""
+    return _grid(cfg)[0]
+
+
+# ==============================================================================================
+# the plan: groups by static signature, durations, chunks, validation, fingerprint
+
+@dataclasses.dataclass
+class _Group:
+    statics: dict            # static parameter values of this group (dotted -> value)
+    rows: np.ndarray         # scenario indices
+    params: Params           # base params with the statics and the duration set
+    duration: float
+
+
+@dataclasses.dataclass
+class SweepPlan:
+    """What :func:`run_sweep` will compute: the grid, its groups and chunks (no JAX arrays)."""
+
+    cfg: RunConfig
+    grid: Any                              # pandas.DataFrame
+    axes: list                             # [_Axis]
+    groups: list                           # [_Group]
+    chunks: list                           # [(group index, np.ndarray of scenario indices)]
+    twin: bool
+    chi_gammas: tuple
+    chunk_size: int
+    lanes: int
+    tables: tuple
+    figures: tuple
+    fingerprint: str
+
+    @property
+    def n_scenarios(self) -> int:
+        return len(self.grid)
+
+    def describe(self, prefix: bool = True) -> str:
+        g = self.grid
+        lines = [(f"sweep '{self.cfg.name}': " if prefix else "") + f"{len(g)} scenarios ({len(g) // max(g['seed'].nunique(), 1)} cells x "
+                 f"{g['seed'].nunique()} seeds) in {len(self.chunks)} chunk(s) of <= {self.chunk_size}, "
+                 f"{len(self.groups)} compiled group(s); twin = {'on' if self.twin else 'off'}"
+                 + (f", chi gammas {list(self.chi_gammas)}" if self.chi_gammas else "")]
+        for i, grp in enumerate(self.groups):
+            st = ", ".join(f"{k} = {v}" for k, v in grp.statics.items())
+            lines.append(f"  group {i}: {len(grp.rows)} scenarios, {grp.duration:g} s simulated"
+                         + (f" ({st})" if st else ""))
+        if self.tables or self.figures:
+            lines.append(f"  reports: tables {list(self.tables)}, figures {list(self.figures)}")
+        return "\n".join(lines)
+
+
+def _explicit(cfg: RunConfig, key: str) -> bool:
+    """Whether the config file (or an override) set ``key`` (dotted or by its alias)."""
+    raw = cfg.raw or {}
+    names = {key} | {a for a, k in ALIASES.items() if k == key}
+    if any(n in raw for n in names):
+        return True
+    g, f = key.split(".", 1)
+    sub = raw.get(g)
+    return isinstance(sub, Mapping) and f in sub
+
+
+def _leaf_keys(params: Params) -> list[str]:
+    import jax
+
+    paths = jax.tree_util.tree_flatten_with_path(params)[0]
+    return [".".join(str(getattr(k, "name", k)) for k in path) for path, _ in paths]
+
+
+def _context(row: Mapping, varied: Sequence[str]) -> str:
+    bits = [f"{c} = {row[c]}" for c in varied if c in row]
+    return f" (sweep scenario {', '.join(bits)})" if bits else ""
+
+
+def _register_model_checks() -> None:
+    try:
+        import jaxtrip.runs  # noqa: F401  (registers the model's config checks)
+    except ModuleNotFoundError as e:
+        if e.name != "jaxtrip.runs":
+            raise
+
+
+def _row_values(row: Mapping, axes: Sequence[_Axis]) -> dict[str, Any]:
+    """Dotted parameter values of one scenario row (the mode expanded into its flags)."""
+    vals: dict[str, Any] = {}
+    for a in axes:
+        v = row[a.column]
+        if a.key is None:
+            act, cmc = MODES[v]
+            vals["control.active"], vals["control.cmc_free"] = float(act), float(cmc)
+        else:
+            vals[a.key] = v.item() if hasattr(v, "item") else v
+    return vals
+
+
+def plan_sweep(cfg: RunConfig, *, chunk_size: int | None = None, lanes: int | None = None) -> SweepPlan:
+    """Expand and validate a sweep without compiling: the [sweep] table, then every distinct
+    parameter combination through :func:`jaxtrip.config.validate` (built-in and registered
+    checks), the CFL limit (:func:`jaxtrip.downhole.check_cfl`) and the reference feasibility
+    (:func:`jaxtrip.reference.check_reference`). Raises ``ConfigError`` naming the key."""
+    from . import downhole
+    from .reference import check_reference, make_reference
+
+    _register_model_checks()
+    grid, axes, options = _grid(cfg)
+    varied = [a.column for a in axes if len(set(map(str, a.values))) > 1]
+    base = cfg.params
+    chunk = chunk_size if chunk_size is not None else options.get("chunk_size", DEFAULT_CHUNK)
+    chunk = _int_option("--chunk-size", chunk, 1)
+    lanes = lanes if lanes is not None else options.get("lanes")
+    if lanes is None:
+        lanes = _default_lanes()
+    lanes = _int_option("sweep.lanes", lanes, 1)
+    hold = bool((grid["v_peak"] <= 0).any())
+    chi = set(options.get("chi_gammas", ()))
+    if hold:
+        chi |= set(HOLD_GAMMAS)
+    chi_gammas = tuple(sorted(chi))
+    tables = options.get("tables")
+    figures = options.get("figures")
+    if tables is None and figures is None:
+        tables = figures = _derive_kinds(grid, options.get("twin", False))
+    elif tables is None:
+        tables = figures
+    elif figures is None:
+        figures = tables
+    twin = options.get("twin", "persistence" in tables or "persistence" in figures)
+    margin = options.get("duration_margin", DEFAULT_MARGIN)
+
+    # groups by static signature
+    static_axes = [a for a in axes if a.key is not None and _is_static(a.key)]
+    if static_axes:
+        sig = [tuple(grid[a.column].iloc[i] for a in static_axes) for i in range(len(grid))]
+    else:
+        sig = [()] * len(grid)
+    order: dict[tuple, list[int]] = {}
+    for i, s in enumerate(sig):
+        order.setdefault(s, []).append(i)
+    explicit_duration = _explicit(cfg, "sim.duration")
+    groups: list[_Group] = []
+    for s, rows in order.items():
+        statics = {a.key: (v.item() if hasattr(v, "item") else v) for a, v in zip(static_axes, s)}
+        p = set_params(base, statics, check=False)
+        sub = grid.iloc[rows]
+        trip_vals = {}
+        for f in ("v_peak", "a_peak", "stand_length", "t_start", "direction"):
+            key = f"trip.{f}"
+            col = _COLUMN_OF.get(key, key)
+            trip_vals[f] = (np.asarray(sub[col], float) if col in sub.columns
+                            else np.full(len(sub), float(getattr(p.trip, f))))
+        ref = make_reference(dataclasses.replace(p.trip, **trip_vals))
+        t3 = float(np.max(np.asarray(ref.t3)))
+        dur = float(math.ceil(t3 + margin - 1e-9))
+        if explicit_duration or "sim.duration" in statics:
+            dur = max(dur, float(p.sim.duration))
+        p = set_params(p, {"sim.duration": dur}, check=False)
+        groups.append(_Group(statics=statics, rows=np.asarray(rows, dtype=np.int64), params=p, duration=dur))
+
+    # validation of each distinct parameter combination (seeds aside)
+    nonseed = [c for c in grid.columns if c != "seed"]
+    for grp in groups:
+        sub = grid.iloc[grp.rows].drop_duplicates(subset=nonseed)
+        checked_well: set = set()
+        for _, row in sub.iterrows():
+            ctx = _context(row, varied)
+            vals = _row_values(row, axes)
+            p = set_params(grp.params, vals, check=False)
+            try:
+                validate(cfg.replace(params=p, kind="trip"))
+            except ConfigError as e:
+                raise type(e)(e.key, e.value, e.message + ctx) from None
+            wkey = (tuple(dataclasses.astuple(p.well)), p.sim.n_cells, p.sim.dt)
+            if wkey not in checked_well:
+                checked_well.add(wkey)
+                try:
+                    downhole.check_cfl(p.well, p.sim.n_cells, float(p.sim.dt))
+                except ValueError as e:
+                    raise ConfigError("sim.dt", p.sim.dt, str(e).split(": ", 1)[-1] + ctx) from None
+            if float(p.trip.v_peak) > 0:
+                try:
+                    check_reference(p.trip)
+                except ValueError as e:
+                    raise ConfigError("trip.v_peak", p.trip.v_peak, str(e) + ctx) from None
+
+    chunks: list[tuple[int, np.ndarray]] = []
+    for gi, grp in enumerate(groups):
+        for start in range(0, len(grp.rows), chunk):
+            chunks.append((gi, grp.rows[start:start + chunk]))
+    plan = SweepPlan(cfg=cfg, grid=grid, axes=axes, groups=groups, chunks=chunks, twin=bool(twin),
+                     chi_gammas=chi_gammas, chunk_size=chunk, lanes=lanes, tables=tuple(tables),
+                     figures=tuple(figures), fingerprint="")
+    plan.fingerprint = _fingerprint(plan)
+    return plan
+
+
+def _derive_kinds(grid, twin: bool) -> tuple[str, ...]:
+    if bool((grid["v_peak"] <= 0).all()):
+        return ("position_control",)
+    if grid["a_peak"].nunique() >= 3:
+        return ("acceleration",)
+    if grid["Hs"].nunique() >= 2:
+        return ("table_8_2", "persistence") if twin else ("table_8_2",)
+    return ()
+
+
+def _default_lanes() -> int:
+    try:
+        import jax
+
+        return 16 if jax.default_backend() == "cpu" else 256
+    except Exception:  # noqa: BLE001
+        return 16
+
+
+def _fingerprint(plan: SweepPlan) -> str:
+    from . import __version__
+    from .config import params_to_dict
+    from .io import to_jsonable
+
+    doc = {
+        "jaxtrip": __version__,
+        "grid": to_jsonable({c: plan.grid[c].tolist() for c in plan.grid.columns}),
+        "axes": [(a.column, a.key) for a in plan.axes],
+        "groups": [{"params": params_to_dict(g.params), "rows": g.rows.tolist()} for g in plan.groups],
+        "twin": plan.twin, "chi_gammas": list(plan.chi_gammas), "chunk_size": plan.chunk_size,
+        "lanes": plan.lanes, "outputs": list(_RAW),
+    }
+    text = json.dumps(doc, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+# ==============================================================================================
+# the compiled scenario function
+
+_COMPILED: dict[tuple, Any] = {}
+
+
+def _output_names(chi_gammas: Sequence[float]) -> list[str]:
+    names = list(_RAW)
+    if chi_gammas:
+        names += ["rms_hold"] + [f"chi_{g}" for g in chi_gammas]
+    return names
+
+
+def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devices: tuple):
+    """jit(vmap(scenario)) over ``n_lanes`` scenarios, compiled once per device in ``devices``
+    (in parallel threads); inputs: every parameter leaf (n_lanes, n_leaves) and the seeds
+    (n_lanes,); output (n_lanes, n_outputs). Returns ``(executables, output names, leaf names,
+    numpy dtype, compile seconds)``, cached by signature (compile seconds 0 on a cache hit).
+
+    Data parallelism over devices is one executable per device with the lane batches dealt
+    out round-robin (asynchronous dispatch), not an SPMD-partitioned program: XLA compiles a
+    program partitioned over a 2-device mesh slightly differently (fusion), which changes the
+    last float32 bits, whereas per-device executables of the same function are bit-identical,
+    so the numbers never depend on the device or process count."""
+    import concurrent.futures
+
+    import jax
+    import jax.numpy as jnp
+
+    from .simulate import simulate_trip
+
+    treedef = jax.tree_util.tree_structure(params)
+    sig = (treedef, bool(twin), tuple(chi_gammas), int(n_lanes), tuple(d.id for d in devices))
+    if sig in _COMPILED:
+        return (*_COMPILED[sig], 0.0)
+    t0 = time.perf_counter()
+    names = _output_names(chi_gammas)
+    leaf_keys = _leaf_keys(params)
+    i_v = leaf_keys.index("trip.v_peak")
+    dtype = jnp.float64 if params.sim.dtype == "float64" else jnp.float32
+
+    def one(leaves, seed):
+        p = jax.tree_util.tree_unflatten(treedef, [leaves[i] for i in range(leaves.shape[0])])
+        m, _ = simulate_trip(p, jax.random.key(seed), twin=twin, chi_gammas=tuple(chi_gammas))
+        hold = leaves[i_v] <= 0
+        m = dict(m)
+        # position hold: no constant-velocity window; dp over the whole recorded run
+        m["dp_bh"] = jnp.where(hold, m["p_max_rel"] - m["p_min_rel"], m["dp_bh"])
+        m["rms_persist"] = jnp.where(hold, jnp.nan, m["rms_persist"])
+        return jnp.stack([jnp.asarray(m[k]).astype(dtype) for k in names])
+
+    fn = jax.jit(jax.vmap(one))
+
+    def build(dev):
+        sh = jax.sharding.SingleDeviceSharding(dev)
+        x_spec = jax.ShapeDtypeStruct((int(n_lanes), len(leaf_keys)), dtype, sharding=sh)
+        s_spec = jax.ShapeDtypeStruct((int(n_lanes),), jnp.int32, sharding=sh)
+        return fn.lower(x_spec, s_spec).compile()
+
+    if len(devices) == 1:
+        exes = [build(devices[0])]
+    else:
+        with concurrent.futures.ThreadPoolExecutor(len(devices)) as pool:
+            exes = list(pool.map(build, devices))
+    entry = (exes, names, leaf_keys, np.dtype(dtype))
+    _COMPILED[sig] = entry
+    return (*entry, time.perf_counter() - t0)
+
+
+def _is_compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devices: tuple) -> bool:
+    import jax
+
+    sig = (jax.tree_util.tree_structure(params), bool(twin), tuple(chi_gammas), int(n_lanes),
+           tuple(d.id for d in devices))
+    return sig in _COMPILED
+
+
+def _chunk_inputs(plan: SweepPlan, grp: _Group, rows: np.ndarray, leaf_keys: list[str], np_dtype):
+    import jax
+
+    base_leaves = np.asarray(jax.tree_util.tree_leaves(grp.params), dtype=np.float64)
+    X = np.repeat(base_leaves[None, :], len(rows), axis=0)
+    sub = plan.grid.iloc[rows]
+    col_of_leaf = {k: i for i, k in enumerate(leaf_keys)}
+    for a in plan.axes:
+        if a.key is None:
+            flags = np.array([MODES[m] for m in sub["mode"]], dtype=np.float64)
+            X[:, col_of_leaf["control.active"]] = flags[:, 0]
+            X[:, col_of_leaf["control.cmc_free"]] = flags[:, 1]
+        elif a.key in col_of_leaf:
+            X[:, col_of_leaf[a.key]] = np.asarray(sub[a.column], dtype=np.float64)
+    seeds = np.asarray(sub["seed"], dtype=np.int32)
+    return X.astype(np_dtype), seeds
+
+
+def _run_chunk(plan: SweepPlan, gi: int, rows: np.ndarray, devices: tuple) -> np.ndarray:
+    """Metrics (rows, n_outputs) of one chunk, in float64: lane batches dealt round-robin to
+    the devices (dispatched asynchronously, gathered at the end)."""
+    import jax
+
+    grp = plan.groups[gi]
+    exes, names, leaf_keys, np_dtype, _ = _compiled(grp.params, plan.twin, plan.chi_gammas, plan.lanes, devices)
+    X, seeds = _chunk_inputs(plan, grp, rows, leaf_keys, np_dtype)
+    width = plan.lanes
+    n = len(rows)
+    n_pad = -(-n // width) * width
+    if n_pad > n:  # pad with copies of the last scenario (discarded)
+        X = np.concatenate([X, np.repeat(X[-1:], n_pad - n, axis=0)])
+        seeds = np.concatenate([seeds, np.repeat(seeds[-1:], n_pad - n)])
+    outs = []
+    for b, s in enumerate(range(0, n_pad, width)):
+        d = b % len(devices)
+        outs.append(exes[d](jax.device_put(X[s:s + width], devices[d]), jax.device_put(seeds[s:s + width], devices[d])))
+    out = np.concatenate([np.asarray(o, dtype=np.float64) for o in outs])
+    return out[:n]
+
+
+# ==============================================================================================
+# chunk files
+
+def _chunk_path(chunk_dir: Path, k: int) -> Path:
+    return chunk_dir / f"chunk_{k:05d}.npz"
+
+
+def _write_chunk(path: Path, k: int, rows: np.ndarray, values: np.ndarray, names: list[str], fp: str) -> None:
+    from .io import atomic_write_bytes
+
+    buf = _io.BytesIO()
+    np.savez(buf, chunk=np.int64(k), ids=rows.astype(np.int64), values=values.astype(np.float64),
+             names=np.array(names), fingerprint=np.array(fp))
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def _read_chunk(path: Path, rows: np.ndarray, names: list[str], fp: str) -> np.ndarray | None:
+    """The chunk's values if the file is complete and belongs to this sweep, else None."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            if str(z["fingerprint"]) != fp or list(z["names"]) != list(names):
+                return None
+            if not np.array_equal(z["ids"], rows):
+                return None
+            vals = np.array(z["values"], dtype=np.float64)
+        if vals.shape != (len(rows), len(names)):
+            return None
+        return vals
+    except Exception:  # noqa: BLE001 - missing, truncated or foreign file: recompute
+        return None
+
+
+# ==============================================================================================
+# progress
+
+class _Progress:
+    """A progress bar per chunk on stderr (a redrawn line on a terminal, one line per chunk
+    otherwise)."""
+
+    def __init__(self, total_chunks: int, total_scen: int, enabled: bool, stream=None, label: str = "sweep"):
+        self.stream = stream or sys.stderr
+        self.enabled = enabled
+        self.total_chunks, self.total_scen = total_chunks, total_scen
+        self.done_chunks = self.done_scen = 0
+        self.label = label
+        self.computed = 0
+        self.compute_s = 0.0
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+
+    def note(self, msg: str) -> None:
+        if self.enabled:
+            if self.tty:
+                self.stream.write("\r\x1b[K")
+            self.stream.write(f"{self.label}: {msg}\n")
+            self.stream.flush()
+
+    def advance(self, n_scen: int, computed: bool, seconds: float = 0.0) -> None:
+        self.done_chunks += 1
+        self.done_scen += n_scen
+        if computed:
+            self.computed += n_scen
+            self.compute_s += seconds
+        if not self.enabled:
+            return
+        frac = self.done_chunks / max(self.total_chunks, 1)
+        width = 30
+        bar = "#" * int(round(frac * width)) + "." * (width - int(round(frac * width)))
+        rate = self.computed / self.compute_s if self.compute_s > 0 else 0.0
+        left = self.total_scen - self.done_scen
+        eta = f", ETA {left / rate:.0f} s" if rate > 0 and left > 0 else ""
+        text = (f"{self.label}: [{bar}] {self.done_chunks}/{self.total_chunks} chunks, "
+                f"{self.done_scen}/{self.total_scen} scenarios, {rate:.1f} scen/s{eta}")
+        if self.tty:
+            self.stream.write("\r\x1b[K" + text + ("\n" if self.done_chunks == self.total_chunks else ""))
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+
+# ==============================================================================================
+# running
+
+def _rss_mb() -> float:
+    try:
+        import resource
+
+        r = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        return r / 1024.0 if sys.platform != "darwin" else r / 2 ** 20
+    except Exception:  # noqa: BLE001
+        return float("nan")
+
+
+def run_sweep(cfg: RunConfig, out_dir: str | os.PathLike | None = None, resume: bool = False,
+              chunk_size: int | None = None, progress: bool = True, *, lanes: int | None = None,
+              max_chunks: int | None = None, plan: SweepPlan | None = None,
+              wait_timeout: float = 24 * 3600.0):
+    """Run the sweep of ``cfg`` and write its outputs to ``out_dir`` (default
+    ``results/<cfg.name>/``); returns the summary DataFrame (one row per scenario).
+
+    ``resume``: keep the chunk files of an interrupted run of the same sweep (refused with a
+    ``ConfigError`` when the sweep changed) and compute only the missing chunks; otherwise old
+    chunk files are discarded. ``chunk_size`` overrides ``[sweep] chunk_size``. ``max_chunks``
+    computes at most that many new chunks and returns ``None`` without writing the summary
+    (finish later with ``resume=True``). Under ``jax.distributed`` (``jax.process_count() > 1``)
+    each process computes its share of the chunks; process 0 waits up to ``wait_timeout`` s for
+    the others' chunk files and writes the outputs; the other processes return ``None``.
+    """
+    import jax
+
+    from .config import resolved_toml
+    from .io import atomic_write_json, atomic_write_text
+
+    t_start = time.perf_counter()
+    if plan is None:
+        plan = plan_sweep(cfg, chunk_size=chunk_size, lanes=lanes)
+    if any(g.params.sim.dtype == "float64" for g in plan.groups) and not jax.config.jax_enable_x64:
+        jax.config.update("jax_enable_x64", True)
+    out = Path(out_dir) if out_dir is not None else default_out_dir(cfg)
+    chunk_dir = out / "chunks"
+    chunk_dir.mkdir(parents=True, exist_ok=True)
+    n_proc, pid = jax.process_count(), jax.process_index()
+    devices = tuple(jax.local_devices())
+    names = _output_names(plan.chi_gammas)
+    fp_path = chunk_dir / "fingerprint.json"
+    fp_doc = {"fingerprint": plan.fingerprint, "config": cfg.name, "n_scenarios": plan.n_scenarios,
+              "n_chunks": len(plan.chunks), "chunk_size": plan.chunk_size, "lanes": plan.lanes}
+    if resume and fp_path.exists():
+        try:
+            old = json.loads(fp_path.read_text())["fingerprint"]
+        except Exception:  # noqa: BLE001
+            old = None
+        if old != plan.fingerprint:
+            raise ConfigError(None, str(out), f"cannot --resume the sweep in {out}/: its config changed since the "
+                              "interrupted run (different scenarios, parameters or chunking); rerun without "
+                              "--resume to start over, or use another --out")
+    if not resume:  # start over: drop this process's old chunk files
+        for p in chunk_dir.glob("chunk_*.npz"):
+            try:
+                k = int(p.stem.split("_")[1])
+            except (IndexError, ValueError):
+                continue
+            if k % n_proc == pid or k >= len(plan.chunks):
+                p.unlink(missing_ok=True)
+    atomic_write_json(fp_path, fp_doc)
+    if pid == 0:
+        atomic_write_text(out / "config.resolved.toml", resolved_toml(cfg))
+
+    label = f"sweep {cfg.name}" + (f" [process {pid}/{n_proc}]" if n_proc > 1 else "")
+    prog = _Progress(len(plan.chunks), plan.n_scenarios, progress, label=label)
+    prog.note(plan.describe(prefix=False).replace("\n", "\n  ") + f"\n  devices: {len(devices)} x {devices[0].platform}"
+              + f", lanes {plan.lanes} -> {out}/")
+    results: dict[int, np.ndarray] = {}
+    mine = [k for k in range(len(plan.chunks)) if k % n_proc == pid]
+    compile_s = 0.0
+    compute_s = 0.0
+    n_computed = 0
+    n_new = 0
+    try:
+        for k in range(len(plan.chunks)):
+            gi, rows = plan.chunks[k]
+            vals = _read_chunk(_chunk_path(chunk_dir, k), rows, names, plan.fingerprint) if resume else None
+            if vals is not None:                      # finished before the interruption
+                results[k] = vals
+                if k in mine:
+                    prog.advance(len(rows), computed=False)
+                continue
+            if k not in mine:                         # another process's chunk
+                continue
+            if max_chunks is not None and n_new >= max_chunks:
+                prog.note(f"stopped after {n_new} new chunk(s) (max_chunks); finish with --resume")
+                return None
+            grp = plan.groups[gi]
+            if not _is_compiled(grp.params, plan.twin, plan.chi_gammas, plan.lanes, devices):
+                prog.note(f"compiling group {gi} ({grp.duration:g} s simulated, {len(devices)} device(s) x "
+                          f"{plan.lanes} lanes) ...")
+                dt_c = _compiled(grp.params, plan.twin, plan.chi_gammas, plan.lanes, devices)[-1]
+                compile_s += dt_c
+                prog.note(f"compiled in {dt_c:.1f} s")
+            tk = time.perf_counter()
+            vals = _run_chunk(plan, gi, rows, devices)
+            dt_k = time.perf_counter() - tk
+            compute_s += dt_k
+            _write_chunk(_chunk_path(chunk_dir, k), k, rows, vals, names, plan.fingerprint)
+            results[k] = vals
+            n_computed += len(rows)
+            n_new += 1
+            prog.advance(len(rows), computed=True, seconds=dt_k)
+    except KeyboardInterrupt:
+        prog.note(f"interrupted: {len(results)} of {len(plan.chunks)} chunks are saved in {chunk_dir}/; "
+                  "finish with --resume")
+        raise
+
+    if pid != 0:
+        prog.note(f"done: {len(mine)} chunk(s); process 0 writes the summary")
+        return None
+    # process 0: gather the other processes' chunks
+    missing = [k for k in range(len(plan.chunks)) if k not in results]
+    t_wait = time.perf_counter()
+    while missing:
+        for k in list(missing):
+            vals = _read_chunk(_chunk_path(chunk_dir, k), plan.chunks[k][1], names, plan.fingerprint)
+            if vals is not None:
+                results[k] = vals
+                missing.remove(k)
+        if missing:
+            if time.perf_counter() - t_wait > wait_timeout:
+                raise RuntimeError(f"sweep {cfg.name}: chunk(s) {missing[:10]} still missing after {wait_timeout:g} s; "
+                                   "rerun with --resume to compute them")
+            time.sleep(0.2)
+
+    values = np.full((plan.n_scenarios, len(names)), np.nan)
+    for k, vals in results.items():
+        values[plan.chunks[k][1]] = vals
+    df = _summary_frame(plan, values, names)
+    wall = time.perf_counter() - t_start
+    _write_outputs(plan, df, out, extra={
+        "sweep": cfg.name, "n_scenarios": plan.n_scenarios, "n_chunks": len(plan.chunks),
+        "n_diverged": int((df["status"] == "diverged").sum()),
+        "chunk_size": plan.chunk_size, "lanes": plan.lanes, "twin": plan.twin,
+        "chi_gammas": list(plan.chi_gammas), "groups": [{"n": len(g.rows), "duration_s": g.duration,
+                                                         "statics": g.statics} for g in plan.groups],
+        "processes": n_proc, "local_devices": [str(d) for d in devices],
+        "dtype": sorted({g.params.sim.dtype for g in plan.groups}),
+        "fingerprint": plan.fingerprint, "resumed": bool(resume),
+        "scenarios_computed_here": n_computed, "wall_time_s": wall, "compile_time_s": compile_s,
+        "compute_time_s": compute_s,
+        "scenarios_per_s": (n_computed / compute_s) if compute_s > 0 else None,
+        "scenarios_per_s_wall": (n_computed / wall) if wall > 0 and n_computed else None,
+        "peak_rss_MB": _rss_mb(),
+    })
+    prog.note(f"{plan.n_scenarios} scenarios ({n_computed} computed here, "
+              f"{int((df['status'] == 'diverged').sum())} diverged) in {wall:.1f} s -> {out}/summary.csv")
+    return df
+
+
+def _summary_frame(plan: SweepPlan, values: np.ndarray, names: list[str]):
+    import pandas as pd
+
+    v = {n: values[:, i] for i, n in enumerate(names)}
+    df = plan.grid.copy()
+    df.index = pd.RangeIndex(len(df))
+    df.insert(0, "scenario", np.arange(len(df)))
+    cols = {
+        "dp_bh_bar": v["dp_bh"] / 1e5, "rms_persist_bar": v["rms_persist"] / 1e5,
+        "p_min_rel_bar": v["p_min_rel"] / 1e5, "p_max_rel_bar": v["p_max_rel"] / 1e5,
+        "peak_power_kW": v["peak_power"] / 1e3, "saturated_frac": v["saturated_frac"],
+        "bit_travel_m": v["bit_travel"], "trip_time_s": v["trip_time"], "t1_s": v["t1"], "t2_s": v["t2"],
+    }
+    chi_cols = []
+    if plan.chi_gammas:
+        cols["rms_hold_bar"] = v["rms_hold"] / 1e5
+        for g in plan.chi_gammas:
+            cols[f"chi_{g}"] = v[f"chi_{g}"]
+            chi_cols.append(f"chi_{g}")
+    metrics = pd.DataFrame(cols, index=df.index)
+    hold = np.asarray(df["v_peak"] <= 0)
+    must = [c for c in metrics.columns if c != "rms_persist_bar"]
+    finite = np.isfinite(metrics[must].to_numpy()).all(axis=1)
+    if plan.twin:
+        finite &= hold | np.isfinite(metrics["rms_persist_bar"].to_numpy())
+    diverged = (v["diverged"] != 0) | ~finite | ~np.isfinite(v["diverged"])
+    metrics.loc[diverged, :] = np.nan
+    df = pd.concat([df, metrics], axis=1)
+    df["p_static_bar"] = v["p_static"] / 1e5
+    df["duration_s"] = 0.0
+    for g in plan.groups:
+        df.loc[df.index[g.rows], "duration_s"] = g.duration
+    df["status"] = np.where(diverged, "diverged", "ok")
+    return df
+
+
+# ==============================================================================================
+# statistics and tables
+
+def _t_two_sided(t: float, df: int) -> float:
+    """P(|T| <= t) for Student's t with integer ``df`` (closed form, Abramowitz & Stegun 26.7.3-4)."""
+    th = math.atan(t / math.sqrt(df))
+    c2 = math.cos(th) ** 2
+    if df % 2 == 1:
+        term, acc = math.cos(th), 0.0
+        if df > 1:
+            acc = term
+            for k in range(3, df - 1, 2):
+                term *= c2 * (k - 1) / k
+                acc += term
+        return (2.0 / math.pi) * (th + math.sin(th) * acc)
+    term, acc = 1.0, 1.0
+    for k in range(2, df - 1, 2):
+        term *= c2 * (k - 1) / k
+        acc += term
+    return math.sin(th) * acc
+
+
+def t_quantile(p: float, df: float) -> float:
+    """Quantile of Student's t distribution: exact for df = 1, 2; for integer df up to 1000 the
+    closed-form CDF inverted by bisection (to ~1e-12); otherwise the Cornish-Fisher expansion
+    (Abramowitz & Stegun 26.7.5). ``df = inf`` gives the normal quantile."""
+    if not 0.0 < p < 1.0:
+        raise ValueError(f"p must lie in (0, 1), got {p}")
+    if df == math.inf:
+        return statistics.NormalDist().inv_cdf(p)
+    if not df > 0 or not math.isfinite(df):
+        return float("nan")
+    if df == 1:
+        return math.tan(math.pi * (p - 0.5))
+    if df == 2:
+        return (2.0 * p - 1.0) / math.sqrt(2.0 * p * (1.0 - p))
+    z = statistics.NormalDist().inv_cdf(p)
+    n = float(df)
+    g1 = (z ** 3 + z) / 4.0
+    g2 = (5 * z ** 5 + 16 * z ** 3 + 3 * z) / 96.0
+    g3 = (3 * z ** 7 + 19 * z ** 5 + 17 * z ** 3 - 15 * z) / 384.0
+    g4 = (79 * z ** 9 + 776 * z ** 7 + 1482 * z ** 5 - 1920 * z ** 3 - 945 * z) / 92160.0
+    t_cf = z + g1 / n + g2 / n ** 2 + g3 / n ** 3 + g4 / n ** 4
+    if float(df).is_integer() and df <= 1000:
+        target = abs(2.0 * p - 1.0)
+        lo, hi = 0.0, max(2.0 * abs(t_cf), 1.0)
+        while _t_two_sided(hi, int(df)) < target:
+            hi *= 2.0
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            if _t_two_sided(mid, int(df)) < target:
+                lo = mid
+            else:
+                hi = mid
+            if hi - lo < 1e-13 * max(hi, 1.0):
+                break
+        return math.copysign(0.5 * (lo + hi), p - 0.5)
+    return t_cf
+
+
+def cell_stats(values: Sequence[float]) -> dict[str, float]:
+    """Statistics of one cell's values over its seeds (NaN = diverged, left out): n (finite),
+    mean, std (ddof 1), ci95 (half-width of the 95 % t confidence interval of the mean),
+    p95 (95th percentile, linear interpolation), min, max."""
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    n = int(x.size)
+    nan = float("nan")
+    if n == 0:
+        return dict(n=0, mean=nan, std=nan, ci95=nan, p95=nan, min=nan, max=nan)
+    std = float(np.std(x, ddof=1)) if n > 1 else nan
+    ci = t_quantile(0.975, n - 1) * std / math.sqrt(n) if n > 1 else nan
+    return dict(n=n, mean=float(np.mean(x)), std=std, ci95=ci, p95=float(np.percentile(x, 95)),
+                min=float(np.min(x)), max=float(np.max(x)))
+
+
+def _metric_cols(df) -> list[str]:
+    cols = [c for c in METRIC_COLUMNS if c in df.columns and c not in ("t1_s", "t2_s")]
+    cols += [c for c in df.columns if c == "rms_hold_bar" or c.startswith("chi_")]
+    return cols
+
+
+def _cell_axes(df) -> list[str]:
+    """Columns that define a cell: the scenario axes that vary, seeds aside."""
+    skip = set(_metric_cols(df)) | {"scenario", "seed", "status", "t1_s", "t2_s", "p_static_bar", "duration_s"}
+    return [c for c in df.columns if c not in skip and df[c].nunique(dropna=False) > 1]
+
+
+def _free_axes(df, fixed: Sequence[str]) -> list[str]:
+    """Varying cell axes besides ``fixed`` that ``fixed`` does not determine (an axis zipped
+    with one in ``fixed``, e.g. trip.stand_length zipped with v_peak, is determined)."""
+    fixed = [c for c in fixed if c in df.columns]
+    out = []
+    for c in _cell_axes(df):
+        if c in fixed:
+            continue
+        if fixed and int(df.groupby(fixed, dropna=False)[c].nunique(dropna=False).max()) <= 1:
+            continue
+        out.append(c)
+    return out
+
+
+def _group(df, by: list[str]):
+    return df.groupby(by, sort=True, dropna=False) if by else [((), df)]
+
+
+def summarise(df, kinds: Sequence[str] | None = None) -> dict[str, Any]:
+    """Tables of a summary DataFrame (as returned by :func:`run_sweep` or read from summary.csv).
+
+    Returns a dict of DataFrames: ``"cells"``, one row per cell (the varying axes, seeds
+    aside) and per metric with the columns n, n_diverged, mean, std, ci95, p95, min, max over
+    the seeds; and, for each report kind in ``kinds`` (default: derived from the axes), its
+    pivot: ``"table_8_2"`` (rows Hs, columns v_peak x mode, mean dp in bar), ``"table_8_2_ci"``
+    (the 95 % CI half-widths), ``"persistence"`` / ``"persistence_ci"`` (rms persistence),
+    ``"position_control"`` (mean chi(gamma), rms and dp per mode and Hs), ``"acceleration"``
+    (mean dp per a_peak) and ``"acceleration_fit"`` (quadratic fits)."""
+    import pandas as pd
+
+    if kinds is None:
+        kinds = _derive_kinds(df, bool(np.isfinite(df.get("rms_persist_bar", pd.Series([np.nan]))).any()))
+    kinds = [_KIND_ALIASES.get(k, k) for k in kinds]
+    axes = _cell_axes(df)
+    metrics = _metric_cols(df)
+    rows = []
+    for key, sub in _group(df, axes):
+        key = key if isinstance(key, tuple) else (key,)
+        for m in metrics:
+            st = cell_stats(sub[m])
+            rows.append({**dict(zip(axes, key)), "metric": m, "n_diverged": int((sub["status"] == "diverged").sum()),
+                         **st})
+    cells = pd.DataFrame(rows)
+    out: dict[str, Any] = {"cells": cells}
+    if "table_8_2" in kinds:
+        out["table_8_2"], out["table_8_2_ci"] = _pivot(df, "dp_bh_bar", ["Hs"], ["v_peak", "mode"])
+    if "persistence" in kinds:
+        out["persistence"], out["persistence_ci"] = _pivot(df, "rms_persist_bar", ["Hs"], ["v_peak", "mode"])
+    if "position_control" in kinds:
+        chi_cols = sorted([c for c in df.columns if c.startswith("chi_")], key=lambda c: float(c[4:]))
+        by = [c for c in ("mode", "Hs") if c in df.columns]
+        by += _free_axes(df, by)
+        recs = []
+        for key, sub in _group(df, by):
+            key = key if isinstance(key, tuple) else (key,)
+            r = dict(zip(by, key))
+            for c in chi_cols + ["rms_hold_bar", "dp_bh_bar"]:
+                if c in sub:
+                    r[c] = cell_stats(sub[c])["mean"]
+            r["n"] = int((sub["status"] == "ok").sum())
+            recs.append(r)
+        out["position_control"] = pd.DataFrame(recs)
+    if "acceleration" in kinds:
+        out["acceleration"], out["acceleration_ci"] = _pivot(df, "dp_bh_bar", ["a_peak"], ["mode"])
+        out["acceleration_fit"] = pd.DataFrame(quadratic_fits(df))
+    return out
+
+
+def _pivot(df, metric: str, rows: list[str], cols: list[str]):
+    """(mean, ci95) pivot tables of ``metric``: ``rows`` (plus any other varying axis) x ``cols``."""
+    import pandas as pd
+
+    rows = rows + _free_axes(df, rows + cols)
+    cols = [c for c in cols if c in df.columns]
+    recs = []
+    for key, sub in _group(df, rows + cols):
+        key = key if isinstance(key, tuple) else (key,)
+        st = cell_stats(sub[metric])
+        recs.append({**dict(zip(rows + cols, key)), "mean": st["mean"], "ci95": st["ci95"]})
+    long = pd.DataFrame(recs)
+    mean = long.pivot_table(index=rows, columns=cols, values="mean", dropna=False, aggfunc="first")
+    ci = long.pivot_table(index=rows, columns=cols, values="ci95", dropna=False, aggfunc="first")
+    return mean, ci
+
+
+def quadratic_fit(x: Sequence[float], y: Sequence[float]) -> dict[str, float]:
+    """Least-squares ``y = c0 + c1 x + c2 x^2`` over the finite points: c0, c1, c2, r2, n."""
+    x = np.asarray(x, float)
+    y = np.asarray(y, float)
+    ok = np.isfinite(x) & np.isfinite(y)
+    x, y = x[ok], y[ok]
+    n = int(x.size)
+    if n < 3 or np.unique(x).size < 3:
+        return dict(c0=float("nan"), c1=float("nan"), c2=float("nan"), r2=float("nan"), n=n)
+    c2, c1, c0 = np.polyfit(x, y, 2)
+    fit = c0 + c1 * x + c2 * x * x
+    ss_res = float(np.sum((y - fit) ** 2))
+    ss_tot = float(np.sum((y - np.mean(y)) ** 2))
+    r2 = 1.0 - ss_res / ss_tot if ss_tot > 0 else float("nan")
+    return dict(c0=float(c0), c1=float(c1), c2=float(c2), r2=r2, n=n)
+
+
+def quadratic_fits(df) -> list[dict]:
+    """Fig. 8.4: ``dp_bh_bar = c0 + c1 a_peak + c2 a_peak^2`` fitted over every seed, per
+    combination of the other varying axes (mode, ...)."""
+    by = [c for c in _free_axes(df, ["a_peak"])]
+    fits = []
+    for key, sub in _group(df, by):
+        key = key if isinstance(key, tuple) else (key,)
+        fits.append({**{k: (v.item() if hasattr(v, "item") else v) for k, v in zip(by, key)},
+                     **quadratic_fit(sub["a_peak"], sub["dp_bh_bar"])})
+    return fits
+
+
+def _fmt(x: Any, ci: Any = None) -> str:
+    if isinstance(x, str):
+        return x
+    try:
+        xf = float(x)
+    except (TypeError, ValueError):
+        return str(x)
+    if not math.isfinite(xf):
+        return "-"
+    s = f"{xf:.4g}" if abs(xf) < 1e4 else f"{xf:.0f}"
+    if ci is not None:
+        try:
+            cf = float(ci)
+        except (TypeError, ValueError):
+            cf = float("nan")
+        if math.isfinite(cf):
+            s += f" ± {cf:.2g}"
+    return s
+
+
+def _col_label(c: str) -> str:
+    u = _UNITS.get(c)
+    if u is None and c in _fields():
+        u = _fields()[c].metadata.get("unit", "")
+    return f"{c} [{u}]" if u and u != "-" else c
+
+
+def _md_table(header: list[str], rows: list[list[str]]) -> str:
+    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    out += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def _pivot_md(mean, ci) -> str:
+    idx_names = [n for n in mean.index.names]
+    cols = list(mean.columns)
+    head = [" / ".join(_col_label(n) for n in idx_names)]
+    for c in cols:
+        c = c if isinstance(c, tuple) else (c,)
+        head.append(", ".join(f"{n} = {v}" for n, v in zip(mean.columns.names, c)))
+    rows = []
+    for i, idx in enumerate(mean.index):
+        idx = idx if isinstance(idx, tuple) else (idx,)
+        r = [", ".join(_fmt(v) for v in idx)]
+        for j in range(len(cols)):
+            r.append(_fmt(mean.iloc[i, j], ci.iloc[i, j] if ci is not None else None))
+        rows.append(r)
+    return _md_table(head, rows)
+
+
+def _frame_md(frame) -> str:
+    head = [_col_label(str(c)) for c in frame.columns]
+    rows = [[_fmt(v) for v in rec] for rec in frame.itertuples(index=False)]
+    return _md_table(head, rows)
+
+
+def tables_markdown(tables: Mapping[str, Any], df=None, title: str | None = None) -> str:
+    """The tables of :func:`summarise` as Markdown (tables.md)."""
+    parts = [f"# {title}" if title else "# Sweep tables", ""]
+    if df is not None:
+        n_div = int((df["status"] == "diverged").sum())
+        seeds = df["seed"].nunique()
+        parts += [f"{len(df)} scenarios, {seeds} seed(s) per cell, {n_div} diverged (left out of the "
+                  "statistics). 95 % CI: half-width of the Student-t confidence interval of the mean over "
+                  "the seeds; P95: 95th percentile over the seeds. Pressures in bar.", ""]
+    if "table_8_2" in tables:
+        parts += ["## Bottom-hole pressure variation dp [bar] (cf. thesis Table 8.2)", "",
+                  "Rows: significant wave height Hs [m]; columns: peak velocity v_peak [m/s] x mode. "
+                  "Mean over seeds ± 95 % CI where there are several seeds.", "",
+                  _pivot_md(tables["table_8_2"], tables.get("table_8_2_ci")), ""]
+    if "persistence" in tables:
+        parts += ["## rms persistence [bar] (cf. thesis Fig. 8.6, eq. 8.4)", "",
+                  _pivot_md(tables["persistence"], tables.get("persistence_ci")), ""]
+    if "position_control" in tables:
+        parts += ["## Position control: chi(gamma) (cf. thesis Table 8.1, eq. 8.1)", "",
+                  "chi(gamma): fraction of [t_start, T] with |p_bh - mean| > gamma rms (a Gaussian gives "
+                  + ", ".join(f"{math.erfc(g / math.sqrt(2)):.3f} at {g:g}" for g in HOLD_GAMMAS)
+                  + "); dp over the whole run [0, T].", "", _frame_md(tables["position_control"]), ""]
+    if "acceleration" in tables:
+        parts += ["## dp [bar] vs peak acceleration a_peak [m/s^2] (cf. thesis Fig. 8.4)", "",
+                  _pivot_md(tables["acceleration"], tables.get("acceleration_ci")), "",
+                  "Quadratic fit dp_bh_bar = c0 + c1 a_peak + c2 a_peak^2 (all seeds):", "",
+                  _frame_md(tables["acceleration_fit"]), ""]
+    cells = tables.get("cells")
+    if cells is not None and len(cells):
+        parts += ["## Cell statistics over seeds", ""]
+        axes = [c for c in cells.columns if c not in ("metric", "n", "n_diverged", "mean", "std", "ci95", "p95",
+                                                       "min", "max")]
+        for m, sub in cells.groupby("metric", sort=False):
+            parts += [f"### {_col_label(m)}", ""]
+            head = [_col_label(a) for a in axes] + ["n", "diverged", "mean", "std", "95% CI ±", "P95", "min", "max"]
+            rows = [[_fmt(r[a]) for a in axes] + [str(int(r["n"])), str(int(r["n_diverged"]))]
+                    + [_fmt(r[s]) for s in ("mean", "std", "ci95", "p95", "min", "max")]
+                    for _, r in sub.iterrows()]
+            parts += [_md_table(head, rows), ""]
+    return "\n".join(parts)
+
+
+# ==============================================================================================
+# figures
+
+def _figure(n_panels: int, width_per: float = 4.2, height: float = 3.6, title: str | None = None):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(max(width_per * n_panels, 5.0), height + (0.4 if title else 0.0)), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, n_panels, sharey=True, squeeze=False)[0]
+    if title:
+        fig.suptitle(title)
+    return fig, axes
+
+
+def _save(fig, path: Path) -> Path:
+    from .io import atomic_write_bytes
+    from .plotting import DPI
+
+    buf = _io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI)
+    return atomic_write_bytes(path, buf.getvalue())
+
+
+def _line_groups(df, x: str, panel: str | None):
+    """(label, sub-frame) per line: mode plus any other varying axis except x, panel and seed."""
+    fixed = [c for c in (x, panel) if c]
+    by = ["mode"] + [c for c in _free_axes(df, fixed + ["mode"])]
+    for key, sub in df.groupby(by, sort=True, dropna=False):
+        key = key if isinstance(key, tuple) else (key,)
+        label = ", ".join(str(v) if n == "mode" else f"{n} = {v}" for n, v in zip(by, key))
+        yield label, sub
+
+
+def _mean_ci(sub, x: str, metric: str):
+    xs, m, lo, hi = [], [], [], []
+    for xv, s in sub.groupby(x, sort=True):
+        st = cell_stats(s[metric])
+        xs.append(float(xv))
+        m.append(st["mean"])
+        c = st["ci95"] if math.isfinite(st["ci95"]) else 0.0
+        lo.append(st["mean"] - c)
+        hi.append(st["mean"] + c)
+    return np.array(xs), np.array(m), np.array(lo), np.array(hi)
+
+
+def fig_vs_hs(df, path: Path, metric: str = "dp_bh_bar", title: str | None = None) -> Path:
+    """One panel per v_peak: ``metric`` (mean over seeds, 95 % CI band) vs Hs, a line per mode
+    (thesis Fig. 8.3 for dp, Fig. 8.6 for the rms persistence)."""
+    vps = sorted(df["v_peak"].unique())
+    fig, axes = _figure(len(vps), title=title)
+    for ax, vp in zip(axes, vps):
+        sub = df[df["v_peak"] == vp]
+        for label, s in _line_groups(sub, "Hs", "v_peak"):
+            xs, m, lo, hi = _mean_ci(s, "Hs", metric)
+            (ln,) = ax.plot(xs, m, "o-", label=label, ms=4)
+            if s["seed"].nunique() > 1:
+                ax.fill_between(xs, lo, hi, color=ln.get_color(), alpha=0.2, lw=0)
+        ax.set_title(f"v_peak = {vp:g} m/s", fontsize="medium")
+        ax.set_xlabel(_LABELS["Hs"])
+        ax.grid(True, alpha=0.35)
+    axes[0].set_ylabel(_LABELS.get(metric, metric))
+    axes[0].legend(fontsize="small", title="mean ± 95% CI" if df["seed"].nunique() > 1 else None,
+                   title_fontsize="small")
+    return _save(fig, path)
+
+
+def fig_acceleration(df, fits: list[dict], path: Path, title: str | None = None) -> Path:
+    """Thesis Fig. 8.4: dp vs peak acceleration, every seed, the mean and the quadratic fit."""
+    fig, axes = _figure(1, width_per=6.0, height=4.2, title=title)
+    ax = axes[0]
+    for (label, s), fit in zip(_line_groups(df, "a_peak", None), fits):
+        xs, m, lo, hi = _mean_ci(s, "a_peak", "dp_bh_bar")
+        (ln,) = ax.plot(s["a_peak"], s["dp_bh_bar"], ".", alpha=0.35, ms=4)
+        ax.plot(xs, m, "o", color=ln.get_color(), label=f"{label} (mean)", ms=5)
+        if math.isfinite(fit.get("c2", float("nan"))):
+            xx = np.linspace(float(np.min(xs)), float(np.max(xs)), 200)
+            ax.plot(xx, fit["c0"] + fit["c1"] * xx + fit["c2"] * xx * xx, "-", color=ln.get_color(),
+                    label=f"fit {fit['c0']:.3g} {fit['c1']:+.3g} a {fit['c2']:+.3g} a² (R² {fit['r2']:.3f})")
+    ax.set_xlabel(_LABELS["a_peak"])
+    ax.set_ylabel(_LABELS["dp_bh_bar"])
+    ax.grid(True, alpha=0.35)
+    ax.legend(fontsize="small")
+    return _save(fig, path)
+
+
+def fig_chi(df, path: Path, title: str | None = None) -> Path:
+    """Thesis Fig. 8.1: chi(gamma) vs gamma, a curve per Hs (and mode), with the Gaussian value."""
+    chi_cols = sorted([c for c in df.columns if c.startswith("chi_")], key=lambda c: float(c[4:]))
+    gam = np.array([float(c[4:]) for c in chi_cols])
+    modes = sorted(df["mode"].unique())
+    fig, axes = _figure(len(modes), width_per=4.8, height=3.8, title=title)
+    for ax, mode in zip(axes, modes):
+        sub = df[df["mode"] == mode]
+        by = [c for c in _free_axes(sub, ["mode"])] or ["Hs"]
+        for key, s in sub.groupby(by, sort=True):
+            key = key if isinstance(key, tuple) else (key,)
+            st = [cell_stats(s[c]) for c in chi_cols]
+            m = np.array([x["mean"] for x in st])
+            ci = np.array([x["ci95"] if math.isfinite(x["ci95"]) else 0.0 for x in st])
+            label = ", ".join(f"{n} = {v:g}{' m' if n == 'Hs' else ''}" for n, v in zip(by, key))
+            ax.errorbar(gam, m, yerr=ci if s["seed"].nunique() > 1 else None, fmt="o-", ms=4, capsize=2,
+                        label=label)
+        gg = np.linspace(min(gam.min(), 0.5), max(gam.max(), 2.0), 100)
+        ax.plot(gg, [math.erfc(g / math.sqrt(2.0)) for g in gg], "k--", lw=1, label="Gaussian erfc(γ/√2)")
+        ax.set_title(f"mode {mode}", fontsize="medium")
+        ax.set_xlabel("threshold γ [-] (multiples of the rms)")
+        ax.grid(True, alpha=0.35)
+        ax.legend(fontsize="small")
+    axes[0].set_ylabel("χ(γ): fraction of time |p - mean| > γ rms [-]")
+    return _save(fig, path)
+
+
+def write_figures(df, out: Path, kinds: Sequence[str], tables: Mapping[str, Any] | None = None,
+                  title: str | None = None) -> list[Path]:
+    """The PNG figures of the report ``kinds``; returns their paths."""
+    paths = []
+    ok = df
+    if "table_8_2" in kinds:
+        paths.append(fig_vs_hs(ok, out / "fig_8_3_dp_vs_Hs.png", "dp_bh_bar",
+                               title or "Bottom-hole pressure variation vs significant wave height"))
+    if "persistence" in kinds and np.isfinite(df["rms_persist_bar"]).any():
+        paths.append(fig_vs_hs(ok, out / "fig_8_6_rms_persistence.png", "rms_persist_bar",
+                               title or "rms persistence of the wave-induced pressure vs Hs"))
+    if "acceleration" in kinds:
+        fits = (tables or {}).get("acceleration_fit")
+        fits = fits.to_dict("records") if fits is not None else quadratic_fits(df)
+        paths.append(fig_acceleration(ok, fits, out / "fig_8_4_dp_vs_acceleration.png",
+                                      title or "dp vs peak tripping acceleration"))
+    if "position_control" in kinds and any(c.startswith("chi_") for c in df.columns):
+        paths.append(fig_chi(ok, out / "fig_8_1_chi_vs_gamma.png", title or "Position control: χ(γ)"))
+    return paths
+
+
+def _write_outputs(plan: SweepPlan, df, out: Path, extra: dict) -> None:
+    from .io import atomic_write_bytes, atomic_write_json, atomic_write_text, write_manifest
+
+    atomic_write_text(out / "summary.csv", df.to_csv(index=False, na_rep="nan"))
+    try:
+        import pyarrow  # noqa: F401
+
+        buf = _io.BytesIO()
+        df.to_parquet(buf, index=False)
+        atomic_write_bytes(out / "summary.parquet", buf.getvalue())
+    except ImportError:
+        pass
+    kinds = tuple(dict.fromkeys(plan.tables + plan.figures))
+    tables = summarise(df, plan.tables)
+    title = plan.cfg.title or f"Sweep {plan.cfg.name}"
+    atomic_write_text(out / "tables.md", tables_markdown(tables, df, title))
+    if "acceleration" in kinds:
+        fits = tables["acceleration_fit"] if "acceleration_fit" in tables else None
+        fits = fits.to_dict("records") if fits is not None else quadratic_fits(df)
+        atomic_write_json(out / "fit.json", {
+            "model": "dp_bh_bar = c0 + c1 * a_peak + c2 * a_peak^2 (least squares over every seed)",
+            "units": {"dp_bh_bar": "bar", "a_peak": "m/s^2", "c0": "bar", "c1": "bar/(m/s^2)",
+                      "c2": "bar/(m/s^2)^2"},
+            "fits": fits})
+    figs = write_figures(df, out, plan.figures, tables, plan.cfg.title)
+    extra = dict(extra, figures=[p.name for p in figs])
+    write_manifest(out / "manifest.json", extra)
+
+
+# ==============================================================================================
+# command line
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    with config_stage():
+        cfg = load_cli_config(args)
+        expand_grid(cfg)  # the [sweep] table's own errors first (no JAX backend needed)
+    if args.coordinator or args.num_processes or args.process_id is not None:
+        # before anything touches the XLA backend (plan_sweep does)
+        import jax
+
+        if not (args.coordinator and args.num_processes and args.process_id is not None):
+            raise ConfigError("--coordinator", args.coordinator,
+                              "multi-host sweeps need --coordinator HOST:PORT, --num-processes N and --process-id I")
+        jax.distributed.initialize(coordinator_address=args.coordinator, num_processes=args.num_processes,
+                                   process_id=args.process_id)
+    with config_stage():
+        plan = plan_sweep(cfg, chunk_size=args.chunk_size, lanes=args.lanes)
+    if args.dry_run:
+        print(plan.describe())
+        return EXIT_OK
+    out = default_out_dir(cfg, args.out)
+    df = run_sweep(cfg, out, resume=args.resume, progress=not args.quiet and not args.no_progress,
+                   max_chunks=args.max_chunks, plan=plan, wait_timeout=args.wait_timeout)
+    if df is not None and not args.quiet:
+        print(f"jaxtrip: {len(df)} scenarios -> {out}/summary.csv")
+    return EXIT_OK
+
+
+@subcommand("sweep")
+def _setup_sweep(sub: Any) -> None:
+    p = sub.add_parser(
+        "sweep", formatter_class=HelpFormatter,
+        help="run a batch of trips over scenario axes (compiled once, vmapped, chunked, resumable)",
+        description=(
+            "Expand the [sweep] table of CONFIG.toml (axes mode, v_peak, a_peak, Hs, Tp, zeta, omega_b,\n"
+            "any parameter by dotted name, seeds as a list or a count; zip = [[...]] for axes that vary\n"
+            "together) into scenarios, validate them all, then run them in chunks on every local device.\n"
+            "Writes summary.csv (+ .parquet), tables.md, figures, config.resolved.toml and manifest.json to\n"
+            "--out (default results/<config name>/); chunks/ keeps one file per finished chunk so that\n"
+            "--resume finishes an interrupted sweep. Multi-host: run the same command on every host with\n"
+            "--coordinator/--num-processes/--process-id and an --out on a shared file system."),
+        epilog=example(
+            "jaxtrip sweep sweeps/table_8_2.toml",
+            "jaxtrip sweep sweeps/table_8_2_mc.toml --resume",
+            "jaxtrip sweep sweeps/modes.toml --set sweep.seeds=5 --out results/modes_quick",
+            "jaxtrip sweep sweeps/table_8_2.toml --dry-run",
+            "jaxtrip sweep big.toml --coordinator 10.0.0.1:1234 --num-processes 4 --process-id 0"))
+    add_config_arguments(p)
+    p.add_argument("--resume", action="store_true",
+                   help="keep the finished chunks of an interrupted run of the same sweep and compute the rest")
+    p.add_argument("--chunk-size", type=int, default=None, metavar="N",
+                   help=f"scenarios per chunk file (default [sweep] chunk_size or {DEFAULT_CHUNK})")
+    p.add_argument("--lanes", type=int, default=None, metavar="N",
+                   help="scenarios vectorised per device in one call (default [sweep] lanes, 16 on CPU, 256 on GPU)")
+    p.add_argument("--max-chunks", type=int, default=None, metavar="N",
+                   help="compute at most N new chunks, then stop (finish later with --resume)")
+    p.add_argument("--dry-run", action="store_true", help="validate and print the plan; compute nothing")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--coordinator", metavar="HOST:PORT", default=None,
+                   help="jax.distributed coordinator address (multi-host sweeps)")
+    p.add_argument("--num-processes", type=int, default=None, metavar="N", help="number of processes (multi-host)")
+    p.add_argument("--process-id", type=int, default=None, metavar="I", help="this process's index (multi-host)")
+    p.add_argument("--wait-timeout", type=float, default=24 * 3600.0, metavar="S",
+                   help="multi-host: how long process 0 waits for the others' chunks (default 1 day)")
+    p.set_defaults(func=_cmd_sweep)
