@@ -43,6 +43,7 @@ def measure(batch: int, sim_seconds: float = 50.0, dtype: str = "float32", grad:
     """One benchmark row (dict of the fields listed in the module docstring)."""
     import jax
     import jax.numpy as jnp
+    import numpy as np
 
     from .simulate import simulate_trip
 
@@ -63,6 +64,13 @@ def measure(batch: int, sim_seconds: float = 50.0, dtype: str = "float32", grad:
         else:
             fn = jax.jit(jax.vmap(lambda k: simulate_trip(p, k)[0]))
             args = (keys,)
+            devices = jax.local_devices()
+            if len(devices) > 1 and batch % len(devices) == 0:
+                # split the batch over the local devices (e.g. CPU host devices from
+                # XLA_FLAGS=--xla_force_host_platform_device_count=2): they run concurrently
+                from jax.sharding import Mesh, NamedSharding, PartitionSpec
+                mesh = Mesh(np.array(devices), ("batch",))
+                args = (jax.device_put(keys, NamedSharding(mesh, PartitionSpec("batch"))),)
         t0 = time.perf_counter()
         jax.block_until_ready(fn(*args))
         first = time.perf_counter() - t0
@@ -121,7 +129,20 @@ def step_cost(dtype: str = "float32") -> dict:
     return {k: float(ca.get(k, float("nan"))) for k in ("flops", "transcendentals", "bytes accessed")}
 
 
+def _set_host_devices(n: int) -> None:
+    """Split the CPU into ``n`` XLA host devices (must happen before JAX initialises)."""
+    import os
+    flag = f"--xla_force_host_platform_device_count={n}"
+    if "jax" in sys.modules and getattr(sys.modules["jax"], "_src", None) is not None:
+        import jax
+        if len(jax.local_devices()) == n:
+            return
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " " + flag).strip()
+
+
 def main_args(args: argparse.Namespace) -> int:
+    if getattr(args, "host_devices", 0):
+        _set_host_devices(args.host_devices)
     rows = []
     dtypes = args.dtype or ["float32"]
     for dtype in dtypes:

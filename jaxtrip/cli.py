@@ -319,6 +319,8 @@ def _setup_bench(sub: Any) -> None:
     p.add_argument("--grad", type=int, default=0, metavar="B", help="also time one gradient step at batch B")
     p.add_argument("--cost", action="store_true", help="print XLA's cost analysis of one plant step")
     p.add_argument("--repeat", type=int, default=2, help="steady calls timed per measurement (best is kept)")
+    p.add_argument("--host-devices", type=int, default=0, metavar="N",
+                   help="split the CPU into N XLA host devices and the batch over them (CPU only)")
     p.add_argument("--json", action="store_true", help="one JSON object per line")
     p.set_defaults(func=_cmd_bench)
 

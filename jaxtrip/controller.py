@@ -165,7 +165,8 @@ def power_limited_voltage(u_cmd, c0, c1, cp: ControlParams):
     cands = [u, jnp.zeros_like(u)]
     for s in (1.0, -1.0):
         disc = c0 * c0 + 4.0 * c1 * s * cp.P_max
-        sq = jnp.sqrt(jnp.maximum(disc, 0.0))
+        pos = disc > 0.0
+        sq = jnp.where(pos, jnp.sqrt(jnp.where(pos, disc, 1.0)), 0.0)   # NaN-free gradient
         for r in ((-c0 + sq) / (2.0 * c1), (-c0 - sq) / (2.0 * c1)):
             cands.append(jnp.where(disc >= 0.0, r, 0.0))
     cands = jnp.stack(cands)
