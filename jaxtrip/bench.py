@@ -23,11 +23,11 @@ __all__ = ["measure", "step_cost", "main_args"]
 PRE_ROLL_S = 10.0
 
 
-def _params(sim_seconds: float, dtype: str, n_cells: int | None = None):
+def _params(sim_seconds: float, dtype: str, n_cells: int | None = None, dt: float | None = None):
     from .params import Params
     p = Params()
     sim = dataclasses.replace(p.sim, duration=float(sim_seconds), dtype=dtype,
-                              n_cells=n_cells or p.sim.n_cells)
+                              n_cells=n_cells or p.sim.n_cells, dt=dt or p.sim.dt)
     return dataclasses.replace(p, sim=sim)
 
 
@@ -39,7 +39,7 @@ def _device() -> str:
 
 
 def measure(batch: int, sim_seconds: float = 50.0, dtype: str = "float32", grad: bool = False,
-            repeat: int = 2, n_cells: int | None = None) -> dict:
+            repeat: int = 2, n_cells: int | None = None, dt: float | None = None) -> dict:
     """One benchmark row (dict of the fields listed in the module docstring)."""
     import jax
     import jax.numpy as jnp
@@ -49,7 +49,9 @@ def measure(batch: int, sim_seconds: float = 50.0, dtype: str = "float32", grad:
 
     ctx = jax.enable_x64(True) if dtype == "float64" else _null()
     with ctx:
-        p = _params(sim_seconds, dtype, n_cells)
+        p = _params(sim_seconds, dtype, n_cells, dt)
+        from .downhole import check_cfl
+        check_cfl(p.well, p.sim.n_cells, float(p.sim.dt))
         keys = jax.random.split(jax.random.PRNGKey(0), batch)
         if grad:
             def loss(theta):
@@ -147,10 +149,11 @@ def main_args(args: argparse.Namespace) -> int:
     dtypes = args.dtype or ["float32"]
     for dtype in dtypes:
         for b in args.batch:
-            rows.append(measure(b, args.sim_seconds, dtype, repeat=args.repeat, n_cells=args.n_cells))
+            rows.append(measure(b, args.sim_seconds, dtype, repeat=args.repeat, n_cells=args.n_cells, dt=args.dt))
             _emit(rows[-1], args.json)
     if args.grad:
-        rows.append(measure(args.grad, args.sim_seconds, dtypes[0], grad=True, repeat=1, n_cells=args.n_cells))
+        rows.append(measure(args.grad, args.sim_seconds, dtypes[0], grad=True, repeat=1, n_cells=args.n_cells,
+                            dt=args.dt))
         _emit(rows[-1], args.json)
     if args.cost:
         c = step_cost(dtypes[0])

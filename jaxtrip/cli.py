@@ -316,6 +316,7 @@ def _setup_bench(sub: Any) -> None:
     p.add_argument("--dtype", nargs="+", choices=("float32", "float64"), default=None,
                    help="floating-point precisions (default float32)")
     p.add_argument("--n-cells", type=int, default=None, help="hydraulic cells (default: the model default, 32)")
+    p.add_argument("--dt", type=float, default=None, help="plant time step, s (default 0.005; the CFL check applies)")
     p.add_argument("--grad", type=int, default=0, metavar="B", help="also time one gradient step at batch B")
     p.add_argument("--cost", action="store_true", help="print XLA's cost analysis of one plant step")
     p.add_argument("--repeat", type=int, default=2, help="steady calls timed per measurement (best is kept)")
