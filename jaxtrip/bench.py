@@ -132,13 +132,10 @@ def step_cost(dtype: str = "float32") -> dict:
 
 
 def _set_host_devices(n: int) -> None:
-    """Split the CPU into ``n`` XLA host devices (must happen before JAX initialises)."""
+    """Split the CPU into ``n`` XLA host devices. XLA reads the flag when the backend starts
+    (the first device query or computation), so this must run before that."""
     import os
     flag = f"--xla_force_host_platform_device_count={n}"
-    if "jax" in sys.modules and getattr(sys.modules["jax"], "_src", None) is not None:
-        import jax
-        if len(jax.local_devices()) == n:
-            return
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " " + flag).strip()
 
 
