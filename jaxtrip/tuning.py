@@ -761,7 +761,6 @@ def optimise(tuner: Tuner, batch: tuple, x0, *, steps: int, learning_rate: float
     gradient, the objective's parts). A non-finite loss or gradient rejects the step (back
     to the last good point, learning rate halved). ``stream`` gets one progress line per step.
     """
-    import jax
     import jax.numpy as jnp
     import optax
 
@@ -1142,8 +1141,8 @@ def schedule_toml(cfg, names: Sequence[str], values: Sequence[float], band: tupl
     if fit_info:
         head.append(f"# training Hs {fit_info.get('Hs')} m, seeds {fit_info.get('seeds')}, "
                     f"loss {fit_info.get('loss_start', float('nan')):.4f} -> {fit_info.get('loss_tuned', float('nan')):.4f} bar")
-    head += [f"# Hs is set to the band's middle; any Hs in the band: --set Hs=...",
-             f"# run: jaxtrip simulate <this file>"]
+    head += ["# Hs is set to the band's middle; any Hs in the band: --set Hs=...",
+             "# run: jaxtrip simulate <this file>"]
     return "\n".join(head) + "\n\n" + to_toml(doc)
 
 
