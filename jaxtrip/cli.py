@@ -138,7 +138,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     out_dir = default_out_dir(cfg, args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out_dir / "config.resolved.toml", resolved_toml(cfg))
-    _say(args, f"jaxtrip: running '{cfg.name}' (kind = {cfg.kind}, mode = {cfg.mode or '-'}) -> {out_dir}/")
+    mode = f", mode = {cfg.mode or '-'}" if cfg.kind == "trip" else ""   # modes apply to trips only
+    _say(args, f"jaxtrip: running '{cfg.name}' (kind = {cfg.kind}{mode}) -> {out_dir}/")
     if args.quiet:
         with open(os.devnull, "w") as devnull, contextlib.redirect_stdout(devnull):
             result = run_simulation(cfg, out_dir)
