@@ -1,7 +1,9 @@
 """Throughput benchmark of the reference scenario: ``jaxtrip bench``.
 
 The reference scenario is the 1 m/s, Hs 6 m active trip at the default resolution (32 cells,
-dt = 5 ms) and dtype. Each measurement compiles the batched run once (``compile_s``: the
+dt = 1/140 s) and dtype. The CLI splits the CPU into one XLA host device per core
+(:func:`jaxtrip.cli.use_host_cores`; ``--host-devices N`` or ``XLA_FLAGS`` override) and a
+batch divisible by the device count is sharded over them. Each measurement compiles the batched run once (``compile_s``: the
 first call, lowering + XLA compile + first run minus one steady run), then times steady
 calls (``wall_s``, best of ``--repeat``). ``sim_seconds`` counts every plant second a
 scenario integrates (the recorded duration plus the 10 s plant pre-roll);
@@ -131,17 +133,7 @@ def step_cost(dtype: str = "float32") -> dict:
     return {k: float(ca.get(k, float("nan"))) for k in ("flops", "transcendentals", "bytes accessed")}
 
 
-def _set_host_devices(n: int) -> None:
-    """Split the CPU into ``n`` XLA host devices. XLA reads the flag when the backend starts
-    (the first device query or computation), so this must run before that."""
-    import os
-    flag = f"--xla_force_host_platform_device_count={n}"
-    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " " + flag).strip()
-
-
 def main_args(args: argparse.Namespace) -> int:
-    if getattr(args, "host_devices", 0):
-        _set_host_devices(args.host_devices)
     rows = []
     dtypes = args.dtype or ["float32"]
     for dtype in dtypes:

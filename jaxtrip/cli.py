@@ -292,6 +292,7 @@ def _setup_params(sub: Any) -> None:
 
 subcommand("sweep")(lambda sub: __import__("jaxtrip.sweep", fromlist=["_setup_sweep"])._setup_sweep(sub))  # jaxtrip/sweep.py
 subcommand("tune")(lambda sub: __import__("jaxtrip.tuning", fromlist=["_setup_tune"])._setup_tune(sub))  # jaxtrip/tuning.py
+subcommand("operability")(lambda sub: __import__("jaxtrip.operability", fromlist=["_setup_operability"])._setup_operability(sub))  # jaxtrip/operability.py
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -317,12 +318,13 @@ def _setup_bench(sub: Any) -> None:
     p.add_argument("--dtype", nargs="+", choices=("float32", "float64"), default=None,
                    help="floating-point precisions (default float32)")
     p.add_argument("--n-cells", type=int, default=None, help="hydraulic cells (default: the model default, 32)")
-    p.add_argument("--dt", type=float, default=None, help="plant time step, s (default 0.005; the CFL check applies)")
+    p.add_argument("--dt", type=float, default=None, help="plant time step, s (default: the model's 1/140; the CFL check applies)")
     p.add_argument("--grad", type=int, default=0, metavar="B", help="also time one gradient step at batch B")
     p.add_argument("--cost", action="store_true", help="print XLA's cost analysis of one plant step")
     p.add_argument("--repeat", type=int, default=2, help="steady calls timed per measurement (best is kept)")
     p.add_argument("--host-devices", type=int, default=0, metavar="N",
-                   help="split the CPU into N XLA host devices and the batch over them (CPU only)")
+                   help="split the CPU into N XLA host devices and the batch over them (CPU only; "
+                        "default: one per core, unless XLA_FLAGS sets a count)")
     p.add_argument("--json", action="store_true", help="one JSON object per line")
     p.set_defaults(func=_cmd_bench)
 
@@ -347,6 +349,26 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Subcommands whose batches are spread over the CPU cores as XLA host devices.
+MULTI_DEVICE_COMMANDS = ("sweep", "bench", "operability")
+
+
+def use_host_cores(n: int | None = None) -> int:
+    """Split the CPU into ``n`` XLA host devices (default: the cores this process may use),
+    so that batched runs use every core: XLA runs one while-loop program per device on one
+    core. Only effective before JAX's backend starts; an explicit
+    ``--xla_force_host_platform_device_count`` in ``XLA_FLAGS`` is left alone. GPUs are
+    unaffected (the flag only concerns the CPU platform). Returns the count requested."""
+    flags = os.environ.get("XLA_FLAGS", "")
+    if "xla_force_host_platform_device_count" in flags:
+        return 0
+    if n is None:
+        n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if n > 1:
+        os.environ["XLA_FLAGS"] = (flags + f" --xla_force_host_platform_device_count={n}").strip()
+    return n
+
+
 def _error(message: str) -> int:
     print(f"error: {message}", file=sys.stderr)
     return EXIT_USAGE
@@ -361,6 +383,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
         return EXIT_USAGE
+    if args.command in MULTI_DEVICE_COMMANDS:
+        use_host_cores(getattr(args, "host_devices", 0) or None)
     try:
         return int(args.func(args) or 0)
     except ConfigError as e:

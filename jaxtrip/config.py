@@ -813,10 +813,23 @@ def _check_rao_file(cfg: RunConfig) -> None:
                           "directory or the config file's folder)")
 
 
+def _check_stands(cfg: RunConfig) -> None:
+    """A multi-stand trip moves the pipe through the Eulerian annulus, whose geometry stays
+    that of the initial BHA position (:mod:`jaxtrip.downhole`): limit the total travel to the
+    BHA length."""
+    t, w = cfg.params.trip, cfg.params.well
+    travel = int(t.n_stands) * np.asarray(t.stand_length, float)
+    if np.any(travel > np.asarray(w.L_bha, float) * (1 + 1e-9)):
+        raise ConfigError("trip.n_stands", t.n_stands,
+                          f"{t.n_stands} stands of trip.stand_length = {format_value(t.stand_length)} m travel "
+                          f"{format_value(travel)} m, more than well.L_bha = {format_value(w.L_bha)} m (the annulus "
+                          "geometry follows the initial BHA position); simulate fewer stands")
+
+
 #: Built-in checks, run by :func:`validate` before :data:`extra_checks`.
 BUILTIN_CHECKS: list[Callable[[RunConfig], None]] = [
     _check_fields, _check_run, _check_annulus, _check_bha, _check_sheave, _check_wave_band,
-    _check_time, _check_sample_rates, _check_preroll, _check_rao_file,
+    _check_time, _check_sample_rates, _check_preroll, _check_rao_file, _check_stands,
 ]
 
 

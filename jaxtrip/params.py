@@ -187,20 +187,26 @@ class SeaStateParams:
 
 @pytree_dataclass
 class TripParams:
-    """Tripping reference (6.13-6.14)."""
+    """Tripping reference (6.13-6.14); a trip of ``n_stands`` stands, each followed by
+    ``t_connection`` seconds in slips."""
 
     v_peak: float = param(1.0, symbol="v_r^hat", unit="m/s", doc="peak tripping velocity (0 = hold position)", nonneg=True)
     a_peak: float = param(0.25, symbol="a_r^hat", unit="m/s^2", doc="peak tripping acceleration", positive=True)
     stand_length: float = param(30.0, symbol="L_ds", unit="m", doc="distance tripped (one stand)", positive=True)
     direction: float = param(1.0, symbol="", unit="-", bounds=(-1.0, 1.0), doc="+1 trip out (up), -1 trip in (down)")
     t_start: float = param(2.0, symbol="t_0", unit="s", doc="start of the reference (after the thesis's 2 s settle)", nonneg=True)
+    n_stands: int = static_field(1, symbol="K", unit="-", positive=True,
+                                 doc="stands pulled one after another (each followed by t_connection in slips)")
+    t_connection: float = param(0.0, symbol="t_conn", unit="s", nonneg=True,
+                                doc="in-slips connection time after each stand (string locked to the rig floor); 0 = no slips")
 
 
 @pytree_dataclass
 class SimParams:
     """Numerics and run length."""
 
-    dt: float = static_field(5e-3, symbol="Delta t", unit="s", positive=True, doc="plant time step")
+    dt: float = static_field(1.0 / 140.0, symbol="Delta t", unit="s", positive=True,
+                             doc="plant time step (1/140 s: 14 steps per 10 Hz control tick, Courant 0.78)")
     n_cells: int = static_field(32, symbol="", unit="-", positive=True, doc="hydraulic cells along the string length")
     duration: float = static_field(50.0, symbol="", unit="s", positive=True, doc="simulated time after t = 0")
     dtype: str = static_field("float32", choices=("float32", "float64"), doc="floating-point precision")

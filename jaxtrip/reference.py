@@ -51,7 +51,7 @@ from .params import TripParams
 from .pytree import pytree_dataclass, static_field
 
 __all__ = ["TripReference", "ReferenceSample", "make_reference", "reference", "check_reference",
-           "ramp_constants", "DEFAULT_TAIL"]
+           "ramp_constants", "trip_duration", "stand_clock", "DEFAULT_TAIL"]
 
 #: Logistic tail kept at each end of a ramp: sigma(-X) = DEFAULT_TAIL.
 DEFAULT_TAIL = 1e-3
@@ -175,6 +175,30 @@ def reference(ref: TripReference, t) -> ReferenceSample:
     sgn = ref.direction
     return ReferenceSample(position=sgn * pos, velocity=sgn * vel, acceleration=sgn * acc,
                            jerk=sgn * jerk)
+
+
+def trip_duration(ref: TripReference, n_stands: int, t_connection):
+    """Duration of a trip of ``n_stands`` stands from the first stand's start t0: each stand
+    takes ``t3 - t0`` (6.13-6.14) and is followed by ``t_connection`` s in slips."""
+    return n_stands * (ref.t3 - ref.t0 + t_connection)
+
+
+def stand_clock(ref: TripReference, t, n_stands: int, t_connection):
+    """``(tau, k, in_slips)`` at time ``t`` of a multi-stand trip.
+
+    Stand k (0-based, clipped to n_stands - 1) starts at ``t0 + k (t3 - t0 + t_connection)``;
+    ``tau = t - k (t3 - t0 + t_connection)`` is the time on the first stand's clock, so
+    ``reference(ref, tau)`` is stand k's reference. ``in_slips`` is true in the connection
+    after each stand (``tau > t3``, and for good after the last stand) when ``t_connection >
+    0``; with ``t_connection = 0`` and one stand, ``tau = t`` and the string never enters slips.
+    """
+    cycle = ref.t3 - ref.t0 + t_connection
+    safe = jnp.where(cycle > 0, cycle, 1.0)
+    k = jnp.clip(jnp.floor((t - ref.t0) / safe), 0, n_stands - 1)
+    k = jnp.where(cycle > 0, k, 0.0)
+    tau = t - k * cycle
+    in_slips = (t_connection > 0) & (tau > ref.t3)
+    return tau, k, in_slips
 
 
 def check_reference(trip: TripParams, tail: float = DEFAULT_TAIL) -> None:

@@ -50,7 +50,7 @@ from . import waves
 from .controller import control_step, init_controller, power_limited_voltage
 from .params import Params
 from .pytree import pytree_dataclass
-from .reference import make_reference, reference
+from .reference import make_reference, reference, stand_clock, trip_duration
 
 __all__ = ["timeline", "simulate_trip", "simulate_coupled_open_loop",
            "simulate_string_well", "static_plant", "fade"]
@@ -123,12 +123,16 @@ def static_plant(params: Params, grid, dtype):
     return PlantState(hoist=hs, downhole=ds), F_hl, i_hold
 
 
-def _plant_step(ps: PlantState, u, rig, params: Params, grid, F_hl0, dt, limit_power: bool = False):
+def _plant_step(ps: PlantState, u, rig, params: Params, grid, F_hl0, dt, limit_power: bool = False,
+                slips=None, hoist_parked=None):
     """Hoist step with the present hook load, then the string/well with the new block velocity.
 
     ``limit_power``: ``u`` is the controller's command and the drive applies the voltage
-    closest to it that keeps |u i_a| <= P_max at the end of the step. Returns
-    ``(state, v_block, F_hl, u_applied)``.
+    closest to it that keeps |u i_a| <= P_max at the end of the step. ``slips`` (traced bool):
+    the string is in the slips, its top locked to the rig floor (top velocity = rig heave),
+    and the hoist is parked in ``hoist_parked`` (at rest at its pick-up position, holding the
+    static hook load). Returns ``(state, v_block, F_hl, u_applied)``; in slips ``v_block`` is
+    the string-top velocity.
     """
     hp = params.hoist
     z, v, a = rig
@@ -141,6 +145,9 @@ def _plant_step(ps: PlantState, u, rig, params: Params, grid, F_hl0, dt, limit_p
     hs = hoist.hoist_step(ps.hoist, inp, hp, params.control.cmc_free, dt)
     gam = hoist.gamma_of(hp, hoist.drum_geometry(hp, hs.spooled)["r_d"])
     v_block = v + gam * hs.omega_m + hs.crown_stroke_rate
+    if slips is not None:
+        hs = jax.tree_util.tree_map(lambda a, b: jnp.where(slips, a, b), hoist_parked, hs)
+        v_block = jnp.where(slips, v, v_block)
     ds, info = dh.downhole_step(ps.downhole, v_block, grid, dt)
     return PlantState(hoist=hs, downhole=ds), v_block, F_hl, u
 
@@ -166,7 +173,7 @@ def _metrics_init(dtype):
                 sat_steps=z, n_steps=z, bit_rise_end=z, diverged=jnp.zeros((), bool),
                 # smooth statistics over the window for gradient-based tuning
                 hi_max=-big, hi_sum=z, lo_max=-big, lo_sum=z, win_n=z, win_sum=z, win_sum2=z,
-                sat_excess2=z)
+                sat_excess2=z, slips_min=big, slips_max=-big)
 
 
 def _lse_update(m, s, x, mask, name):
@@ -186,14 +193,24 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     measurement noise). ``record_every`` > 0 records a trace every that many plant steps
     (0: no trace, only the online metrics). ``twin=True`` runs the no-wave twin in lock-step
     and accumulates the rms persistence (8.4) online. ``chi_gammas`` adds the position-hold
-    measure chi(gamma) (8.1) over the window [t_start, end] from an in-graph 50 Hz series.
+    measure chi(gamma) (8.1) over the window [t_start, end] from an in-graph series of >= 50 Hz.
     ``field`` overrides the wave realisation (e.g. :func:`jaxtrip.waves.sinusoid`).
 
     Metrics (SI): ``dp_bh`` (8.3), max - min bottom-hole pressure over the constant-reference
     window [t1, t2]; ``rms_persist`` (8.4) over the same window (NaN without ``twin``);
     ``p_min_rel``/``p_max_rel`` over the recorded run; ``peak_power`` |u i_a|;
     ``saturated_frac`` of plant steps whose applied voltage differs from the command;
-    ``bit_travel``; ``trip_time`` t3 - t0; ``t1``, ``t2``; ``diverged``.
+    ``bit_travel``; ``trip_time`` (the whole trip: ``trip.n_stands`` x (t3 - t0 +
+    ``trip.t_connection``)); ``t1``, ``t2`` (of the first stand); ``diverged``;
+    ``p_slips_min_rel``/``p_slips_max_rel`` over the time in slips (NaN without slips).
+
+    Multi-stand trips (:func:`jaxtrip.reference.stand_clock`): stand k repeats the reference
+    from ``t0 + k (t3 - t0 + t_connection)``. After each stand the string is set in slips for
+    ``t_connection`` s: its top is locked to the rig floor (it heaves with the rig, in every
+    mode), the hoist is parked and the controller reset. At pick-up the hoist resumes from
+    rest at its starting drum position, holding the static hook load (the empty block's
+    return is not simulated; the load-cell keeps reading the string-top tension), so the
+    block velocity is continuous (= rig heave) and the compensation starts from there.
 
     Smooth statistics for tuning (differentiable almost everywhere): ``soft_dp``, a soft
     range over the window, tau * (log-sum-exp of (p - p_s)/tau + log-sum-exp of -(p - p_s)/tau),
@@ -211,6 +228,8 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     p_static = dh.bottom_hole_pressure(plant0.downhole, grid)
     ref = make_reference(params.trip)
     ref = jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype), ref)
+    n_stands = int(params.trip.n_stands)
+    t_conn = jnp.asarray(params.trip.t_connection, dtype)
     k_wave, k_noise = jax.random.split(key)
     if field is None:
         field = waves.realise(k_wave, params.waves.Hs, params.waves.Tp, params.waves, rao=rao, dtype=dtype)
@@ -229,6 +248,9 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     t1 = jnp.where(moving, ref.t1, ref.t0)
     t2 = jnp.where(moving, ref.t2, t_end)
 
+    ctrl0 = init_controller(hp.spooled0, dtype)
+    u_hold = jnp.asarray(hp.R_a * i_hold, dtype)
+
     def init_loop(scale):
         fld = waves.WaveField(omega=field.omega, amplitude=field.amplitude * scale, phase=field.phase)
         hfs = hf.init_heave_filter(cp, sp, dtype)
@@ -242,9 +264,9 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
             # the faded rig is at rest at t_begin: restart the integrator states from zero
             z0 = jnp.zeros((), dtype)
             hfs = dataclasses.replace(hfs, q=z0, v=z0, a_prev=z0, w_c=hfs.w_target)
-        return _Loop(plant=plant0, ctrl=init_controller(hp.spooled0, dtype), hfs=hfs,
+        return _Loop(plant=plant0, ctrl=ctrl0, hfs=hfs,
                      phasor=waves.heave_phasors(fld, jnp.asarray(t_begin, dtype), spt * dt),
-                     u_cmd=jnp.asarray(hp.R_a * i_hold, dtype),
+                     u_cmd=u_hold,
                      hl_raw=jnp.asarray(F_hl_static, dtype), hl_lp=jnp.asarray(F_hl_static, dtype),
                      v_trip_est=jnp.zeros((), dtype), acc=_metrics_init(dtype))
 
@@ -253,8 +275,9 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
         j_global = tick_index * spt + j_in_tick
         t_new = t_begin + (j_global + 1) * dt
         rig = _faded(wz @ nodes, wv @ nodes, wa @ nodes, t_new, t_begin, t_fade)
+        tau, _, slips = stand_clock(ref, t_new, n_stands, t_conn)
         plant_new, v_block, _, u = _plant_step(lp.plant, lp.u_cmd, rig, params, grid, F_hl0, dt,
-                                               limit_power=True)
+                                               limit_power=True, slips=slips, hoist_parked=plant0.hoist)
         # load cell: sample and hold at f_hl, low-pass at each new sample
         take = ((j_global + 1) % hl_every) == 0
         F_true = dh.hook_load(plant_new.downhole, grid)
@@ -284,11 +307,13 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
             win_sum=acc["win_sum"] + jnp.where(in_win, p_bh - p_static, 0.0),
             win_sum2=acc["win_sum2"] + jnp.where(in_win, (p_bh - p_static) ** 2, 0.0),
             sat_excess2=acc["sat_excess2"] + jnp.where(recorded, ((lp.u_cmd - u) / cp.u_max) ** 2, 0.0),
+            slips_min=jnp.where(recorded & slips, jnp.minimum(acc["slips_min"], p_bh), acc["slips_min"]),
+            slips_max=jnp.where(recorded & slips, jnp.maximum(acc["slips_max"], p_bh), acc["slips_max"]),
         )
         new = dataclasses.replace(lp, plant=plant_new, hl_raw=hl_raw, hl_lp=hl_lp, acc=acc)
         rec = None
         if record_every:
-            rs = reference(ref, t_new)
+            rs = reference(ref, tau)
             ho = plant_new.hoist
             rec = dict(t_s=t_new, z_rig_m=rig[0], v_rig_m_s=rig[1], a_rig_m_s2=rig[2],
                        v_rig_est_m_s=lp.hfs.v, v_ref_m_s=rs.velocity, v_trip_m_s=v_block,
@@ -300,7 +325,8 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
                        z_bit_m=grid.x_bit0 - plant_new.downhole.bit_rise,
                        v_bit_m_s=plant_new.downhole.v[-1],
                        z_block_rel_m=2.0 / hp.n_lines * (ho.spooled - hp.spooled0) + ho.crown_stroke,
-                       crown_stroke_m=ho.crown_stroke)
+                       crown_stroke_m=ho.crown_stroke, z_top_m=plant_new.downhole.top_rise,
+                       in_slips=slips.astype(dtype))
         return new, (p_bh, rec)
 
     h_c = spt * dt
@@ -319,13 +345,17 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
         hfs, v_rig_hat = hf.heave_filter_step(lp.hfs, a_meas, cp, sp)
         a_rig_hat = hf.heave_estimates(hfs, cp).a_hat
         w_meas = sensors.encoder_from_noise(lp.plant.hoist.omega_m, z_enc, sp)
-        rs = reference(ref, t_tick)
+        tau, _, slips = stand_clock(ref, t_tick, n_stands, t_conn)
+        rs = reference(ref, tau)
         ctrl, u_cmd, info = control_step(
             lp.ctrl, hp, cp, omega_meas=w_meas, v_rig_hat=v_rig_hat, a_rig_hat=a_rig_hat,
             F_hl_lp=lp.hl_lp, F_hl_meas=lp.hl_raw, f_lp=sp.f_lp_hl, v_ref=rs.velocity,
             a_ref=rs.acceleration, j_ref=rs.jerk, i_a=lp.plant.hoist.i_a,
             g=params.well.g, dt_c=spt * dt)
-        lp = dataclasses.replace(lp, ctrl=ctrl, hfs=hfs, u_cmd=info["u_unlimited"], v_trip_est=info["v_trip_est"])
+        # in slips the controller is reset and the parked drive holds the static load
+        ctrl = jax.tree_util.tree_map(lambda a, b: jnp.where(slips, a, b), ctrl0, ctrl)
+        u_next = jnp.where(slips, u_hold, info["u_unlimited"])
+        lp = dataclasses.replace(lp, ctrl=ctrl, hfs=hfs, u_cmd=u_next, v_trip_est=info["v_trip_est"])
         # rig heave at this tick and the next, for the Hermite interpolant of the substeps
         z0, v0, a0 = waves.phasor_values(lp.phasor)
         ph1, z1, v1, a1 = waves.advance(lp.phasor)
@@ -347,7 +377,9 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
           noise.enc.reshape(n_blocks_total, tpb),
           noise.hl[hl_idx].reshape(n_blocks_total, tpb))
     steps_per_block = tpb * spt
-    decim = max(1, int(round(0.02 / dt)))                    # 50 Hz series for chi
+    # series for chi: every decim-th step, decim the largest divisor of the steps per block
+    # with decim * dt <= 20 ms (>= 50 Hz; 70 Hz at dt = 1/140 s)
+    decim = max(d for d in range(1, steps_per_block + 1) if steps_per_block % d == 0 and d * dt <= 0.02 + 1e-12)
 
     def t_of_block(b):
         return t_begin + dt * (b * steps_per_block + 1 + jnp.arange(steps_per_block))
@@ -384,9 +416,12 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
         dp_bh=acc["p_win_max"] - acc["p_win_min"], rms_persist=rms_persist,
         p_min_rel=acc["p_min"] - p_static, p_max_rel=acc["p_max"] - p_static,
         peak_power=acc["power_peak"], saturated_frac=acc["sat_steps"] / n_rec,
-        bit_travel=acc["bit_rise_end"], trip_time=ref.t3 - ref.t0, t1=t1, t2=t2,
+        bit_travel=acc["bit_rise_end"], trip_time=trip_duration(ref, n_stands, t_conn), t1=t1, t2=t2,
         diverged=acc["diverged"] | diverged_twin, p_static=p_static,
     )
+    had_slips = acc["slips_max"] > -1e29
+    metrics["p_slips_min_rel"] = jnp.where(had_slips, acc["slips_min"] - p_static, jnp.nan)
+    metrics["p_slips_max_rel"] = jnp.where(had_slips, acc["slips_max"] - p_static, jnp.nan)
     n_w = jnp.maximum(acc["win_n"], 1.0)
     has_win = acc["win_n"] > 0
     soft_hi = jnp.where(has_win, acc["hi_max"], 0.0) + jnp.log(jnp.where(has_win, acc["hi_sum"], 1.0))

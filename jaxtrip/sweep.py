@@ -23,8 +23,8 @@ run with its metrics computed in the compiled graph::
     twin = false                           # no-wave twin for the rms persistence (8.4); 2x the cost
     chi_gammas = [1.0, 1.5, 2.0]           # position-hold measure chi(gamma) (8.1); default for v_peak = 0
     chunk_size = 256                       # scenarios per checkpointed chunk file
-    lanes = 16                             # scenarios vectorised per device in one compiled call
-    duration_margin = 5.0                  # s after the longest trip's end t3
+    lanes = 128                            # scenarios vectorised per device in one compiled call
+    duration_margin = 5.0                  # s after the longest trip's end
     tables = ["table_8_2"]                 # report kinds; default: derived from the axes
     figures = ["table_8_2"]                # default: the same as tables
 
@@ -51,7 +51,8 @@ Definitions and conventions
 * Structural (static) parameters (``sim.dt``, ``sim.n_cells``, ``sim.dtype``, sensor rates,
   ``waves.n_freq``, ...) may be swept too: the scenarios are grouped by their static values
   and each group is compiled once. The simulated duration of a group is
-  ``ceil(max t3 + duration_margin)`` over its scenarios (t3 from
+  ``ceil(max t_end + duration_margin)`` over its scenarios (t_end the end of the whole trip,
+  ``t0 + trip.n_stands (t3 - t0 + trip.t_connection)``, t0 and t3 from
   :func:`jaxtrip.reference.make_reference`), raised to ``sim.duration`` when the config sets
   that explicitly; each scenario's dp/rms window is still its own [t1, t2]. Metrics taken
   over the whole recorded run (p_min/p_max, peak power, saturated fraction) therefore refer
@@ -140,7 +141,8 @@ SUMMARY_COLUMNS = ("scenario", "mode", "v_peak", "a_peak", "Hs", "Tp", "seed", "
 _UNITS = {"v_peak": "m/s", "a_peak": "m/s^2", "Hs": "m", "Tp": "s", "zeta": "-", "omega_b": "rad/s",
           "dp_bh_bar": "bar", "rms_persist_bar": "bar", "p_min_rel_bar": "bar", "p_max_rel_bar": "bar",
           "peak_power_kW": "kW", "saturated_frac": "-", "bit_travel_m": "m", "trip_time_s": "s",
-          "t1_s": "s", "t2_s": "s", "rms_hold_bar": "bar", "duration_s": "s"}
+          "t1_s": "s", "t2_s": "s", "rms_hold_bar": "bar", "duration_s": "s",
+          "p_slips_min_rel_bar": "bar", "p_slips_max_rel_bar": "bar"}
 _LABELS = {"dp_bh_bar": "bottom-hole pressure variation dp [bar]",
            "rms_persist_bar": "rms persistence [bar]", "p_min_rel_bar": "min p_bh - p_static [bar]",
            "p_max_rel_bar": "max p_bh - p_static [bar]", "peak_power_kW": "peak motor power [kW]",
@@ -150,7 +152,7 @@ _LABELS = {"dp_bh_bar": "bottom-hole pressure variation dp [bar]",
            "v_peak": "peak tripping velocity v_peak [m/s]"}
 # raw metrics of simulate_trip taken into the summary, in this order
 _RAW = ("dp_bh", "rms_persist", "p_min_rel", "p_max_rel", "peak_power", "saturated_frac", "bit_travel",
-        "trip_time", "t1", "t2", "p_static", "diverged")
+        "trip_time", "t1", "t2", "p_static", "diverged", "p_slips_min_rel", "p_slips_max_rel")
 
 
 # ==============================================================================================
@@ -516,7 +518,7 @@ def plan_sweep(cfg: RunConfig, *, chunk_size: int | None = None, lanes: int | No
     checks), the CFL limit (:func:`jaxtrip.downhole.check_cfl`) and the reference feasibility
     (:func:`jaxtrip.reference.check_reference`). Raises ``ConfigError`` naming the key."""
     from . import downhole
-    from .reference import check_reference, make_reference
+    from .reference import check_reference, make_reference, trip_duration
 
     _register_model_checks()
     grid, axes, options = _grid(cfg)
@@ -525,9 +527,8 @@ def plan_sweep(cfg: RunConfig, *, chunk_size: int | None = None, lanes: int | No
     chunk = chunk_size if chunk_size is not None else options.get("chunk_size", DEFAULT_CHUNK)
     chunk = _int_option("--chunk-size", chunk, 1)
     lanes = lanes if lanes is not None else options.get("lanes")
-    if lanes is None:
-        lanes = _default_lanes()
-    lanes = _int_option("sweep.lanes", lanes, 1)
+    if lanes is not None:
+        lanes = _int_option("sweep.lanes", lanes, 1)
     hold = bool((grid["v_peak"] <= 0).any())
     chi = set(options.get("chi_gammas", ()))
     if hold:
@@ -566,7 +567,11 @@ def plan_sweep(cfg: RunConfig, *, chunk_size: int | None = None, lanes: int | No
             trip_vals[f] = (np.asarray(sub[col], float) if col in sub.columns
                             else np.full(len(sub), float(getattr(p.trip, f))))
         ref = make_reference(dataclasses.replace(p.trip, **trip_vals))
-        t3 = float(np.max(np.asarray(ref.t3)))
+        col = _COLUMN_OF.get("trip.t_connection", "trip.t_connection")
+        t_conn = (np.asarray(sub[col], float) if col in sub.columns else float(p.trip.t_connection))
+        # end of the whole trip: n_stands stands, each followed by its connection in slips
+        t_end = np.asarray(ref.t0) + np.asarray(trip_duration(ref, int(p.trip.n_stands), t_conn))
+        t3 = float(np.max(t_end))
         dur = float(math.ceil(t3 + margin - 1e-9))
         if explicit_duration or "sim.duration" in statics:
             dur = max(dur, float(p.sim.duration))
@@ -599,6 +604,8 @@ def plan_sweep(cfg: RunConfig, *, chunk_size: int | None = None, lanes: int | No
                 except ValueError as e:
                     raise ConfigError("trip.v_peak", p.trip.v_peak, str(e) + ctx) from None
 
+    if lanes is None:
+        lanes = _default_lanes(max(len(g.rows) for g in groups))
     chunks: list[tuple[int, np.ndarray]] = []
     for gi, grp in enumerate(groups):
         for start in range(0, len(grp.rows), chunk):
@@ -620,13 +627,20 @@ def _derive_kinds(grid, twin: bool) -> tuple[str, ...]:
     return ()
 
 
-def _default_lanes() -> int:
+def _default_lanes(n_scenarios: int) -> int:
+    """Lanes per compiled call: 256 on a GPU; on the CPU the power of two nearest a quarter
+    of the largest group, within [8, 128] (128 lanes ran a 504-scenario sweep ~25 % faster
+    than 16; small sweeps keep several calls to share out over the devices). It depends only
+    on the sweep, not on the device count, so results stay bit-identical across devices."""
     try:
         import jax
 
-        return 16 if jax.default_backend() == "cpu" else 256
+        if jax.default_backend() != "cpu":
+            return 256
     except Exception:  # noqa: BLE001
-        return 16
+        pass
+    quarter = max(1, math.ceil(n_scenarios / 4))
+    return int(min(128, max(8, 2 ** math.ceil(math.log2(quarter)))))
 
 
 def _fingerprint(plan: SweepPlan) -> str:
@@ -1011,6 +1025,11 @@ def _summary_frame(plan: SweepPlan, values: np.ndarray, names: list[str]):
         "peak_power_kW": v["peak_power"] / 1e3, "saturated_frac": v["saturated_frac"],
         "bit_travel_m": v["bit_travel"], "trip_time_s": v["trip_time"], "t1_s": v["t1"], "t2_s": v["t2"],
     }
+    if any(float(np.max(np.asarray(g.params.trip.t_connection))) > 0 for g in plan.groups) \
+            or "trip.t_connection" in df.columns:
+        # time in slips between stands (multi-stand trips): NaN for scenarios without slips
+        cols["p_slips_min_rel_bar"] = v["p_slips_min_rel"] / 1e5
+        cols["p_slips_max_rel_bar"] = v["p_slips_max_rel"] / 1e5
     chi_cols = []
     if plan.chi_gammas:
         cols["rms_hold_bar"] = v["rms_hold"] / 1e5
@@ -1019,7 +1038,7 @@ def _summary_frame(plan: SweepPlan, values: np.ndarray, names: list[str]):
             chi_cols.append(f"chi_{g}")
     metrics = pd.DataFrame(cols, index=df.index)
     hold = np.asarray(df["v_peak"] <= 0)
-    must = [c for c in metrics.columns if c != "rms_persist_bar"]
+    must = [c for c in metrics.columns if c not in ("rms_persist_bar", "p_slips_min_rel_bar", "p_slips_max_rel_bar")]
     finite = np.isfinite(metrics[must].to_numpy()).all(axis=1)
     if plan.twin:
         finite &= hold | np.isfinite(metrics["rms_persist_bar"].to_numpy())
@@ -1551,7 +1570,8 @@ def _setup_sweep(sub: Any) -> None:
     p.add_argument("--chunk-size", type=int, default=None, metavar="N",
                    help=f"scenarios per chunk file (default [sweep] chunk_size or {DEFAULT_CHUNK})")
     p.add_argument("--lanes", type=int, default=None, metavar="N",
-                   help="scenarios vectorised per device in one call (default [sweep] lanes, 16 on CPU, 256 on GPU)")
+                   help="scenarios vectorised per device in one call (default [sweep] lanes; on CPU a "
+                        "quarter of the largest group as a power of two in [8, 128]; 256 on GPU)")
     p.add_argument("--max-chunks", type=int, default=None, metavar="N",
                    help="compute at most N new chunks, then stop (finish later with --resume)")
     p.add_argument("--dry-run", action="store_true", help="validate and print the plan; compute nothing")

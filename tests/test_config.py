@@ -248,16 +248,16 @@ def test_cross_field_checks():
     assert msg.startswith("'well.A_w' = 0.01: must exceed the pipe outer area A_d + lambda_d/rho_p = 0.01325 m^2")
     assert err({"well": {"L_bha": 1600.0}}) == "'well.L_bha' = 1600.0: must be shorter than the string, well.L_d = 1600.0 m"
     assert err({"hoist": {"r_sb": 2.0}}).startswith("'hoist.r_sb' = 2.0: sheave bearing radius must be smaller")
-    assert err({"duration": 0.001}) == "'sim.dt' = 0.005: must be smaller than sim.duration = 0.001 s"
+    assert err({"duration": 0.001, "dt": 0.005}) == "'sim.dt' = 0.005: must be smaller than sim.duration = 0.001 s"
     assert err({"waves": {"omega_min": 3.0}}) == "'waves.omega_max' = 2.5: must exceed waves.omega_min = 3.0 rad/s"
     assert err({"waves": {"rao_file": "no_such.csv"}}).startswith("'waves.rao_file' = \"no_such.csv\": file not found")
 
 
 def test_sample_rate_check_only_for_trips():
-    msg = err({"sensors": {"f_hl": 3.0}})
+    msg = err({"sensors": {"f_hl": 3.0}, "dt": 0.005})
     assert msg.startswith("'sensors.f_hl' = 3.0: sample period 0.333333 s is not a whole number of plant steps")
     assert "sim.dt = 0.005 s" in msg
-    assert err({"control": {"f_c": 400.0}}) == "'control.f_c' = 400.0: faster than the plant rate 1/sim.dt = 200 Hz"
+    assert err({"control": {"f_c": 400.0}, "dt": 0.005}) == "'control.f_c' = 400.0: faster than the plant rate 1/sim.dt = 200 Hz"
     config_from_dict({"sensors": {"f_hl": 3.0}, "run": {"kind": "hoist"}})  # not sampled there: fine
 
 
