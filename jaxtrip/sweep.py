@@ -1131,7 +1131,8 @@ def cell_stats(values: Sequence[float]) -> dict[str, float]:
 
 def _metric_cols(df) -> list[str]:
     cols = [c for c in METRIC_COLUMNS if c in df.columns and c not in ("t1_s", "t2_s")]
-    cols += [c for c in df.columns if c == "rms_hold_bar" or c.startswith("chi_")]
+    cols += [c for c in df.columns if c in ("rms_hold_bar", "p_slips_min_rel_bar", "p_slips_max_rel_bar")
+             or c.startswith("chi_")]
     return cols
 
 

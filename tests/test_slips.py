@@ -123,3 +123,15 @@ def test_sweep_runs_long_enough_for_the_whole_trip():
     ref = make_reference(rep(Params().trip, v_peak=0.25, stand_length=L))
     end = float(ref.t0) + K * (float(ref.t3 - ref.t0) + T_CONN)
     assert [g.duration for g in plan.groups] == [float(np.ceil(end + 3.0))]
+
+
+def test_slips_columns_are_metrics_not_cell_axes():
+    import pandas as pd
+
+    from jaxtrip import sweep as S
+    df = pd.DataFrame({"scenario": range(4), "mode": ["active"] * 4, "Hs": [2.0, 2.0, 4.0, 4.0],
+                       "seed": [0, 1, 0, 1], "p_min_rel_bar": [-1.0, -2, -3, -4],
+                       "p_slips_min_rel_bar": [-0.5, -0.6, -0.7, -0.8], "p_slips_max_rel_bar": [0.5, 0.6, 0.7, 0.8],
+                       "status": ["ok"] * 4})
+    assert S._cell_axes(df) == ["Hs"]
+    assert {"p_slips_min_rel_bar", "p_slips_max_rel_bar"} <= set(S._metric_cols(df))
