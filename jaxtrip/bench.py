@@ -40,12 +40,23 @@ def _device() -> str:
     return f"{d.platform}:{kind} x{len(jax.devices())} ({platform.processor() or platform.machine()})"
 
 
+#: Scenarios per compiled call (per device) on the CPU, as in the sweep engine's default: the
+#: working set of 128 lanes stays in the core's L2 cache (512 lanes per call ran ~14 % slower).
+DEFAULT_LANES = 128
+
+
 def measure(batch: int, sim_seconds: float = 50.0, dtype: str = "float32", grad: bool = False,
-            repeat: int = 2, n_cells: int | None = None, dt: float | None = None) -> dict:
-    """One benchmark row (dict of the fields listed in the module docstring)."""
+            repeat: int = 2, n_cells: int | None = None, dt: float | None = None,
+            lanes: int | None = None) -> dict:
+    """One benchmark row (dict of the fields listed in the module docstring).
+
+    Forward runs go as the sweep engine runs them: the batch is cut into calls of ``lanes``
+    scenarios (default: ``min(batch / devices, DEFAULT_LANES)``), each a vmapped, compiled
+    executable, dealt round-robin to the local devices and dispatched asynchronously; the
+    wall time is from the first dispatch to the last result.
+    """
     import jax
     import jax.numpy as jnp
-    import numpy as np
 
     from .simulate import simulate_trip
 
@@ -55,6 +66,7 @@ def measure(batch: int, sim_seconds: float = 50.0, dtype: str = "float32", grad:
         from .downhole import check_cfl
         check_cfl(p.well, p.sim.n_cells, float(p.sim.dt))
         keys = jax.random.split(jax.random.PRNGKey(0), batch)
+        devices = jax.local_devices()
         if grad:
             def loss(theta):
                 z, wb, a = theta
@@ -63,32 +75,38 @@ def measure(batch: int, sim_seconds: float = 50.0, dtype: str = "float32", grad:
                     trip=dataclasses.replace(p.trip, a_peak=a))
                 m = jax.vmap(lambda k: simulate_trip(q, k, checkpoint=True)[0])(keys)
                 return jnp.mean(m["soft_dp"])
-            fn = jax.jit(jax.value_and_grad(loss))
-            args = (jnp.asarray([1.0, 8.0, 0.25], jnp.float64 if dtype == "float64" else jnp.float32),)
+            f = jax.jit(jax.value_and_grad(loss))
+            theta = jnp.asarray([1.0, 8.0, 0.25], jnp.float64 if dtype == "float64" else jnp.float32)
+
+            def run():
+                return f(theta)
+            n_lanes = batch
         else:
-            fn = jax.jit(jax.vmap(lambda k: simulate_trip(p, k)[0]))
-            args = (keys,)
-            devices = jax.local_devices()
-            if len(devices) > 1 and batch % len(devices) == 0:
-                # split the batch over the local devices (e.g. CPU host devices from
-                # XLA_FLAGS=--xla_force_host_platform_device_count=2): they run concurrently
-                from jax.sharding import Mesh, NamedSharding, PartitionSpec
-                mesh = Mesh(np.array(devices), ("batch",))
-                args = (jax.device_put(keys, NamedSharding(mesh, PartitionSpec("batch"))),)
+            n_lanes = int(lanes or max(1, min(DEFAULT_LANES, -(-batch // len(devices)))))
+            n_calls = -(-batch // n_lanes)
+            keys = jnp.concatenate([keys, keys[: n_calls * n_lanes - batch]]) if n_calls * n_lanes > batch else keys
+            f = jax.jit(jax.vmap(lambda k: simulate_trip(p, k)[0]))
+            used = devices[:min(len(devices), n_calls)]
+            chunks = [jax.device_put(keys[i * n_lanes:(i + 1) * n_lanes], used[i % len(used)])
+                      for i in range(n_calls)]
+
+            def run():
+                return [f(c) for c in chunks]            # asynchronous dispatch, one queue per device
         t0 = time.perf_counter()
-        jax.block_until_ready(fn(*args))
+        jax.block_until_ready(run())
         first = time.perf_counter() - t0
         walls = []
         for _ in range(max(1, repeat)):
             t0 = time.perf_counter()
-            jax.block_until_ready(fn(*args))
+            jax.block_until_ready(run())
             walls.append(time.perf_counter() - t0)
         wall = min(walls)
     sim_total = float(sim_seconds) + PRE_ROLL_S
     return {
         "batch": batch, "n_cells": int(p.sim.n_cells), "dtype": dtype, "dt_s": float(p.sim.dt),
         "sim_seconds": sim_total, "recorded_seconds": float(sim_seconds),
-        "measurement": "grad" if grad else "forward",
+        "measurement": "grad" if grad else "forward", "lanes": n_lanes,
+        "devices": len(devices) if not grad else 1,
         "compile_s": round(max(first - wall, 0.0), 3), "wall_s": round(wall, 4),
         "sim_seconds_per_wall_second": round(batch * sim_total / wall, 1),
         "scenario_steps_per_s": round(batch * sim_total / float(p.sim.dt) / wall, 0),
@@ -138,7 +156,8 @@ def main_args(args: argparse.Namespace) -> int:
     dtypes = args.dtype or ["float32"]
     for dtype in dtypes:
         for b in args.batch:
-            rows.append(measure(b, args.sim_seconds, dtype, repeat=args.repeat, n_cells=args.n_cells, dt=args.dt))
+            rows.append(measure(b, args.sim_seconds, dtype, repeat=args.repeat, n_cells=args.n_cells, dt=args.dt,
+                                lanes=args.lanes))
             _emit(rows[-1], args.json)
     if args.grad:
         rows.append(measure(args.grad, args.sim_seconds, dtypes[0], grad=True, repeat=1, n_cells=args.n_cells,

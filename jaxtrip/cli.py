@@ -325,6 +325,8 @@ def _setup_bench(sub: Any) -> None:
     p.add_argument("--host-devices", type=int, default=0, metavar="N",
                    help="split the CPU into N XLA host devices and the batch over them (CPU only; "
                         "default: one per core, unless XLA_FLAGS sets a count)")
+    p.add_argument("--lanes", type=int, default=None, metavar="N",
+                   help="scenarios per compiled call (default: batch / devices, at most 128, as the sweep engine)")
     p.add_argument("--json", action="store_true", help="one JSON object per line")
     p.set_defaults(func=_cmd_bench)
 
