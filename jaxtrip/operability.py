@@ -217,7 +217,7 @@ OPERABILITY_KEYS: dict[str, tuple[Any, str]] = {
     "tz_gamma": (3.3, "JONSWAP gamma for converting a Tz scatter to Tp (DNV-RP-C205 3.5.5), in [1, 7]"),
     "speed_thresholds": (None, "speeds [m/s] for 'fraction of time tripping is possible at >= v' (default: speeds)"),
     "baseline": (None, 'mode the downtime saving is measured against (default "constant" if listed, else the first)'),
-    "lanes": (None, "scenarios vectorised per device ([sweep] lanes; default 16 on CPU, 256 on GPU)"),
+    "lanes": (None, "scenarios vectorised per device ([sweep] lanes; default as in jaxtrip.sweep)"),
     "chunk_size": (None, "scenarios per checkpointed chunk file ([sweep] chunk_size; default 256)"),
     "duration_margin": (None, "s simulated after the trip's end ([sweep] duration_margin; default 5)"),
 }
@@ -1348,10 +1348,10 @@ def fig_downtime(downtime, spec: OperabilitySpec, path: Path, title: str | None 
     ax2.set_xticks(xt, modes)
     ax2.set_xlabel("mode")
     ax2.set_ylabel("time per trip [h]")
-    ax2.set_ylim(0.0, top * 1.15)
+    ax2.set_ylim(0.0, top * 1.45)                        # room for the labels and the legend
     ax2.set_title(f"expected downtime per trip ({spec.trip_stands} stands)", fontsize="medium")
     ax2.grid(True, axis="y", alpha=0.35)
-    ax2.legend(fontsize="small")
+    ax2.legend(fontsize="small", loc="upper left")
     if title:
         fig.suptitle(title, fontsize="medium")
     return _save(fig, path)
