@@ -117,7 +117,7 @@ def test_too_many_stands_are_refused():
 
 def test_sweep_runs_long_enough_for_the_whole_trip():
     from jaxtrip.sweep import plan_sweep
-    cfg = config_from_dict({"trip": {"n_stands": K, "t_connection": T_CONN, "stand_length": L},
+    cfg = config_from_dict({"trip": {"n_stands": K, "t_connection": T_CONN, "stand_length": L, "v_peak": 0.5},
                             "sweep": {"v_peak": [0.25, 0.5], "Hs": [2.0], "seeds": 1, "duration_margin": 3.0}})
     plan = plan_sweep(cfg)
     ref = make_reference(rep(Params().trip, v_peak=0.25, stand_length=L))
