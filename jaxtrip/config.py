@@ -813,6 +813,29 @@ def _check_rao_file(cfg: RunConfig) -> None:
                           "directory or the config file's folder)")
 
 
+def seed_list(key: str, value: Any, start: int) -> tuple[int, ...]:
+    """Seeds from a config value: a list of distinct integers in [0, 2^31), or a count n giving
+    ``start .. start + n - 1``; raises ``ConfigError`` naming ``key`` (the full dotted name)."""
+    if isinstance(value, (list, tuple)):
+        if not value:
+            raise ConfigError(key, value, "empty list: give at least one seed")
+        out = []
+        for s in value:
+            if isinstance(s, bool) or not isinstance(s, numbers.Integral) or s < 0 or s >= 2 ** 31:
+                raise ConfigError(key, s, "seeds must be integers in [0, 2^31)")
+            out.append(int(s))
+        if len(set(out)) != len(out):
+            raise ConfigError(key, value, "seeds must be distinct")
+        return tuple(out)
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ConfigError(key, value, "expected an integer >= 1 (a count) or a list of seeds")
+    if value < 1:
+        raise ConfigError(key, value, "must be an integer >= 1")
+    if start + int(value) - 1 >= 2 ** 31:
+        raise ConfigError(key, value, "seeds (run.seed + count) must stay below 2^31")
+    return tuple(range(start, start + int(value)))
+
+
 def _check_stands(cfg: RunConfig) -> None:
     """A multi-stand trip moves the pipe through the Eulerian annulus, whose geometry stays
     that of the initial BHA position (:mod:`jaxtrip.downhole`): limit the total travel to the

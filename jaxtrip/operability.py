@@ -85,7 +85,8 @@ Method
    (each speed gets its own simulated duration, from the whole ``trip.n_stands``-stand trip
    with its ``trip.t_connection`` s in slips after each stand; the base config's own
    ``v_peak``, ``mode``, ``Hs`` and ``Tp`` are replaced by the candidates and the grid, and every
-   scenario is validated before anything is compiled). ``--resume`` is passed on, so
+   scenario is validated before anything is compiled; the base config is validated as it is
+   loaded, so its own ``trip.v_peak`` must fit the stand too). ``--resume`` is passed on, so
    an interrupted run loses at most the chunk in progress. No sweep report tables or figures
    are drawn (``tables = figures = []``); each speed's ``summary.csv`` is kept.
 2. *Exceedance.* A realisation exceeds the window when its status is not ``ok`` (diverged), or
@@ -531,24 +532,6 @@ def _grid_axis(key: str, v: Any, param: str) -> tuple[float, ...]:
     return tuple(sorted(vals))
 
 
-def _seed_list(key: str, v: Any, start: int) -> tuple[int, ...]:
-    if isinstance(v, (list, tuple)):
-        if not v:
-            raise _err(key, v, "empty list: give at least one seed")
-        out = []
-        for s in v:
-            if isinstance(s, bool) or not isinstance(s, numbers.Integral) or s < 0 or s >= 2 ** 31:
-                raise _err(key, s, "seeds must be integers in [0, 2^31)")
-            out.append(int(s))
-        if len(set(out)) != len(out):
-            raise _err(key, v, "seeds must be distinct")
-        return tuple(out)
-    n = _int(key, v, 1)
-    if start + n - 1 >= 2 ** 31:
-        raise _err(key, v, "seeds (run.seed + count) must stay below 2^31")
-    return tuple(range(start, start + n))
-
-
 def speed_tag(v: float) -> str:
     """Folder tag of a speed: ``0.25 -> "0.25"``, ``1.0 -> "1"``."""
     return f"{float(v):.6g}"
@@ -639,7 +622,7 @@ def _resolve_path(raw: str, cfg) -> Path:
 def parse_operability(cfg) -> OperabilitySpec:
     """Validate ``cfg.operability`` (the raw [operability] table) against ``cfg``, before any
     compute (the scatter file is read here); raises ``ConfigError`` naming the key."""
-    from .config import ConfigError, UnknownKeyError, check_param
+    from .config import ConfigError, UnknownKeyError, check_param, seed_list
     from .params import MODES
     from .reference import check_reference
 
@@ -693,7 +676,7 @@ def parse_operability(cfg) -> OperabilitySpec:
         except ValueError as e:
             raise _err("speeds", v, f"does not fit the stand: {e}") from None
 
-    seeds = _seed_list("seeds", opt["seeds"], int(cfg.seed))
+    seeds = seed_list("operability.seeds", opt["seeds"], int(cfg.seed))
     eps_v = opt["epsilon"]
     epsilon = _num("epsilon", eps_v)
     if not 0.0 < epsilon < 1.0:

@@ -109,7 +109,7 @@ import numpy as np
 from .cli import (EXIT_OK, HelpFormatter, add_config_arguments, config_stage, default_out_dir, example,
                   load_cli_config, subcommand)
 from .config import (ALIASES, ConfigError, RunConfig, UnknownKeyError, check_param, get_param, param_names,
-                     set_params, validate)
+                     seed_list, set_params, validate)
 from .params import MODES, Params
 
 __all__ = ["expand_grid", "plan_sweep", "run_sweep", "summarise", "tables_markdown", "write_figures",
@@ -301,16 +301,9 @@ def _parse_sweep(cfg: RunConfig) -> tuple[list[_Axis], list[list[str]], list[int
     if seeds_val is None:
         seeds = [int(cfg.seed)]
     elif isinstance(seeds_val, (list, tuple)):
-        key = f"sweep.{seeds_key}"
         if not seeds_val:
-            raise ConfigError(key, seeds_val, "empty axis: give at least one seed")
-        seeds = []
-        for s in seeds_val:
-            if isinstance(s, bool) or not isinstance(s, numbers.Integral) or s < 0 or s >= 2 ** 31:
-                raise ConfigError(key, s, "seeds must be integers in [0, 2^31)")
-            seeds.append(int(s))
-        if len(set(seeds)) != len(seeds):
-            raise ConfigError(key, seeds_val, "seeds must be distinct")
+            raise ConfigError(f"sweep.{seeds_key}", seeds_val, "empty axis: give at least one seed")
+        seeds = list(seed_list(f"sweep.{seeds_key}", seeds_val, int(cfg.seed)))
     else:
         n = _int_option(f"sweep.{seeds_key}", seeds_val, 1)
         seeds = [int(cfg.seed) + i for i in range(n)]

@@ -289,18 +289,6 @@ def _choice(key: str, v: Any, choices: tuple[str, ...]) -> str:
     return v
 
 
-def _seed_list(key: str, v: Any, start: int) -> tuple[int, ...]:
-    if isinstance(v, (list, tuple)):
-        if not v:
-            raise _err(key, v, "empty list: give at least one seed")
-        out = tuple(_int(key, s, 0) for s in v)
-        if len(set(out)) != len(out):
-            raise _err(key, v, "seeds must be distinct")
-        return out
-    n = _int(key, v, 1)
-    return tuple(range(start, start + n))
-
-
 def _canonical(key: str, name: Any) -> str:
     from .config import ALIASES, param_names
     from .config import _FIELDS  # registry: dotted name -> dataclass field
@@ -343,7 +331,7 @@ def _zeta_max_for(omega_b: float, f_c: float, lo: float, hi: float) -> float:
 
 def parse_tune(cfg) -> TuneSpec:
     """Validate ``cfg.tune`` (the raw [tune] table) against ``cfg``; raises ``ConfigError``."""
-    from .config import ConfigError, check_param, get_param, set_params
+    from .config import ConfigError, check_param, get_param, seed_list, set_params
     from .reference import check_reference, make_reference
 
     raw = dict(cfg.tune or {})
@@ -449,8 +437,8 @@ def parse_tune(cfg) -> TuneSpec:
 
     Hs = _num_list("Hs", opt["Hs"], nonneg=True)
     Tp = _num_list("Tp", opt["Tp"] if opt["Tp"] is not None else float(p.waves.Tp), positive=True)
-    seeds = _seed_list("seeds", opt["seeds"], int(cfg.seed))
-    hold = _seed_list("heldout_seeds", opt["heldout_seeds"], max(seeds) + 1)
+    seeds = seed_list("tune.seeds", opt["seeds"], int(cfg.seed))
+    hold = seed_list("tune.heldout_seeds", opt["heldout_seeds"], max(seeds) + 1)
     common = sorted(set(seeds) & set(hold))
     if common:
         raise _err("heldout_seeds", opt["heldout_seeds"],

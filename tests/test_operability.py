@@ -393,6 +393,7 @@ def test_end_to_end_and_resume(tmp_path, scatter_file, capsys):
     text = f"""\
 n_cells = 16
 a_peak = 1.0
+v_peak = 0.5             # the base config is validated too (the candidates replace it)
 duration = 24.0          # >= every speed's trip: one compiled function for both speeds
 "trip.stand_length" = 3.0
 {stands}
