@@ -40,8 +40,8 @@ def _device() -> str:
     return f"{d.platform}:{kind} x{len(jax.devices())} ({platform.processor() or platform.machine()})"
 
 
-#: Scenarios per compiled call (per device) on the CPU, as in the sweep engine's default: the
-#: working set of 128 lanes stays in the core's L2 cache (512 lanes per call ran ~14 % slower).
+#: Scenarios per compiled call (per device) on the CPU, as in the sweep engine's default
+#: (measured at batch 1024: 512 lanes per call 4 % slower, 64 lanes 1 % slower).
 DEFAULT_LANES = 128
 
 
