@@ -2,8 +2,9 @@
 
 The reference scenario is the 1 m/s, Hs 6 m active trip at the default resolution (32 cells,
 dt = 1/140 s) and dtype. The CLI splits the CPU into one XLA host device per core
-(:func:`jaxtrip.cli.use_host_cores`; ``--host-devices N`` or ``XLA_FLAGS`` override) and a
-batch divisible by the device count is sharded over them. Each measurement compiles the batched run once (``compile_s``: the
+(:func:`jaxtrip.cli.use_host_cores`; ``--host-devices N`` or ``XLA_FLAGS`` override), and a
+forward batch is cut into calls of at most 128 lanes dealt round-robin to them, as the sweep
+engine deals its chunks. Each measurement compiles the batched run once (``compile_s``: the
 first call, lowering + XLA compile + first run minus one steady run), then times steady
 calls (``wall_s``, best of ``--repeat``). ``sim_seconds`` counts every plant second a
 scenario integrates (the recorded duration plus the 10 s plant pre-roll);
@@ -40,8 +41,11 @@ def _device() -> str:
     return f"{d.platform}:{kind} x{len(jax.devices())} ({platform.processor() or platform.machine()})"
 
 
-#: Scenarios per compiled call (per device) on the CPU, as in the sweep engine's default
-#: (measured at batch 1024: 512 lanes per call 4 % slower, 64 lanes 1 % slower).
+#: Most scenarios per compiled call, the sweep engine's CPU cap (measured at batch 1024:
+#: 512 lanes per call 4 % slower, 64 lanes 1 % slower). Below the cap the bench uses
+#: ceil(batch / devices) lanes, so that a small batch fills every device without padding
+#: (the sweep engine's rule for small sweeps, a power of two near a quarter of the sweep,
+#: would pad batch 1 to 8 lanes and time work it does not count).
 DEFAULT_LANES = 128
 
 
@@ -51,7 +55,7 @@ def measure(batch: int, sim_seconds: float = 50.0, dtype: str = "float32", grad:
     """One benchmark row (dict of the fields listed in the module docstring).
 
     Forward runs go as the sweep engine runs them: the batch is cut into calls of ``lanes``
-    scenarios (default: ``min(batch / devices, DEFAULT_LANES)``), each a vmapped, compiled
+    scenarios (default: ``min(ceil(batch / devices), DEFAULT_LANES)``), each a vmapped, compiled
     executable, dealt round-robin to the local devices and dispatched asynchronously; the
     wall time is from the first dispatch to the last result.
     """
@@ -81,6 +85,7 @@ def measure(batch: int, sim_seconds: float = 50.0, dtype: str = "float32", grad:
             def run():
                 return f(theta)
             n_lanes = batch
+            used = devices[:1]
         else:
             n_lanes = int(lanes or max(1, min(DEFAULT_LANES, -(-batch // len(devices)))))
             n_calls = -(-batch // n_lanes)
@@ -106,7 +111,7 @@ def measure(batch: int, sim_seconds: float = 50.0, dtype: str = "float32", grad:
         "batch": batch, "n_cells": int(p.sim.n_cells), "dtype": dtype, "dt_s": float(p.sim.dt),
         "sim_seconds": sim_total, "recorded_seconds": float(sim_seconds),
         "measurement": "grad" if grad else "forward", "lanes": n_lanes,
-        "devices": len(devices) if not grad else 1,
+        "devices": len(used) if not grad else 1,
         "compile_s": round(max(first - wall, 0.0), 3), "wall_s": round(wall, 4),
         "sim_seconds_per_wall_second": round(batch * sim_total / wall, 1),
         "scenario_steps_per_s": round(batch * sim_total / float(p.sim.dt) / wall, 0),

@@ -358,16 +358,20 @@ MULTI_DEVICE_COMMANDS = ("sweep", "bench", "operability")
 def use_host_cores(n: int | None = None) -> int:
     """Split the CPU into ``n`` XLA host devices (default: the cores this process may use),
     so that batched runs use every core: XLA runs one while-loop program per device on one
-    core. Only effective before JAX's backend starts; an explicit
-    ``--xla_force_host_platform_device_count`` in ``XLA_FLAGS`` is left alone. GPUs are
-    unaffected (the flag only concerns the CPU platform). Returns the count requested."""
+    core. Only effective before JAX's backend starts. Without ``n``, a
+    ``--xla_force_host_platform_device_count`` already in ``XLA_FLAGS`` is left alone (returns
+    0); an explicit ``n`` (``--host-devices``) replaces it. GPUs are unaffected (the flag only
+    concerns the CPU platform). Returns the count requested."""
     flags = os.environ.get("XLA_FLAGS", "")
-    if "xla_force_host_platform_device_count" in flags:
-        return 0
+    key = "--xla_force_host_platform_device_count"
     if n is None:
+        if key in flags:
+            return 0
         n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    flags = " ".join(f for f in flags.split() if not f.startswith(key))
     if n > 1:
-        os.environ["XLA_FLAGS"] = (flags + f" --xla_force_host_platform_device_count={n}").strip()
+        flags = f"{flags} {key}={n}"
+    os.environ["XLA_FLAGS"] = flags.strip()
     return n
 
 

@@ -62,6 +62,7 @@ __all__ = [
     "load_config", "config_from_dict", "parse_override", "validate", "extra_checks", "register_check",
     "params_to_dict", "resolved_toml", "to_toml", "describe_params", "ParamRow", "param_rule",
     "param_names", "get_param", "set_params", "check_param", "format_value",
+    "seed_list", "find_file", "is_number", "option_float", "option_int", "option_floats",
 ]
 
 #: What ``jaxtrip simulate`` can run (``[run] kind``).
@@ -623,12 +624,23 @@ def parse_override(text: str) -> tuple[str, Any, str]:
 # ----------------------------------------------------------------------------------------------
 # building a RunConfig
 
+def find_file(raw: str | os.PathLike, base_dir: str | os.PathLike | None) -> Path:
+    """A file named in a config: as given when it is absolute or exists relative to the
+    working directory, else relative to ``base_dir`` (the config file's folder) when it
+    exists there, else as given (so the error names what the user wrote)."""
+    p = Path(raw)
+    if p.is_absolute() or p.exists() or base_dir is None:
+        return p
+    cand = Path(base_dir) / p
+    return cand.resolve() if cand.exists() else p
+
+
 def _resolve_rao_file(params: Params, base_dir: Path | None) -> Params:
     rao = params.waves.rao_file
-    if rao and base_dir is not None and not os.path.isabs(rao):
-        cand = (base_dir / rao)
-        if cand.exists() and not Path(rao).exists():
-            return set_params(params, {"waves.rao_file": str(cand.resolve())}, check=False)
+    if rao:
+        found = find_file(rao, base_dir)
+        if found != Path(rao):
+            return set_params(params, {"waves.rao_file": str(found)}, check=False)
     return params
 
 
@@ -811,6 +823,56 @@ def _check_rao_file(cfg: RunConfig) -> None:
     if rao and not Path(rao).is_file():
         raise ConfigError("waves.rao_file", rao, "file not found (relative paths are taken from the working "
                           "directory or the config file's folder)")
+
+
+def is_number(v: Any) -> bool:
+    """A real number that is not a bool."""
+    return isinstance(v, numbers.Real) and not isinstance(v, bool)
+
+
+def _numeric_string(v: Any) -> bool:
+    try:
+        float(v)
+        return True
+    except (TypeError, ValueError):
+        return False
+
+
+def option_float(key: str, v: Any, *, positive: bool = False, nonneg: bool = False, lo: float | None = None,
+                 allow_inf: bool = False) -> float:
+    """A run option's number (``key``: the full dotted name), finite (or ``+inf`` with
+    ``allow_inf``), optionally ``> 0``, ``>= 0`` or ``>= lo``; ``ConfigError`` otherwise."""
+    if not is_number(v):
+        hint = " (remove the quotes)" if isinstance(v, str) and _numeric_string(v) else ""
+        raise ConfigError(key, v, "expected a number" + hint)
+    x = float(v)
+    if math.isnan(x) or (math.isinf(x) and not (allow_inf and x > 0)):
+        raise ConfigError(key, v, "must be finite" + (" (or inf for no limit)" if allow_inf else ""))
+    if positive and x <= 0:
+        raise ConfigError(key, v, "must be > 0")
+    if nonneg and x < 0:
+        raise ConfigError(key, v, "must be >= 0")
+    if lo is not None and x < lo:
+        raise ConfigError(key, v, f"must be >= {lo:g}")
+    return x
+
+
+def option_int(key: str, v: Any, lo: int = 1) -> int:
+    """A run option's integer ``>= lo`` (``key``: the full dotted name); ``ConfigError`` otherwise."""
+    if isinstance(v, bool) or not isinstance(v, numbers.Integral):
+        hint = f" (write {int(v)})" if is_number(v) and math.isfinite(v) and float(v).is_integer() else ""
+        raise ConfigError(key, v, f"expected an integer >= {lo}{hint}")
+    if v < lo:
+        raise ConfigError(key, v, f"must be an integer >= {lo}")
+    return int(v)
+
+
+def option_floats(key: str, v: Any, **kw) -> tuple[float, ...]:
+    """A non-empty list of :func:`option_float` numbers (a bare number counts as a list of one)."""
+    vals = v if isinstance(v, (list, tuple)) else [v]
+    if not vals:
+        raise ConfigError(key, v, "empty list: give at least one value")
+    return tuple(option_float(key, x, **kw) for x in vals)
 
 
 def seed_list(key: str, value: Any, start: int) -> tuple[int, ...]:

@@ -28,7 +28,7 @@ import numpy as np
 
 __all__ = [
     "atomic_open", "atomic_write_text", "atomic_write_bytes", "atomic_write_json", "atomic_write_csv",
-    "write_trace_csv", "read_trace_csv", "manifest", "write_manifest", "git_commit", "git_info", "to_jsonable",
+    "write_trace_csv", "read_trace_csv", "manifest", "write_manifest", "compute_history", "markdown_table", "git_commit", "git_info", "to_jsonable",
     "TIME_COLUMN",
 ]
 
@@ -243,6 +243,30 @@ def manifest(extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
     if extra:
         out.update(to_jsonable(dict(extra)))
     return out
+
+
+def markdown_table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> str:
+    """A GitHub-flavoured markdown table (no trailing newline) of already formatted cells."""
+    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    out += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def compute_history(path: str | os.PathLike, fingerprint: str | None, record: Mapping[str, Any]) -> list[dict]:
+    """The ``compute_sessions`` of a resumable run: those of the manifest at ``path`` when it
+    has the same ``fingerprint`` (a resumed run; ``None``: a fresh run, none), then ``record`` if it
+    computed anything (``record["scenarios_computed"] > 0``). A resume that only collects
+    saved results thus keeps the measurements of the invocations that did the work."""
+    prior: list[dict] = []
+    try:
+        if fingerprint is None:
+            raise ValueError("fresh run")
+        old = json.loads(Path(path).read_text(encoding="utf-8"))
+        if old.get("fingerprint") == fingerprint:
+            prior = [dict(r) for r in old.get("compute_sessions", [])]
+    except (OSError, ValueError, AttributeError):
+        pass
+    return prior + ([to_jsonable(dict(record))] if record.get("scenarios_computed", 0) > 0 else [])
 
 
 def write_manifest(path: str | os.PathLike, extra: Mapping[str, Any] | None = None) -> Path:

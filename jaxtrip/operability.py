@@ -28,11 +28,11 @@ conventional (constant) hoisting::
     epsilon = 0.01                             # allowed probability of leaving the window in a trip
     confidence = 0.95                          # of the one-sided Clopper-Pearson upper bound
     criterion = "upper_bound"                  # or "estimate" (k / n <= epsilon)
-    dp_below_bar = 10.0                        # window: allowed drop below the static BHP [bar] ...
-    dp_above_bar = 15.0                        # ... and rise above it [bar]
-    # pore_emw_sg = 1.03                       # ... or as equivalent mud weights [sg] (not both forms)
-    # frac_emw_sg = 1.20
-    trip_stands = 60                           # stands in the whole trip (default ceil(L_d / stand))
+    dp_below_bar = 20.0                        # window: allowed drop below the static BHP [bar] ...
+    dp_above_bar = 20.0                        # ... and rise above it [bar]
+    # pore_emw_sg = 0.936                      # ... or as equivalent mud weights [sg] (not both forms)
+    # frac_emw_sg = 1.184
+    # trip_stands = 54                         # stands in the whole trip (default ceil(L_d / stand))
     scatter = "default"                        # or a CSV path (relative to the config's folder)
     speed_thresholds = [0.25, 0.5, 1.0]        # "fraction of time tripping is possible at >= v"
 
@@ -144,10 +144,9 @@ import argparse
 import csv
 import dataclasses
 import difflib
-import io as _io
 import itertools
+import json
 import math
-import numbers
 import os
 import sys
 import time
@@ -167,6 +166,9 @@ from .cli import (
     load_cli_config,
     subcommand,
 )
+from .config import find_file, option_float, option_floats, option_int
+from .io import markdown_table
+from .plotting import save_png
 
 __all__ = [
     "DEFAULT_SCATTER",
@@ -474,48 +476,16 @@ def _err(key: str, value: Any, msg: str):
     return ConfigError(f"operability.{key}", value, msg)
 
 
-def _is_num(v: Any) -> bool:
-    return isinstance(v, numbers.Real) and not isinstance(v, bool)
-
-
-def _num(key: str, v: Any, *, positive: bool = False, allow_inf: bool = False) -> float:
-    if not _is_num(v):
-        raise _err(key, v, "expected a number" + (" (remove the quotes)" if isinstance(v, str) and _numeric(v) else ""))
-    x = float(v)
-    if math.isnan(x) or (math.isinf(x) and not (allow_inf and x > 0)):
-        raise _err(key, v, "must be finite" + (" (or inf for no limit)" if allow_inf else ""))
-    if positive and x <= 0:
-        raise _err(key, v, "must be > 0")
-    return x
-
-
-def _numeric(s: str) -> bool:
-    try:
-        float(s)
-        return True
-    except ValueError:
-        return False
+def _num(key: str, v: Any, **kw) -> float:
+    return option_float(f"operability.{key}", v, **kw)
 
 
 def _int(key: str, v: Any, lo: int = 1) -> int:
-    if isinstance(v, bool) or not isinstance(v, numbers.Integral):
-        hint = f" (write {int(v)})" if _is_num(v) and float(v).is_integer() else ""
-        raise _err(key, v, f"expected an integer >= {lo}{hint}")
-    if v < lo:
-        raise _err(key, v, f"must be an integer >= {lo}")
-    return int(v)
+    return option_int(f"operability.{key}", v, lo)
 
 
 def _num_list(key: str, v: Any) -> list[float]:
-    vals = v if isinstance(v, (list, tuple)) else [v]
-    if not vals:
-        raise _err(key, v, "empty list: give at least one value")
-    out = []
-    for x in vals:
-        if not _is_num(x) or not math.isfinite(float(x)):
-            raise _err(key, v, "expected a list of finite numbers")
-        out.append(float(x))
-    return out
+    return list(option_floats(f"operability.{key}", v))
 
 
 def _grid_axis(key: str, v: Any, param: str) -> tuple[float, ...]:
@@ -538,13 +508,19 @@ def speed_tag(v: float) -> str:
 
 
 def _static_bh_gauge(params) -> tuple[float, float]:
-    """(static bottom-hole pressure minus p_atm [Pa], TVD of the well bottom [m]) of the model."""
+    """(static bottom-hole pressure minus p_atm [Pa], TVD of the well bottom [m]): the
+    model's own static state (:func:`jaxtrip.downhole.static_state`), in float64."""
+    import jax
+    import jax.numpy as jnp
+
+    from . import downhole as dh
+
     w = params.well
-    cos_t = math.cos(float(w.theta_d))
-    g = float(w.g)
-    tvd = (float(w.L_d) + float(w.L_bb)) * cos_t
-    gauge = float(w.p_choke) + g * cos_t * (float(w.rho_a) * float(w.L_d) + float(w.rho_bb) * float(w.L_bb))
-    return gauge, tvd
+    with jax.enable_x64(True):
+        grid = dh.make_grid(w, int(params.sim.n_cells), jnp.float64)
+        p_bh = float(dh.bottom_hole_pressure(dh.static_state(grid), grid))
+        tvd = float(grid.x_bit0 + grid.L_bb0) * math.cos(float(w.theta_d))
+    return p_bh - float(w.p_atm), tvd
 
 
 def pressure_window(opt: Mapping[str, Any], params) -> tuple[float, float, dict]:
@@ -609,14 +585,6 @@ def pressure_window(opt: Mapping[str, Any], params) -> tuple[float, float, dict]
     info.update(source="emw", pore_emw_sg=pore, frac_emw_sg=frac, lower_bar=p_static_bar - lo,
                 upper_bar=p_static_bar + hi)
     return lo, hi, info
-
-
-def _resolve_path(raw: str, cfg) -> Path:
-    p = Path(raw)
-    if p.is_absolute() or p.exists() or cfg.path is None:
-        return p
-    cand = Path(cfg.path).parent / p
-    return cand if cand.exists() else p
 
 
 def parse_operability(cfg) -> OperabilitySpec:
@@ -691,8 +659,8 @@ def parse_operability(cfg) -> OperabilitySpec:
 
     dp_below, dp_above, window = pressure_window(opt, p)
 
-    n_stands = int(getattr(p.trip, "n_stands", 1))
-    t_conn = float(getattr(p.trip, "t_connection", 0.0))
+    n_stands = int(p.trip.n_stands)
+    t_conn = float(p.trip.t_connection)
     if opt["trip_stands"] is None:
         trip_stands = max(1, math.ceil(float(p.well.L_d) / float(p.trip.stand_length) - 1e-9))
         ts_default = True
@@ -712,7 +680,7 @@ def parse_operability(cfg) -> OperabilitySpec:
         scatter = load_scatter(DEFAULT_SCATTER, tz_gamma)
         scatter = dataclasses.replace(scatter, path="default (" + DEFAULT_SCATTER.name + ")")
     else:
-        path = _resolve_path(sc, cfg)
+        path = find_file(sc, Path(cfg.path).parent if cfg.path is not None else None)
         try:
             scatter = load_scatter(path, tz_gamma)
         except ConfigError as e:
@@ -845,14 +813,14 @@ def count_exceedances(summary, dp_below_bar: float, dp_above_bar: float, confide
         if epsilon is not None:
             r["passes"] = bool((ub if criterion == "upper_bound" else est) <= epsilon)
         r.update(k_below=int(sub["below"].sum()), k_above=int(sub["above"].sum()),
-                 k_slips=int(sub["slips"].sum()) if has_slips else None, n_diverged=int(sub["diverged"].sum()),
+                 k_slips=int(sub["slips"].sum()) if has_slips else pd.NA, n_diverged=int(sub["diverged"].sum()),
                  p_min_rel_bar_worst=float(np.nanmin(sub["pmin"])) if np.isfinite(sub["pmin"]).any() else math.nan,
                  p_max_rel_bar_worst=float(np.nanmax(sub["pmax"])) if np.isfinite(sub["pmax"]).any() else math.nan,
                  trip_time_s_mean=float(np.nanmean(sub["trip"])) if np.isfinite(sub["trip"]).any() else math.nan)
         recs.append(r)
     out = pd.DataFrame(recs)
     if len(out):
-        out["k_slips"] = pd.array([pd.NA if x is None or pd.isna(x) else int(x) for x in out["k_slips"]], dtype="Int64")
+        out["k_slips"] = out["k_slips"].astype("Int64")
     return out
 
 
@@ -1008,10 +976,12 @@ class OperabilityResult:
 
 
 def run_operability(cfg, out_dir: str | os.PathLike | None = None, resume: bool = False, progress: bool = True, *,
-                    spec: OperabilitySpec | None = None, plans=None, stream=None) -> OperabilityResult:
+                    spec: OperabilitySpec | None = None, plans=None, stream=None) -> OperabilityResult | None:
     """Run the sweeps of every candidate speed (``DIR/runs/v_<speed>/``, resumable), derive the
     counts, the safe-speed envelope and the downtime, and write every output to ``out_dir``
-    (default ``results/<cfg.name>/``). Warnings (too few seeds for the bound) go to stderr."""
+    (default ``results/<cfg.name>/``). Warnings (too few seeds for the bound) go to stderr.
+    In a multi-process (``jax.distributed``) run only process 0 returns the result; the
+    others return ``None`` once their chunks are saved."""
     import pandas as pd
 
     from . import io
@@ -1039,9 +1009,10 @@ def run_operability(cfg, out_dir: str | os.PathLike | None = None, resume: bool 
                       f"-> {run_dir}/\n")
             err.flush()
         df = run_sweep(sub, run_dir, resume=resume, progress=progress, plan=plan)
-        if df is None:
-            raise RuntimeError(f"the sweep of v_peak = {v:g} m/s returned no summary")
-        frames.append(df)
+        if df is not None:      # None: a process other than 0 of a multi-process run
+            frames.append(df)
+    if len(frames) < len(plans):
+        return None             # process 0 writes the results
     summary = pd.concat(frames, ignore_index=True)
     counts = count_exceedances(summary, spec.dp_below_bar, spec.dp_above_bar, spec.confidence, spec.epsilon,
                                spec.criterion)
@@ -1059,11 +1030,14 @@ def run_operability(cfg, out_dir: str | os.PathLike | None = None, resume: bool 
     io.atomic_write_text(out / "downtime.csv", downtime.to_csv(**csv_kw))
     io.atomic_write_text(out / "scatter_mapped.csv", _mapped_frame(mapped).to_csv(**csv_kw))
     title = cfg.title or "Safe tripping speed and weather downtime"
-    io.atomic_write_text(out / "tables.md", tables_markdown(spec, counts, envelope, downtime, mapped, title=title,
+    io.atomic_write_text(out / "tables.md", tables_markdown(spec, counts, envelope, downtime, title=title,
                                                             n_diverged=int((summary["status"] != "ok").sum())))
     figs = [fig_safe_speed(envelope, spec, out / "safe_speed.png", title=title),
             fig_downtime(downtime, spec, out / "downtime.png", title=title)]
     wall = time.perf_counter() - T0
+    sessions = [r for v in spec.speeds
+                for r in json.loads((out / "runs" / f"v_{speed_tag(v)}" / "manifest.json").read_text())
+                .get("compute_sessions", [])]
     io.write_manifest(out / "manifest.json", {
         "run": cfg.name, "kind": "operability", "modes": list(spec.modes), "Hs": list(spec.Hs), "Tp": list(spec.Tp),
         "speeds": list(spec.speeds), "n_realisations": spec.n, "n_needed": spec.n_needed,
@@ -1071,7 +1045,11 @@ def run_operability(cfg, out_dir: str | os.PathLike | None = None, resume: bool 
         "dp_below_bar": spec.dp_below_bar, "dp_above_bar": spec.dp_above_bar, "window": spec.window,
         "n_scenarios": len(summary), "n_diverged": int((summary["status"] != "ok").sum()),
         "runs": [f"runs/v_{speed_tag(v)}" for v in spec.speeds], "scatter": spec.scatter.path,
-        "figures": [f.name for f in figs], "resumed": bool(resume), "wall_time_s": round(wall, 2)})
+        "figures": [f.name for f in figs], "resumed": bool(resume), "wall_time_s": round(wall, 2),
+        # what the sweeps' computing invocations measured (kept across resumes)
+        "compute_wall_time_s": round(sum(r["wall_time_s"] for r in sessions), 1),
+        "compile_time_s": round(sum(r["compile_time_s"] for r in sessions), 1),
+        "peak_rss_MB": max((r["peak_rss_MB"] for r in sessions), default=None)})
     if progress:
         err.write(f"operability: done in {wall:.1f} s -> {out}/\n")
         err.flush()
@@ -1107,22 +1085,17 @@ def _fmt(x: Any, digits: int = 4) -> str:
     return f"{xf:.{digits}g}"
 
 
-def _md_table(header: list[str], rows: list[list[str]]) -> str:
-    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    out += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(out)
-
-
-def _pivot_md(env, value, fmt) -> str:
+def _pivot_md(env, fmt) -> str:
+    """Hs x Tp markdown pivot of one mode's envelope rows, each cell ``fmt(row)``."""
     hs = sorted(set(env["Hs"]))
     tp = sorted(set(env["Tp"]))
     look = {(float(r["Hs"]), float(r["Tp"])): r for _, r in env.iterrows()}
     head = ["Hs [m] \\ Tp [s]"] + [f"{t:g}" for t in tp]
     rows = [[f"{h:g}"] + [fmt(look[(h, t)]) if (h, t) in look else "-" for t in tp] for h in hs]
-    return _md_table(head, rows)
+    return markdown_table(head, rows)
 
 
-def tables_markdown(spec: OperabilitySpec, counts, envelope, downtime, mapped, *, title: str,
+def tables_markdown(spec: OperabilitySpec, counts, envelope, downtime, *, title: str,
                     n_diverged: int = 0) -> str:
     """tables.md: the set-up (window, epsilon, confidence, N and the N needed), the envelope and
     trip-time pivots per mode, the counts, the scatter diagram and its mapping, the downtime."""
@@ -1164,12 +1137,12 @@ def tables_markdown(spec: OperabilitySpec, counts, envelope, downtime, mapped, *
         parts += [f"## Safe peak tripping speed v_safe [m/s], mode {m}", "",
                   (f"In brackets: the {'upper bound' if spec.criterion == 'upper_bound' else 'estimate'} of the "
                   "exceedance probability at v_safe; for v_safe = 0, the slowest candidate failed."), "",
-                  _pivot_md(env, "v_safe_m_s", lambda r: (
+                  _pivot_md(env, lambda r: (
                       f"{r['v_safe_m_s']:g} ({_fmt(r['p_exceed_upper' if spec.criterion == 'upper_bound' else 'p_exceed_estimate'], 3)})"
                       if r["v_safe_m_s"] > 0 else "0")), ""]
         if "trip_time_h" in env.columns:
             parts += [f"### Trip time at v_safe [h], mode {m} ({spec.trip_stands} stands)", "",
-                      _pivot_md(env, "trip_time_h", lambda r: _fmt(r["trip_time_h"], 3) if r["v_safe_m_s"] > 0
+                      _pivot_md(env, lambda r: _fmt(r["trip_time_h"], 3) if r["v_safe_m_s"] > 0
                                 else "not operable"), ""]
 
     parts += ["## Exceedance counts", "",
@@ -1186,10 +1159,10 @@ def tables_markdown(spec: OperabilitySpec, counts, envelope, downtime, mapped, *
         rows.append([str(r["mode"]), f"{r['Hs']:g}", f"{r['Tp']:g}", f"{r['v_peak']:g}", str(int(r["k"])),
                      str(int(r["n"])), _fmt(r["estimate"], 3), _fmt(r["upper_bound"], 3),
                      "yes" if r.get("passes", False) else "no", str(int(r["k_below"])), str(int(r["k_above"])),
-                     "-" if ks is None or pd.isna(ks) else str(int(ks)), str(int(r["n_diverged"])),
+                     "-" if pd.isna(ks) else str(int(ks)), str(int(r["n_diverged"])),
                      _fmt(r["p_min_rel_bar_worst"], 4),
                      _fmt(r["p_max_rel_bar_worst"], 4)])
-    parts += [_md_table(head, rows), ""]
+    parts += [markdown_table(head, rows), ""]
 
     sc = spec.scatter
     bins = sc.bins
@@ -1229,7 +1202,7 @@ def tables_markdown(spec: OperabilitySpec, counts, envelope, downtime, mapped, *
                     + [_fmt(r["frac_operable"], 4), _fmt(r["trip_time_operable_h"], 4),
                        _fmt(r["downtime_per_trip_h"], 4), _fmt(r["time_per_trip_h"], 4),
                        _fmt(r["downtime_saved_h"], 4)])
-    parts += [_md_table(head, rows), ""]
+    parts += [markdown_table(head, rows), ""]
     return "\n".join(parts)
 
 
@@ -1242,15 +1215,6 @@ def _seed_text(seeds: Sequence[int]) -> str:
 
 # ==============================================================================================
 # figures
-
-def _save(fig, path: Path) -> Path:
-    from .io import atomic_write_bytes
-    from .plotting import DPI
-
-    buf = _io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI)
-    return atomic_write_bytes(path, buf.getvalue())
-
 
 def fig_safe_speed(envelope, spec: OperabilitySpec, path: Path, title: str | None = None) -> Path:
     """Heat map of v_safe over (Tp, Hs), one panel per mode, the value written in each cell."""
@@ -1287,7 +1251,7 @@ def fig_safe_speed(envelope, spec: OperabilitySpec, path: Path, title: str | Non
     crit = (f"Clopper-Pearson {spec.confidence:g} upper bound" if spec.criterion == "upper_bound" else "estimate")
     fig.suptitle((title + "\n" if title else "") + f"P(leave [-{spec.dp_below_bar:g}, +{spec.dp_above_bar:g}] bar) "
                  f"<= {spec.epsilon:g} ({crit}, {spec.n} realisations)", fontsize="medium")
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def fig_downtime(downtime, spec: OperabilitySpec, path: Path, title: str | None = None) -> Path:
@@ -1337,7 +1301,7 @@ def fig_downtime(downtime, spec: OperabilitySpec, path: Path, title: str | None 
     ax2.legend(fontsize="small", loc="upper left")
     if title:
         fig.suptitle(title, fontsize="medium")
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 # ==============================================================================================
@@ -1359,7 +1323,7 @@ def _cmd_operability(args: argparse.Namespace) -> int:
         return EXIT_OK
     res = run_operability(cfg, out, resume=args.resume, progress=not (args.quiet or args.no_progress), spec=spec,
                           plans=plans)
-    if not args.quiet:
+    if res is not None and not args.quiet:
         d = res.downtime
         base = d.attrs.get("baseline")
         for _, r in d.iterrows():

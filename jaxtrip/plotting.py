@@ -15,7 +15,7 @@ import numpy as np
 
 from .io import atomic_write_bytes
 
-__all__ = ["plot_panels", "DPI"]
+__all__ = ["plot_panels", "save_png", "DPI"]
 
 #: Resolution of saved figures.
 DPI = 120
@@ -92,6 +92,11 @@ def plot_panels(path: str | os.PathLike, t: Any, panels: Sequence[Mapping[str, A
         axes[-1].set_xlim(float(np.min(t)), float(np.max(t)))
     if title:
         fig.suptitle(title)
+    return save_png(fig, path, dpi)
+
+
+def save_png(fig: Any, path: str | os.PathLike, dpi: int = DPI) -> Path:
+    """Write a matplotlib figure to ``path`` as PNG, atomically; returns ``path``."""
     buf = _io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     return atomic_write_bytes(path, buf.getvalue())

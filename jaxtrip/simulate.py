@@ -278,6 +278,7 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
         tau, _, slips = stand_clock(ref, t_new, n_stands, t_conn)
         plant_new, v_block, _, u = _plant_step(lp.plant, lp.u_cmd, rig, params, grid, F_hl0, dt,
                                                limit_power=True, slips=slips, hoist_parked=plant0.hoist)
+        u = jnp.where(slips, u_hold, u)   # the parked drive holds the static load
         # load cell: sample and hold at f_hl, low-pass at each new sample
         take = ((j_global + 1) % hl_every) == 0
         F_true = dh.hook_load(plant_new.downhole, grid)
@@ -289,7 +290,7 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
         acc = lp.acc
         in_win = (t_new >= t1) & (t_new <= t2)
         recorded = t_new >= 0.0
-        sat = jnp.abs(u - lp.u_cmd) > 1e-3 * (1.0 + jnp.abs(lp.u_cmd))   # drive limited the command
+        sat = ~slips & (jnp.abs(u - lp.u_cmd) > 1e-3 * (1.0 + jnp.abs(lp.u_cmd)))   # drive limited the command
         acc = dict(
             p_win_max=jnp.where(in_win, jnp.maximum(acc["p_win_max"], p_bh), acc["p_win_max"]),
             p_win_min=jnp.where(in_win, jnp.minimum(acc["p_win_min"], p_bh), acc["p_win_min"]),
@@ -306,7 +307,7 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
             win_n=acc["win_n"] + jnp.where(in_win, 1.0, 0.0),
             win_sum=acc["win_sum"] + jnp.where(in_win, p_bh - p_static, 0.0),
             win_sum2=acc["win_sum2"] + jnp.where(in_win, (p_bh - p_static) ** 2, 0.0),
-            sat_excess2=acc["sat_excess2"] + jnp.where(recorded, ((lp.u_cmd - u) / cp.u_max) ** 2, 0.0),
+            sat_excess2=acc["sat_excess2"] + jnp.where(recorded & ~slips, ((lp.u_cmd - u) / cp.u_max) ** 2, 0.0),
             slips_min=jnp.where(recorded & slips, jnp.minimum(acc["slips_min"], p_bh), acc["slips_min"]),
             slips_max=jnp.where(recorded & slips, jnp.maximum(acc["slips_max"], p_bh), acc["slips_max"]),
         )
@@ -379,7 +380,8 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     steps_per_block = tpb * spt
     # series for chi: every decim-th step, decim the largest divisor of the steps per block
     # with decim * dt <= 20 ms (>= 50 Hz; 70 Hz at dt = 1/140 s)
-    decim = max(d for d in range(1, steps_per_block + 1) if steps_per_block % d == 0 and d * dt <= 0.02 + 1e-12)
+    decim = max((d for d in range(1, steps_per_block + 1) if steps_per_block % d == 0 and d * dt <= 0.02 + 1e-12),
+                default=1)
 
     def t_of_block(b):
         return t_begin + dt * (b * steps_per_block + 1 + jnp.arange(steps_per_block))

@@ -108,9 +108,11 @@ import numpy as np
 
 from .cli import (EXIT_OK, HelpFormatter, add_config_arguments, config_stage, default_out_dir, example,
                   load_cli_config, subcommand)
-from .config import (ALIASES, ConfigError, RunConfig, UnknownKeyError, check_param, get_param, param_names,
-                     seed_list, set_params, validate)
+from .config import (ALIASES, ConfigError, RunConfig, UnknownKeyError, check_param, get_param, option_floats,
+                     option_int, param_names, seed_list, set_params, validate)
+from .io import markdown_table
 from .params import MODES, Params
+from .plotting import save_png
 
 __all__ = ["expand_grid", "plan_sweep", "run_sweep", "summarise", "tables_markdown", "write_figures",
            "cell_stats", "t_quantile", "quadratic_fit", "SweepPlan", "REPORT_KINDS", "SUMMARY_COLUMNS",
@@ -209,26 +211,6 @@ def _as_list(key: str, value: Any) -> list:
     return [value]
 
 
-def _int_option(key: str, v: Any, lo: int = 1) -> int:
-    if isinstance(v, bool) or not isinstance(v, numbers.Integral):
-        raise ConfigError(key, v, f"expected an integer >= {lo}")
-    if v < lo:
-        raise ConfigError(key, v, f"must be >= {lo}")
-    return int(v)
-
-
-def _float_list(key: str, v: Any, *, positive: bool = True) -> tuple[float, ...]:
-    vals = v if isinstance(v, (list, tuple)) else [v]
-    out = []
-    for x in vals:
-        if isinstance(x, bool) or not isinstance(x, numbers.Real) or not math.isfinite(float(x)):
-            raise ConfigError(key, v, "expected a list of finite numbers")
-        if positive and x <= 0:
-            raise ConfigError(key, v, "every value must be > 0")
-        out.append(float(x))
-    return tuple(out)
-
-
 def _kinds(key: str, v: Any) -> tuple[str, ...]:
     vals = v if isinstance(v, (list, tuple)) else [v]
     out = []
@@ -298,17 +280,7 @@ def _parse_sweep(cfg: RunConfig) -> tuple[list[_Axis], list[list[str]], list[int
         by_column[ax.column] = ax
         axes.append(ax)
     # seeds
-    if seeds_val is None:
-        seeds = [int(cfg.seed)]
-    elif isinstance(seeds_val, (list, tuple)):
-        if not seeds_val:
-            raise ConfigError(f"sweep.{seeds_key}", seeds_val, "empty axis: give at least one seed")
-        seeds = list(seed_list(f"sweep.{seeds_key}", seeds_val, int(cfg.seed)))
-    else:
-        n = _int_option(f"sweep.{seeds_key}", seeds_val, 1)
-        seeds = [int(cfg.seed) + i for i in range(n)]
-        if seeds[-1] >= 2 ** 31:
-            raise ConfigError(f"sweep.{seeds_key}", seeds_val, "seeds (run.seed + count) must stay below 2^31")
+    seeds = [int(cfg.seed)] if seeds_val is None else list(seed_list(f"sweep.{seeds_key}", seeds_val, int(cfg.seed)))
     # zip groups
     zips: list[list[str]] = []
     if "zip" in opts:
@@ -345,11 +317,11 @@ def _parse_sweep(cfg: RunConfig) -> tuple[list[_Axis], list[list[str]], list[int
                 raise ConfigError(key, v, "expected true or false")
             options["twin"] = v
         elif k == "chi_gammas":
-            options["chi_gammas"] = _float_list(key, v)
+            options["chi_gammas"] = option_floats(key, v, positive=True)
         elif k == "chunk_size":
-            options["chunk_size"] = _int_option(key, v, 1)
+            options["chunk_size"] = option_int(key, v, 1)
         elif k == "lanes":
-            options["lanes"] = _int_option(key, v, 1)
+            options["lanes"] = option_int(key, v, 1)
         elif k == "duration_margin":
             if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v) or v < 0:
                 raise ConfigError(key, v, "expected a number >= 0 s")
@@ -518,10 +490,10 @@ def plan_sweep(cfg: RunConfig, *, chunk_size: int | None = None, lanes: int | No
     varied = [a.column for a in axes if len(set(map(str, a.values))) > 1]
     base = cfg.params
     chunk = chunk_size if chunk_size is not None else options.get("chunk_size", DEFAULT_CHUNK)
-    chunk = _int_option("--chunk-size", chunk, 1)
+    chunk = option_int("--chunk-size", chunk, 1)
     lanes = lanes if lanes is not None else options.get("lanes")
     if lanes is not None:
-        lanes = _int_option("sweep.lanes", lanes, 1)
+        lanes = option_int("sweep.lanes", lanes, 1)
     hold = bool((grid["v_peak"] <= 0).any())
     chi = set(options.get("chi_gammas", ()))
     if hold:
@@ -621,8 +593,8 @@ def _derive_kinds(grid, twin: bool) -> tuple[str, ...]:
 
 
 def _default_lanes(n_scenarios: int) -> int:
-    """Lanes per compiled call: 256 on a GPU; on the CPU the power of two nearest a quarter
-    of the largest group, within [8, 128] (128 lanes ran a 504-scenario sweep ~25 % faster
+    """Lanes per compiled call: 256 on a GPU; on the CPU the smallest power of two at least a
+    quarter of the largest group, within [8, 128] (128 lanes ran a 504-scenario sweep ~25 % faster
     than 16; small sweeps keep several calls to share out over the devices). It depends only
     on the sweep, not on the device count, so results stay bit-identical across devices."""
     try:
@@ -985,6 +957,11 @@ def run_sweep(cfg: RunConfig, out_dir: str | os.PathLike | None = None, resume: 
         values[plan.chunks[k][1]] = vals
     df = _summary_frame(plan, values, names)
     wall = time.perf_counter() - t_start
+    from .io import compute_history, git_commit
+    session = {"timestamp": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "git_commit": git_commit(),
+               "scenarios_computed": n_computed, "wall_time_s": wall, "compile_time_s": compile_s,
+               "compute_time_s": compute_s, "peak_rss_MB": _rss_mb()}
+    history = compute_history(out / "manifest.json", plan.fingerprint if resume else None, session)
     _write_outputs(plan, df, out, extra={
         "sweep": cfg.name, "n_scenarios": plan.n_scenarios, "n_chunks": len(plan.chunks),
         "n_diverged": int((df["status"] == "diverged").sum()),
@@ -999,6 +976,8 @@ def run_sweep(cfg: RunConfig, out_dir: str | os.PathLike | None = None, resume: 
         "scenarios_per_s": (n_computed / compute_s) if compute_s > 0 else None,
         "scenarios_per_s_wall": (n_computed / wall) if wall > 0 and n_computed else None,
         "peak_rss_MB": _rss_mb(),
+        # every invocation that computed chunks of these results (a resume appends to it)
+        "compute_sessions": history,
     })
     prog.note(f"{plan.n_scenarios} scenarios ({n_computed} computed here, "
               f"{int((df['status'] == 'diverged').sum())} diverged) in {wall:.1f} s -> {out}/summary.csv")
@@ -1276,12 +1255,6 @@ def _col_label(c: str) -> str:
     return f"{c} [{u}]" if u and u != "-" else c
 
 
-def _md_table(header: list[str], rows: list[list[str]]) -> str:
-    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    out += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(out)
-
-
 def _pivot_md(mean, ci) -> str:
     idx_names = [n for n in mean.index.names]
     cols = list(mean.columns)
@@ -1296,13 +1269,13 @@ def _pivot_md(mean, ci) -> str:
         for j in range(len(cols)):
             r.append(_fmt(mean.iloc[i, j], ci.iloc[i, j] if ci is not None else None))
         rows.append(r)
-    return _md_table(head, rows)
+    return markdown_table(head, rows)
 
 
 def _frame_md(frame) -> str:
     head = [_col_label(str(c)) for c in frame.columns]
     rows = [[_fmt(v) for v in rec] for rec in frame.itertuples(index=False)]
-    return _md_table(head, rows)
+    return markdown_table(head, rows)
 
 
 def tables_markdown(tables: Mapping[str, Any], df=None, title: str | None = None) -> str:
@@ -1343,7 +1316,7 @@ def tables_markdown(tables: Mapping[str, Any], df=None, title: str | None = None
             rows = [[_fmt(r[a]) for a in axes] + [str(int(r["n"])), str(int(r["n_diverged"]))]
                     + [_fmt(r[s]) for s in ("mean", "std", "ci95", "p95", "min", "max")]
                     for _, r in sub.iterrows()]
-            parts += [_md_table(head, rows), ""]
+            parts += [markdown_table(head, rows), ""]
     return "\n".join(parts)
 
 
@@ -1360,15 +1333,6 @@ def _figure(n_panels: int, width_per: float = 4.2, height: float = 3.6, title: s
     if title:
         fig.suptitle(title)
     return fig, axes
-
-
-def _save(fig, path: Path) -> Path:
-    from .io import atomic_write_bytes
-    from .plotting import DPI
-
-    buf = _io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI)
-    return atomic_write_bytes(path, buf.getvalue())
 
 
 def _line_groups(df, x: str, panel: str | None):
@@ -1411,7 +1375,7 @@ def fig_vs_hs(df, path: Path, metric: str = "dp_bh_bar", title: str | None = Non
     axes[0].set_ylabel(_LABELS.get(metric, metric))
     axes[0].legend(fontsize="small", title="mean ± 95% CI" if df["seed"].nunique() > 1 else None,
                    title_fontsize="small")
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def fig_acceleration(df, fits: list[dict], path: Path, title: str | None = None) -> Path:
@@ -1430,7 +1394,7 @@ def fig_acceleration(df, fits: list[dict], path: Path, title: str | None = None)
     ax.set_ylabel(_LABELS["dp_bh_bar"])
     ax.grid(True, alpha=0.35)
     ax.legend(fontsize="small")
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def fig_chi(df, path: Path, title: str | None = None) -> Path:
@@ -1457,7 +1421,7 @@ def fig_chi(df, path: Path, title: str | None = None) -> Path:
         ax.grid(True, alpha=0.35)
         ax.legend(fontsize="small")
     axes[0].set_ylabel("χ(γ): fraction of time |p - mean| > γ rms [-]")
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def write_figures(df, out: Path, kinds: Sequence[str], tables: Mapping[str, Any] | None = None,

@@ -123,7 +123,6 @@ import argparse
 import dataclasses
 import difflib
 import math
-import numbers
 import os
 import resource
 import sys
@@ -135,6 +134,8 @@ from typing import Any
 import numpy as np
 
 from .cli import EXIT_OK, RESULTS_DIR, HelpFormatter, add_config_arguments, config_stage, example, load_cli_config, subcommand
+from .config import is_number, option_float, option_floats, option_int
+from .io import markdown_table
 
 __all__ = [
     "TUNE_KEYS", "DEFAULT_RANGES", "THESIS_DEFAULTS", "Objective", "TuneSpec", "parse_tune", "Box",
@@ -249,38 +250,16 @@ def _err(key: str, value: Any, msg: str):
     return ConfigError(f"tune.{key}", value, msg)
 
 
-def _is_num(v: Any) -> bool:
-    return isinstance(v, numbers.Real) and not isinstance(v, bool)
-
-
-def _num(key: str, v: Any, *, lo: float | None = None, positive: bool = False, nonneg: bool = False) -> float:
-    if not _is_num(v):
-        raise _err(key, v, "expected a number")
-    x = float(v)
-    if not math.isfinite(x):
-        raise _err(key, v, "must be finite")
-    if positive and x <= 0:
-        raise _err(key, v, "must be > 0")
-    if nonneg and x < 0:
-        raise _err(key, v, "must be >= 0")
-    if lo is not None and x < lo:
-        raise _err(key, v, f"must be >= {lo:g}")
-    return x
+def _num(key: str, v: Any, **kw) -> float:
+    return option_float(f"tune.{key}", v, **kw)
 
 
 def _int(key: str, v: Any, lo: int = 1) -> int:
-    if isinstance(v, bool) or not isinstance(v, numbers.Integral):
-        raise _err(key, v, f"expected an integer >= {lo}")
-    if v < lo:
-        raise _err(key, v, f"must be an integer >= {lo}")
-    return int(v)
+    return option_int(f"tune.{key}", v, lo)
 
 
 def _num_list(key: str, v: Any, **kw) -> tuple[float, ...]:
-    vals = v if isinstance(v, (list, tuple)) else [v]
-    if not vals:
-        raise _err(key, v, "empty list: give at least one value")
-    return tuple(_num(key, x, **kw) for x in vals)
+    return option_floats(f"tune.{key}", v, **kw)
 
 
 def _choice(key: str, v: Any, choices: tuple[str, ...]) -> str:
@@ -370,7 +349,7 @@ def parse_tune(cfg) -> TuneSpec:
     for n in names:
         if n in ranges:
             r = ranges[n]
-            if not (isinstance(r, (list, tuple)) and len(r) == 2 and all(_is_num(x) for x in r)):
+            if not (isinstance(r, (list, tuple)) and len(r) == 2 and all(is_number(x) for x in r)):
                 raise _err(f"ranges.{n}", r, "expected [lo, hi]")
             a, b = float(r[0]), float(r[1])
         elif n in DEFAULT_RANGES:
@@ -389,7 +368,7 @@ def parse_tune(cfg) -> TuneSpec:
             raise ConfigError(n, v0, "a tuned parameter must be a scalar in the base config")
         v0 = float(v0)
         x0 = float(inits.get(n, v0))
-        if not _is_num(inits.get(n, v0)):
+        if not is_number(inits.get(n, v0)):
             raise _err(f"init.{n}", inits.get(n), "expected a number")
         if not a < x0 < b:
             raise _err(f"init.{n}" if n in inits else f"ranges.{n}", x0 if n in inits else [a, b],
@@ -451,7 +430,7 @@ def parse_tune(cfg) -> TuneSpec:
         raise _err("bands", bands_raw, "expected a list of [lo, hi] pairs")
     bands = []
     for b in bands_raw:
-        if not (isinstance(b, (list, tuple)) and len(b) == 2 and all(_is_num(x) for x in b) and b[0] < b[1]):
+        if not (isinstance(b, (list, tuple)) and len(b) == 2 and all(is_number(x) for x in b) and b[0] < b[1]):
             raise _err("bands", bands_raw, f"each band is [lo, hi] with lo < hi, got {b!r}")
         bands.append((float(b[0]), float(b[1])))
     bands.sort()
@@ -988,12 +967,6 @@ def heldout_summary(df, designs: Sequence[str], base_label: str = "default") -> 
     return out
 
 
-def _md_table(header: list[str], rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines) + "\n"
-
-
 def tables_markdown(*, spec: TuneSpec, fits: Mapping[str, dict], summary: list[dict], designs: list[str],
                     schedule: list[dict], timing: Mapping[str, float], title: str) -> str:
     names = spec.names
@@ -1027,7 +1000,7 @@ def tables_markdown(*, spec: TuneSpec, fits: Mapping[str, dict], summary: list[d
     hdr = ["design", "dp [bar]", "dp common [bar]", "rms persistence [bar]", "trip time [s]"]
     rows = [[d] + [_fmt(allmean(m, d), None, 2 if m == "trip_time_s" else 3)
                    for m in ("dp_bh_bar", "dp_common_bar", "rms_persist_bar", "trip_time_s")] for d in designs]
-    lines += [_md_table(hdr, rows)]
+    lines += [markdown_table(hdr, rows) + "\n"]
     for d in designs[1:]:
         own = allmean("dp_bh_bar", d) - allmean("dp_bh_bar", base)
         com = allmean("dp_common_bar", d) - allmean("dp_common_bar", base)
@@ -1049,7 +1022,7 @@ def tables_markdown(*, spec: TuneSpec, fits: Mapping[str, dict], summary: list[d
                     + [f"{h0['loss_bar']:.4f}", f"{hb['loss_bar']:.4f}",
                        f"{h0['soft_dp_bar']:.3f} -> {hb['soft_dp_bar']:.3f}",
                        f"{h0['trip_time_s']:.2f} -> {hb['trip_time_s']:.2f}", str(hb["step"])])
-    lines += [_md_table(hdr, rows)]
+    lines += [markdown_table(hdr, rows) + "\n"]
     # held-out
     lines += ["## Held-out evaluation (mean ± 95 % CI over the held-out seeds)", "",
               "`dp` is the thesis's delta p (8.3), max - min of the bottom-hole pressure over each design's own "
@@ -1071,7 +1044,7 @@ def tables_markdown(*, spec: TuneSpec, fits: Mapping[str, dict], summary: list[d
             if paired:
                 row += [_fmt(r[f"{metric}.{d}-{designs[0]}"], r[f"{metric}.{d}-{designs[0]}.ci"]) for d in designs[1:]]
             rows.append(row)
-        lines += [f"### {label}", "", _md_table(hdr, rows)]
+        lines += [f"### {label}", "", markdown_table(hdr, rows) + "\n"]
     div = {d: sum(r[f"diverged.{d}"] for r in summary) for d in designs}
     lines += ["Diverged held-out runs: " + ", ".join(f"{d} {v}" for d, v in div.items()), ""]
     if schedule:
@@ -1083,7 +1056,7 @@ def tables_markdown(*, spec: TuneSpec, fits: Mapping[str, dict], summary: list[d
                 + [f"{s[_col(n)]:.4g}" for n in names]
                 + [f"{s['trip_time_s']:.2f}", f"{s['loss_start_bar']:.4f}", f"{s['loss_tuned_bar']:.4f}", f"`{s['config']}`"]
                 for s in schedule]
-        lines += [_md_table(hdr, rows)]
+        lines += [markdown_table(hdr, rows) + "\n"]
     lines += ["## Cost", "", ", ".join(f"{k} {v:.1f} s" if k.endswith("_s") else f"{k} {v:.0f} MB"
                                         for k, v in timing.items()), ""]
     return "\n".join(lines)

@@ -165,3 +165,18 @@ def test_subprocess_bad_config(bad):
     assert r.returncode == 2
     assert r.stderr.strip() == "error: unknown key 'well.tau0' = 5.0; did you mean 'well.tau_0'?"
     assert "Traceback" not in r.stderr
+
+
+def test_use_host_cores_respects_xla_flags_unless_told(monkeypatch):
+    key = "--xla_force_host_platform_device_count"
+    monkeypatch.setenv("XLA_FLAGS", f"--xla_cpu_foo=1 {key}=3")
+    assert cli.use_host_cores() == 0                       # a count the user set is kept
+    assert os.environ["XLA_FLAGS"] == f"--xla_cpu_foo=1 {key}=3"
+    assert cli.use_host_cores(2) == 2                      # --host-devices 2 replaces it
+    assert os.environ["XLA_FLAGS"] == f"--xla_cpu_foo=1 {key}=2"
+    assert cli.use_host_cores(1) == 1                      # one device: no count at all
+    assert os.environ["XLA_FLAGS"] == "--xla_cpu_foo=1"
+    monkeypatch.setenv("XLA_FLAGS", "")
+    n = cli.use_host_cores()
+    assert n == len(os.sched_getaffinity(0))
+    assert (f"{key}={n}" in os.environ["XLA_FLAGS"]) == (n > 1)

@@ -12,6 +12,7 @@
 """
 from __future__ import annotations
 
+import json
 import math
 import os
 import tomllib
@@ -41,8 +42,7 @@ def _keep_xla_flags(monkeypatch):
     """cli.main may split the CPU into host devices through XLA_FLAGS; keep that from leaking
     into later tests of this process."""
     monkeypatch.setenv("XLA_FLAGS", os.environ.get("XLA_FLAGS", ""))
-    if hasattr(cli, "use_host_cores"):
-        monkeypatch.setattr(cli, "use_host_cores", lambda n=None: 0)
+    monkeypatch.setattr(cli, "use_host_cores", lambda n=None: 0)
 
 
 @pytest.fixture
@@ -252,8 +252,6 @@ def test_tz_scatter_and_probability_column(tmp_path):
 
 
 def test_shipped_scatter_loads():
-    if not O.DEFAULT_SCATTER.is_file():
-        pytest.skip("no shipped scatter diagram")
     sc = O.load_scatter(O.DEFAULT_SCATTER)
     assert sc.bins["probability"].sum() == pytest.approx(1.0) and len(sc.bins) > 10 and sc.comments
 
@@ -388,7 +386,7 @@ def test_committed_config_parses():
 # ----------------------------------------------------------------------------------------------
 # end to end
 
-def test_end_to_end_and_resume(tmp_path, scatter_file, capsys):
+def test_end_to_end_and_resume(tmp_path, scatter_file):
     stands = '"trip.n_stands" = 2\n"trip.t_connection" = 2.0\n'
     text = f"""\
 n_cells = 16
@@ -408,8 +406,8 @@ speeds = [0.5, 0.8]
 seeds = 2
 criterion = "estimate"
 epsilon = 0.5
-dp_below_bar = 15.0
-dp_above_bar = 15.0
+dp_below_bar = 60.0      # wide enough for both speeds to pass: v_safe = 0.8 m/s
+dp_above_bar = 60.0
 trip_stands = 10
 scatter = "{scatter_file}"
 speed_thresholds = [0.5]
@@ -427,17 +425,16 @@ duration_margin = 1.0
     for c in ("mode", "Hs", "Tp", "v_safe_m_s", "p_exceed_upper", "p_exceed_estimate", "n_realisations",
               "trip_time_h"):
         assert c in env.columns
-    assert len(env) == 1 and env["v_safe_m_s"].iloc[0] in (0.0, 0.5, 0.8) and env["n_realisations"].iloc[0] == 2
+    assert len(env) == 1 and env["v_safe_m_s"].iloc[0] == 0.8 and env["n_realisations"].iloc[0] == 2
     counts = pd.read_csv(out / "counts.csv")
     assert list(counts["v_peak"]) == [0.5, 0.8] and list(counts["n"]) == [2, 2]
     for c in ("mode", "Hs", "Tp", "k", "estimate", "upper_bound"):
         assert c in counts.columns
     assert counts["k_slips"].notna().all()
     summary = pd.read_csv(out / "runs/v_0.5/summary.csv")
-    v = env["v_safe_m_s"].iloc[0]
-    if v > 0:  # trip time = 10 stands x the simulated time per stand (incl. its connection)
-        mean = pd.read_csv(out / f"runs/v_{v:g}/summary.csv")["trip_time_s"].mean()
-        assert env["trip_time_h"].iloc[0] == pytest.approx(10 * mean / 2 / 3600, rel=1e-5)
+    # trip time = 10 stands x the simulated time per stand (incl. its connection)
+    mean = pd.read_csv(out / "runs/v_0.8/summary.csv")["trip_time_s"].mean()
+    assert env["trip_time_h"].iloc[0] == pytest.approx(10 * mean / 2 / 3600, rel=1e-5)
     assert "p_slips_min_rel_bar" in summary.columns
     dt = pd.read_csv(out / "downtime.csv")
     for c in ("mode", "frac_operable", "frac_v_ge_0.5_m_s", "trip_time_operable_h", "downtime_per_trip_h",
@@ -446,7 +443,15 @@ duration_margin = 1.0
     md = (out / "tables.md").read_text()
     assert "ln(1 - confidence) / ln(1 - epsilon) = 5" in md and "Tp = " not in md.split("## Scatter")[0]
     assert res.envelope["v_safe_m_s"].iloc[0] == env["v_safe_m_s"].iloc[0]
-    # resume: every chunk is on disk, so nothing is recomputed and the answer is the same
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["compute_wall_time_s"] > 0 and man["peak_rss_MB"] > 0
+    # resume: every chunk is on disk, so nothing is recomputed, the answer is the same and the
+    # manifests keep the measurements of the run that computed it
     res2 = O.run_operability(cfg, out, resume=True, progress=False)
     pd.testing.assert_frame_equal(res.envelope, res2.envelope)
+    for v in ("0.5", "0.8"):
+        run_man = json.loads((out / f"runs/v_{v}/manifest.json").read_text())
+        assert run_man["resumed"] and run_man["scenarios_computed_here"] == 0
+        assert [r["scenarios_computed"] for r in run_man["compute_sessions"]] == [2]
+    assert json.loads((out / "manifest.json").read_text())["compute_wall_time_s"] == man["compute_wall_time_s"]
     pd.testing.assert_frame_equal(res.downtime, res2.downtime)

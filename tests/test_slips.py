@@ -66,7 +66,8 @@ def test_slips_string_top_heaves_with_the_rig(runs, mode):
     _, tr = runs[mode]
     slips = tr["in_slips"] > 0.5
     assert 0.3 < slips.mean() < 0.5                       # 2 x 12 s of the 60 s recorded
-    # top velocity = rig velocity exactly; top position follows the rig heave
+    # the string-top velocity is set to the rig's in slips (by construction); the independent
+    # check is the string-top position the string/well model integrates: it follows the heave
     np.testing.assert_allclose(tr["v_trip_m_s"][slips], tr["v_rig_m_s"][slips], atol=1e-6)
     assert np.ptp(tr["z_rig_m"][slips]) > 0.3              # the rig really moves
     edges = np.flatnonzero(np.diff(slips.astype(int)) == 1) + 1
@@ -75,6 +76,19 @@ def test_slips_string_top_heaves_with_the_rig(runs, mode):
         rel = tr["z_top_m"][seg] - tr["z_rig_m"][seg]
         # float32: top_rise accumulates ~2400 increments at |z| ~ 5 m (eps 5e-7 m each)
         assert np.ptp(rel) < 2e-3
+
+
+@pytest.mark.parametrize("mode", ["active", "constant"])
+def test_parked_drive_holds_the_static_load_in_slips(runs, mode):
+    """In slips the drive applies the holding voltage R_a i_hold to the parked hoist: the
+    electrical power is the copper loss of the holding current."""
+    _, tr = runs[mode]
+    slips = tr["in_slips"] > 0.5
+    p = _params(1.0 if mode == "active" else 0.0)
+    i_hold = tr["i_A"][slips]
+    assert np.ptp(i_hold) < 1e-3 * np.abs(i_hold).max()
+    np.testing.assert_allclose(tr["u_V"][slips], float(p.hoist.R_a) * i_hold, rtol=1e-5)
+    np.testing.assert_allclose(tr["power_kW"][slips], float(p.hoist.R_a) * i_hold ** 2 / 1e3, rtol=1e-4)
 
 
 def test_slips_pressure_is_the_same_in_every_mode(runs):
