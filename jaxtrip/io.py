@@ -28,7 +28,7 @@ import numpy as np
 
 __all__ = [
     "atomic_open", "atomic_write_text", "atomic_write_bytes", "atomic_write_json", "atomic_write_csv",
-    "write_trace_csv", "read_trace_csv", "manifest", "write_manifest", "compute_history", "markdown_table", "git_commit", "git_info", "to_jsonable",
+    "write_trace_csv", "read_trace_csv", "manifest", "write_manifest", "compute_history", "markdown_table", "peak_rss_mb", "git_commit", "git_info", "to_jsonable",
     "TIME_COLUMN",
 ]
 
@@ -243,6 +243,17 @@ def manifest(extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
     if extra:
         out.update(to_jsonable(dict(extra)))
     return out
+
+
+def peak_rss_mb() -> float:
+    """Peak resident set size of this process so far (MB); NaN where the OS cannot tell."""
+    try:
+        import resource
+
+        r = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        return r / 1024.0 if sys.platform != "darwin" else r / 2 ** 20
+    except Exception:  # noqa: BLE001
+        return float("nan")
 
 
 def markdown_table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> str:

@@ -110,7 +110,7 @@ from .cli import (EXIT_OK, HelpFormatter, add_config_arguments, config_stage, de
                   load_cli_config, subcommand)
 from .config import (ALIASES, ConfigError, RunConfig, UnknownKeyError, check_param, get_param, option_floats,
                      option_int, param_names, seed_list, set_params, validate)
-from .io import markdown_table
+from .io import markdown_table, peak_rss_mb
 from .params import MODES, Params
 from .plotting import save_png
 
@@ -824,16 +824,6 @@ class _Progress:
 # ==============================================================================================
 # running
 
-def _rss_mb() -> float:
-    try:
-        import resource
-
-        r = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-        return r / 1024.0 if sys.platform != "darwin" else r / 2 ** 20
-    except Exception:  # noqa: BLE001
-        return float("nan")
-
-
 def run_sweep(cfg: RunConfig, out_dir: str | os.PathLike | None = None, resume: bool = False,
               chunk_size: int | None = None, progress: bool = True, *, lanes: int | None = None,
               max_chunks: int | None = None, plan: SweepPlan | None = None,
@@ -960,7 +950,7 @@ def run_sweep(cfg: RunConfig, out_dir: str | os.PathLike | None = None, resume: 
     from .io import compute_history, git_commit
     session = {"timestamp": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "git_commit": git_commit(),
                "scenarios_computed": n_computed, "wall_time_s": wall, "compile_time_s": compile_s,
-               "compute_time_s": compute_s, "peak_rss_MB": _rss_mb()}
+               "compute_time_s": compute_s, "peak_rss_MB": peak_rss_mb()}
     history = compute_history(out / "manifest.json", plan.fingerprint if resume else None, session)
     _write_outputs(plan, df, out, extra={
         "sweep": cfg.name, "n_scenarios": plan.n_scenarios, "n_chunks": len(plan.chunks),
@@ -975,7 +965,7 @@ def run_sweep(cfg: RunConfig, out_dir: str | os.PathLike | None = None, resume: 
         "compute_time_s": compute_s,
         "scenarios_per_s": (n_computed / compute_s) if compute_s > 0 else None,
         "scenarios_per_s_wall": (n_computed / wall) if wall > 0 and n_computed else None,
-        "peak_rss_MB": _rss_mb(),
+        "peak_rss_MB": peak_rss_mb(),
         # every invocation that computed chunks of these results (a resume appends to it)
         "compute_sessions": history,
     })

@@ -124,7 +124,6 @@ import dataclasses
 import difflib
 import math
 import os
-import resource
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -135,7 +134,7 @@ import numpy as np
 
 from .cli import EXIT_OK, RESULTS_DIR, HelpFormatter, add_config_arguments, config_stage, example, load_cli_config, subcommand
 from .config import is_number, option_float, option_floats, option_int
-from .io import markdown_table
+from .io import markdown_table, peak_rss_mb
 
 __all__ = [
     "TUNE_KEYS", "DEFAULT_RANGES", "THESIS_DEFAULTS", "Objective", "TuneSpec", "parse_tune", "Box",
@@ -1105,12 +1104,6 @@ def schedule_toml(cfg, names: Sequence[str], values: Sequence[float], band: tupl
     head += ["# Hs is set to the band's middle; any Hs in the band: --set Hs=...",
              "# run: jaxtrip simulate <this file>"]
     return "\n".join(head) + "\n\n" + to_toml(doc)
-
-
-def peak_rss_mb() -> float:
-    """Peak resident set size of this process so far (MB)."""
-    r = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    return r / 1024.0 if sys.platform != "darwin" else r / 2 ** 20
 
 
 def probe_memory(cfg, batch: int, *, checkpoint: bool = True) -> dict:
