@@ -269,14 +269,13 @@ def compute_history(path: str | os.PathLike, fingerprint: str | None, record: Ma
     computed anything (``record["scenarios_computed"] > 0``). A resume that only collects
     saved results thus keeps the measurements of the invocations that did the work."""
     prior: list[dict] = []
-    try:
-        if fingerprint is None:
-            raise ValueError("fresh run")
-        old = json.loads(Path(path).read_text(encoding="utf-8"))
-        if old.get("fingerprint") == fingerprint:
-            prior = [dict(r) for r in old.get("compute_sessions", [])]
-    except (OSError, ValueError, AttributeError):
-        pass
+    if fingerprint is not None:
+        try:
+            old = json.loads(Path(path).read_text(encoding="utf-8"))
+            if old.get("fingerprint") == fingerprint:
+                prior = [dict(r) for r in old.get("compute_sessions", [])]
+        except (OSError, ValueError, AttributeError):
+            pass                    # no readable earlier manifest: nothing to keep
     return prior + ([to_jsonable(dict(record))] if record.get("scenarios_computed", 0) > 0 else [])
 
 
