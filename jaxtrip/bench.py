@@ -139,14 +139,14 @@ def step_cost(dtype: str = "float32") -> dict:
 
     p = _params(50.0, dtype)
     dt_ = jnp.float64 if dtype == "float64" else jnp.float32
-    grid = dh.make_grid(p.well, p.sim.n_cells, dt_)
+    grid = dh.make_grid(p.well, p.sim.n_cells, dt_, p.sim.n_bha_cells)
     plant, F0, i_hold = static_plant(p, grid, dt_)
     field = waves.realise(jax.random.PRNGKey(0), p.waves.Hs, p.waves.Tp, p.waves, dtype=dt_)
     ph = waves.heave_phasors(field, jnp.asarray(0.0, dt_), float(p.sim.dt))
 
     def one(plant, ph):
         ph, z, v, a = waves.advance(ph)
-        plant, _, _, _ = _plant_step(plant, jnp.asarray(300.0, dt_), (z, v, a), p, grid, F0, float(p.sim.dt),
+        plant, _, _, _, _ = _plant_step(plant, jnp.asarray(300.0, dt_), (z, v, a), p, grid, F0, float(p.sim.dt),
                                     limit_power=True)
         return plant, ph
 

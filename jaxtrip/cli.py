@@ -14,11 +14,17 @@ receives the argparse subparsers object, adds its own parser and sets ``func``
 
 ``ConfigError`` (anywhere) and ``ValueError`` raised while loading/validating a config end the
 command with ``error: <message>`` on stderr and exit status 2, without a traceback.
+
+Output folders: :func:`prepare_out` checks ``--out`` before any compute (it can be created;
+a finished result there is only replaced with ``--force``, or reused with ``--resume`` where
+the command has it), and every command builds its folder with :func:`jaxtrip.io.staged_dir`
+(a temporary sibling swapped in on success), so a failed run leaves the old folder as it was.
 """
 from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -26,7 +32,7 @@ from pathlib import Path
 from typing import Any
 
 __all__ = ["main", "SUBCOMMANDS", "subcommand", "add_config_arguments", "load_cli_config",
-           "default_out_dir", "HelpFormatter", "example", "EXIT_OK", "EXIT_USAGE"]
+           "default_out_dir", "prepare_out", "HelpFormatter", "example", "EXIT_OK", "EXIT_USAGE"]
 
 EXIT_OK = 0
 #: Exit status for invalid configurations and command-line usage errors (as argparse).
@@ -73,15 +79,20 @@ def subcommand(name: str) -> Callable[[Callable[[Any], None]], Callable[[Any], N
 
 
 def add_config_arguments(p: argparse.ArgumentParser, *, out: bool = True) -> None:
-    """CONFIG, ``--set KEY=VALUE`` (repeatable), ``--out DIR`` and ``--quiet``, shared by the
-    subcommands that run a config."""
+    """CONFIG, ``--set KEY=VALUE`` (repeatable), ``--out DIR``, ``--force`` and ``--quiet``,
+    shared by the subcommands that run a config (``out=False``: no ``--out`` / ``--force``)."""
     p.add_argument("config", metavar="CONFIG.toml", help="run configuration (TOML)")
     p.add_argument("--set", dest="overrides", metavar="KEY=VALUE", action="append", default=[],
                    help="override a config value after the file, e.g. --set well.tau_0=7.5, --set mode=constant, "
-                        "--set Hs=4 (VALUE is read as TOML, else as a bare string); repeatable, later wins")
+                        "--set Hs=4 (VALUE is read as TOML, else as a bare string); seeds=N sets the seeds of "
+                        "the [sweep], [tune] or [operability] table and a list for a sweep axis "
+                        "(--set Hs=[2,4]) sets sweep.Hs; repeatable, later wins")
     if out:
         p.add_argument("--out", metavar="DIR", default=None,
                        help="output folder (default: results/<config name>/)")
+        p.add_argument("--force", action="store_true",
+                       help="replace a finished result already in the output folder (refused without it); "
+                            "the folder is swapped only when the new run succeeds")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
 
 
@@ -95,6 +106,28 @@ def load_cli_config(args: argparse.Namespace):
 def default_out_dir(cfg, out: str | os.PathLike | None = None) -> Path:
     """``out`` if given, else ``results/<cfg.name>/``."""
     return Path(out) if out is not None else RESULTS_DIR / cfg.name
+
+
+def prepare_out(args: argparse.Namespace, out: str | os.PathLike, *, resumable: bool = False,
+                dry_run: bool = False) -> Path:
+    """Check the output folder ``out`` before any compute (:func:`jaxtrip.io.check_out_dir`:
+    it can be created, no file in the way, nothing foreign in it), then refuse to replace a
+    finished result there (:func:`jaxtrip.io.finished_result`) unless ``args.force`` (or, for
+    ``resumable`` commands, ``args.resume``). A dry run only reports that on stderr. Raises
+    one-line ``ConfigError`` s naming ``--out``; returns ``Path(out)``."""
+    from .config import ConfigError
+    from .io import check_out_dir, finished_result
+
+    out = check_out_dir(out)
+    what = finished_result(out)
+    if what is None or getattr(args, "force", False) or (resumable and getattr(args, "resume", False)):
+        return out
+    how = "add --force to replace it" + (" or --resume to reuse its finished chunks" if resumable else "")
+    if dry_run:
+        print(f"note: {out}/ already holds {what}; a real run needs --force"
+              + (" or --resume" if resumable else ""), file=sys.stderr)
+        return out
+    raise ConfigError("--out", str(out), f"already holds {what}; {how}")
 
 
 class _ConfigStage(Exception):
@@ -125,29 +158,40 @@ def _register_model_checks() -> None:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    """Validate (with the model's checks and, whatever tables the config has, the trip's
+    duration: simulate runs ``sim.duration`` as given), check ``--out``, then run into a
+    temporary sibling folder that replaces ``--out`` only when the run succeeds: a failed
+    run leaves nothing behind and an earlier result untouched."""
     from .config import resolved_toml, validate
-    from .io import atomic_write_text
+    from .io import atomic_write_text, staged_dir
 
     with config_stage():
         cfg = load_cli_config(args)  # basic checks first: fast, without importing the model
     _register_model_checks()
-    from .runs import run_simulation
+    runs = importlib.import_module("jaxtrip.runs")   # the module as registered in sys.modules
 
     with config_stage():
         validate(cfg)  # again, now with the checks the model modules registered
-    out_dir = default_out_dir(cfg, args.out)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out_dir / "config.resolved.toml", resolved_toml(cfg))
+        check_duration = getattr(runs, "check_trip_duration", None)
+        if check_duration is not None:
+            check_duration(cfg, always=True)
+    out_dir = prepare_out(args, default_out_dir(cfg, args.out))
     mode = f", mode = {cfg.mode or '-'}" if cfg.kind == "trip" else ""   # modes apply to trips only
     _say(args, f"jaxtrip: running '{cfg.name}' (kind = {cfg.kind}{mode}) -> {out_dir}/")
-    if args.quiet:
-        with open(os.devnull, "w") as devnull, contextlib.redirect_stdout(devnull):
-            result = run_simulation(cfg, out_dir)
-    else:
-        result = run_simulation(cfg, out_dir)
+    with staged_dir(out_dir) as tmp:
+        atomic_write_text(tmp / "config.resolved.toml", resolved_toml(cfg))
+        if args.quiet:
+            with open(os.devnull, "w") as devnull, contextlib.redirect_stdout(devnull):
+                result = runs.run_simulation(cfg, tmp)
+        else:
+            result = runs.run_simulation(cfg, tmp)
     if isinstance(result, dict):
         for key, val in result.items():
             if isinstance(val, (str, os.PathLike)):
+                try:
+                    val = out_dir / Path(val).relative_to(tmp)   # where it is now
+                except ValueError:
+                    pass
                 _say(args, f"  {key}: {val}")
     _say(args, f"jaxtrip: results in {out_dir}/")
     return EXIT_OK
@@ -162,9 +206,10 @@ def _setup_simulate(sub: Any) -> None:
             "Load CONFIG.toml, apply --set overrides, validate everything, then run the simulation\n"
             "named by [run] kind (hoist, string_well, coupled or trip; default trip). Writes trace\n"
             "CSVs, figures, config.resolved.toml (every parameter as used) and a manifest to --out\n"
-            "(default results/<config name>/)."),
+            "(default results/<config name>/), built in a temporary sibling folder that replaces\n"
+            "--out only when the run succeeds; a finished result there is replaced only with --force."),
         epilog=example(
-            "jaxtrip simulate sweeps/trip_active.toml",
+            "jaxtrip simulate sweeps/ch7_active.toml --force   # regenerate results/ch7_active/",
             "jaxtrip simulate run.toml --out results/test --set Hs=4 --set mode=active_cmc",
             "jaxtrip simulate run.toml --set well.tau_0=7.5 --set run.seed=3 --quiet"))
     add_config_arguments(p)
@@ -173,6 +218,34 @@ def _setup_simulate(sub: Any) -> None:
 
 # ----------------------------------------------------------------------------------------------
 # check
+
+def check_tables(cfg) -> list[str]:
+    """Validate the reserved tables of ``cfg`` exactly as their commands do before compute:
+    ``[operability]`` with :func:`jaxtrip.operability.parse_operability` and
+    :func:`~jaxtrip.operability.plan_operability` (which refuses a ``[sweep]`` beside it),
+    else ``[sweep]`` with :func:`jaxtrip.sweep.plan_sweep` (every scenario validated);
+    ``[tune]`` with :func:`jaxtrip.tuning.parse_tune`. Raises their ``ConfigError``; returns
+    one short line per table checked."""
+    notes: list[str] = []
+    if cfg.operability is not None:
+        from .operability import parse_operability, plan_operability
+
+        spec = parse_operability(cfg)
+        plans = plan_operability(cfg, spec)
+        notes.append(f"[operability]: {spec.n_scenarios} trips at {len(plans)} speed(s)")
+    elif cfg.sweep is not None:
+        from .sweep import expand_grid, plan_sweep
+
+        expand_grid(cfg)
+        plan = plan_sweep(cfg)
+        notes.append(f"[sweep]: {plan.n_scenarios} scenarios in {len(plan.chunks)} chunk(s)")
+    if cfg.tune is not None:
+        from .tuning import parse_tune
+
+        spec = parse_tune(cfg)
+        notes.append(f"[tune]: {len(spec.names)} parameter(s)")
+    return notes
+
 
 def _cmd_check(args: argparse.Namespace) -> int:
     from .config import resolved_toml, validate
@@ -186,10 +259,12 @@ def _cmd_check(args: argparse.Namespace) -> int:
             raise
     with config_stage():
         validate(cfg)
+        notes = check_tables(cfg)
     if args.print:
         sys.stdout.write(resolved_toml(cfg))
     else:
-        _say(args, f"{args.config}: ok (run '{cfg.name}', kind = {cfg.kind}, mode = {cfg.mode or '-'})")
+        extra = "".join(f"; {n}" for n in notes)
+        _say(args, f"{args.config}: ok (run '{cfg.name}', kind = {cfg.kind}, mode = {cfg.mode or '-'}{extra})")
     return EXIT_OK
 
 
@@ -199,7 +274,9 @@ def _setup_check(sub: Any) -> None:
         "check", formatter_class=HelpFormatter,
         help="validate a config without running it",
         description=("Load and validate CONFIG.toml with its --set overrides, exactly as `simulate` would,\n"
-                     "but run nothing. Exit status 0 when valid, 2 (with a one-line error) when not.\n"
+                     "and its [sweep], [tune] and [operability] tables as `sweep`, `tune` and `operability`\n"
+                     "would (every scenario, input files included), but run nothing. Exit status 0 when\n"
+                     "valid, 2 (with a one-line error) when not.\n"
                      "--print writes the fully resolved config (every parameter) to stdout."),
         epilog=example("jaxtrip check run.toml",
                        "jaxtrip check run.toml --set dt=0.002 --print > resolved.toml"))

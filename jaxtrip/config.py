@@ -24,7 +24,15 @@ Aliases (top-level keys): ``Hs``, ``Tp`` -> ``waves.*``; ``v_peak``, ``a_peak`` 
 ``zeta``, ``omega_b`` -> ``control.*``; ``dt``, ``n_cells``, ``duration``, ``dtype`` -> ``sim.*``.
 
 Command-line overrides (``--set KEY=VALUE``) are applied after the file, in order; VALUE is
-parsed as a TOML value, falling back to a bare string (``--set mode=constant``).
+parsed as a TOML value, falling back to a bare string (``--set mode=constant``). Two shortcuts
+reach into the reserved tables: ``--set seeds=5`` sets the ``seeds`` of the config's one
+``[sweep]``, ``[tune]`` or ``[operability]`` table, and a list for a sweep axis name
+(``--set Hs=[2.0, 4.0]``, :data:`AXIS_SHORTCUTS`) sets that ``[sweep]`` axis (a scalar still
+sets the base parameter).
+
+Input files named by the config (``waves.rao_file``) are read and parsed at validation time
+with the loader the run uses, so a missing or corrupt file stops ``jaxtrip check`` and
+``--dry-run`` too (:class:`InputFileError`, one line naming the key and the full path).
 
 Every problem raises :class:`ConfigError` (a ``ValueError``) whose ``str()`` is one line naming
 the key and the offending value, e.g.::
@@ -40,9 +48,11 @@ checks.
 """
 from __future__ import annotations
 
+import csv
 import dataclasses
 import datetime as _dt
 import difflib
+import functools
 import json
 import math
 import numbers
@@ -63,6 +73,7 @@ __all__ = [
     "params_to_dict", "resolved_toml", "to_toml", "describe_params", "ParamRow", "param_rule",
     "param_names", "get_param", "set_params", "check_param", "format_value",
     "seed_list", "find_file", "is_number", "option_float", "option_int", "option_floats",
+    "InputFileError", "CATEGORICAL", "AXIS_SHORTCUTS",
 ]
 
 #: What ``jaxtrip simulate`` can run (``[run] kind``).
@@ -118,14 +129,20 @@ class ConfigError(ValueError):
     def __str__(self) -> str:
         if self.key is None:
             return self.message
-        return f"'{self.key}' = {format_value(self.value)}: {self.message}"
+        return f"'{self.key}' = {_shown(self.value)}: {self.message}"
+
+
+def _shown(value: Any) -> str:
+    """A value in a message: shortened to 60 characters, except strings and paths (file
+    names, up to 400), which the message must name in full."""
+    return format_value(value, 400 if isinstance(value, (str, os.PathLike)) else 60)
 
 
 class UnknownKeyError(ConfigError):
     """A key that names no parameter or option; ``message`` holds the suggestion."""
 
     def __str__(self) -> str:
-        return f"unknown key '{self.key}' = {format_value(self.value)}; {self.message}"
+        return f"unknown key '{self.key}' = {_shown(self.value)}; {self.message}"
 
 
 # ----------------------------------------------------------------------------------------------
@@ -621,6 +638,35 @@ def parse_override(text: str) -> tuple[str, Any, str]:
     return key, value, vtext
 
 
+#: Sweep axis names that ``--set NAME=[list]`` turns into ``sweep.NAME`` when the config has a
+#: ``[sweep]`` table (a scalar still sets the base parameter).
+AXIS_SHORTCUTS: tuple[str, ...] = ("mode", "v_peak", "a_peak", "Hs", "Tp", "zeta", "omega_b")
+#: Reserved tables that take a ``seeds`` option (``--set seeds=N``).
+_SEED_TABLES: tuple[str, ...] = ("sweep", "tune", "operability")
+
+
+def _override_shortcut(path: list[str], value: Any, tables: set[str]) -> list[str]:
+    """The dotted path an override really sets: ``seeds`` -> ``<table>.seeds`` for the one
+    reserved table of the config that takes seeds; a list for a sweep axis name
+    (:data:`AXIS_SHORTCUTS`) -> ``sweep.<name>`` when the config has a ``[sweep]`` table;
+    anything else unchanged."""
+    if len(path) != 1:
+        return path
+    head = path[0]
+    if head == "seeds":
+        have = [t for t in _SEED_TABLES if t in tables]
+        if len(have) == 1:
+            return [have[0], "seeds"]
+        if not have:
+            raise ConfigError("seeds", value, "is an option of a [sweep], [tune] or [operability] table and this "
+                              "config has none (run.seed sets the seed of a single run)")
+        raise ConfigError("seeds", value, "is ambiguous: this config has " + " and ".join(f"[{t}]" for t in have)
+                          + f"; write e.g. --set {have[0]}.seeds=...")
+    if head in AXIS_SHORTCUTS and isinstance(value, list) and "sweep" in tables:
+        return ["sweep", head]
+    return path
+
+
 # ----------------------------------------------------------------------------------------------
 # building a RunConfig
 
@@ -657,9 +703,11 @@ def config_from_dict(d: Mapping, name: str = "config", overrides: Iterable[str] 
         overrides = [overrides]
     layers = [_layer_from_dict(d)]
     raw = _deep_copy(dict(d))
+    tables = {path_[0] for path_, _ in layers[0].reserved}
     for ov in overrides:
         key, value, vtext = parse_override(ov)
-        path_ = _split_key(key)
+        path_ = _override_shortcut(_split_key(key), value, tables)
+        tables.add(path_[0])
         if isinstance(value, Mapping) and path_[0] not in RESERVED_TABLES:  # --set 'well={tau_0=6}'
             nested: dict = {}
             _deep_set(nested, path_, value)
@@ -763,9 +811,32 @@ def _check_annulus(cfg: RunConfig) -> None:
 
 
 def _check_bha(cfg: RunConfig) -> None:
+    """The BHA lies inside the string (L_bha < L_d) and leaves an annulus around itself: its
+    outer area A_d + m_bha / (rho_p L_bha) (bore plus the steel of its mass) below A_w."""
     w = cfg.params.well
     if not _all(np.asarray(w.L_bha) < np.asarray(w.L_d)):
         raise ConfigError("well.L_bha", w.L_bha, f"must be shorter than the string, well.L_d = {format_value(w.L_d)} m")
+    outer = np.asarray(w.A_d) + np.asarray(w.m_bha) / (np.asarray(w.rho_p) * np.asarray(w.L_bha))
+    if not _all(np.asarray(w.A_w) > outer):
+        raise ConfigError("well.A_w", w.A_w,
+                          f"must exceed the BHA outer area A_d + m_bha/(rho_p L_bha) = {np.max(outer):.4g} m^2 "
+                          "(the annulus around the BHA would be empty; check well.m_bha and well.L_bha)")
+
+
+#: Parameters that are categorical although stored as numbers: key -> allowed values.
+CATEGORICAL: dict[str, tuple[float, ...]] = {"trip.direction": (1.0, -1.0)}
+
+
+def _check_categorical(cfg: RunConfig) -> None:
+    """Categorical numbers (``trip.direction``) must be exactly one of their values (a range
+    check would accept 0.5); elementwise for a batch."""
+    for key, allowed in CATEGORICAL.items():
+        v = np.asarray(get_param(cfg.params, key), dtype=float).reshape(-1)
+        bad = ~np.isin(v, allowed)
+        if bad.any():
+            shown = get_param(cfg.params, key) if v.size == 1 else float(v[bad][0])
+            raise ConfigError(key, shown, "must be exactly " + " or ".join(f"{a:+g}" for a in allowed)
+                              + (" (+1 trip out, up; -1 trip in, down)" if key == "trip.direction" else ""))
 
 
 def _check_sheave(cfg: RunConfig) -> None:
@@ -818,11 +889,47 @@ def _check_preroll(cfg: RunConfig) -> None:
                           f"{c.fft_len} / {s.f_mru:g} Hz = {need:.4g} s")
 
 
+class InputFileError(ConfigError):
+    """An input file named by a config key is missing, unreadable or malformed; ``str()`` is
+    one line naming the key and the path (``value``)."""
+
+
 def _check_rao_file(cfg: RunConfig) -> None:
+    """``waves.rao_file`` exists and parses (:func:`jaxtrip.waves.load_rao`, the loader the
+    run uses), read here at config time so that a corrupt file stops ``check``,
+    ``--dry-run`` and every command before compute."""
     rao = cfg.params.waves.rao_file
-    if rao and not Path(rao).is_file():
-        raise ConfigError("waves.rao_file", rao, "file not found (relative paths are taken from the working "
-                          "directory or the config file's folder)")
+    if not rao:
+        return
+    if Path(rao).is_dir():
+        raise InputFileError("waves.rao_file", rao, "is a folder, not a CSV file")
+    if not Path(rao).is_file():
+        raise InputFileError("waves.rao_file", rao, "file not found (relative paths are taken from the working "
+                             "directory or the config file's folder)")
+    _load_rao_checked(str(rao))
+
+
+def _load_rao_checked(path: str) -> None:
+    """Parse the RAO file once per (path, size, mtime); ``InputFileError`` on any problem."""
+    try:
+        st = os.stat(path)
+    except OSError as e:
+        raise InputFileError("waves.rao_file", path, f"cannot read the RAO file: {e.strerror or e}") from None
+    _load_rao_cached(path, st.st_size, st.st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=32)
+def _load_rao_cached(path: str, size: int, mtime_ns: int) -> None:
+    from .waves import load_rao
+
+    try:
+        load_rao(path)
+    except ValueError as e:  # load_rao's own errors: "RAO file '<path>': <problem>"
+        msg = str(e)
+        prefix = f"RAO file {path!r}: "
+        raise InputFileError("waves.rao_file", path, msg[len(prefix):] if msg.startswith(prefix) else msg) from None
+    except (OSError, UnicodeError, csv.Error) as e:  # anything the loader does not wrap itself
+        raise InputFileError("waves.rao_file", path, f"cannot read the RAO file: {type(e).__name__}: {e}") from None
 
 
 def is_number(v: Any) -> bool:
@@ -913,7 +1020,7 @@ def _check_stands(cfg: RunConfig) -> None:
 
 #: Built-in checks, run by :func:`validate` before :data:`extra_checks`.
 BUILTIN_CHECKS: list[Callable[[RunConfig], None]] = [
-    _check_fields, _check_run, _check_annulus, _check_bha, _check_sheave, _check_wave_band,
+    _check_fields, _check_run, _check_categorical, _check_annulus, _check_bha, _check_sheave, _check_wave_band,
     _check_time, _check_sample_rates, _check_preroll, _check_rao_file, _check_stands,
 ]
 

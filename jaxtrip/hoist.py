@@ -49,7 +49,7 @@ Modelling decisions (and where they refine the thesis)
 * Block and tackle. gamma = (2/n_l) r_d n_g (2.48) and the sheave ratios (A.6) are used as printed.
   Note (not changed here): a reeving with n_l supporting lines moves the block at v_fast / n_l, not
   2 v_fast / n_l; the thesis's kinematics (A.1) corresponds to n_l/2 lines. The brief and the
-  parameters (MODEL_NOTES, spooled0) are tuned to the printed formula.
+  parameters (spooled0) are tuned to the printed formula.
 * Sheave friction (2.25)-(2.27). Each sheave's Coulomb torque
   tau_i = -mu_s r_sb |2 F_hl/n_l - 2 lambda_dl r_s^2 w_i^2 + m_s g| sgn(w_i) is referred to the motor by
   virtual work, tau_f,m = sum_i tau_i (w_i / w_m), w_i = rho_i (r_d n_g / r_s) w_m. (2.27) multiplies

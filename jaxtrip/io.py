@@ -6,6 +6,12 @@ half-written file. Parent folders are created as needed.
 
 Trace CSVs have one header row of column names that carry their unit (``t_s``,
 ``power_kW``, ``p_bh_bar``), the time column ``t_s`` first, then one row per sample.
+
+Output folders are never left half-written: :func:`staged_dir` builds a run's folder as a
+hidden temporary sibling (``.NAME.tmp-XXXX``) and swaps it in for ``NAME`` only when the run
+succeeds (:func:`swap_dir`); a failed run removes the sibling and leaves ``NAME`` as it was.
+:func:`check_out_dir` tells before any compute whether a folder can be created there, and
+:func:`finished_result` what finished result a folder already holds (its ``manifest.json``).
 """
 from __future__ import annotations
 
@@ -17,6 +23,7 @@ import io as _io
 import json
 import os
 import platform
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -29,7 +36,7 @@ import numpy as np
 __all__ = [
     "atomic_open", "atomic_write_text", "atomic_write_bytes", "atomic_write_json", "atomic_write_csv",
     "write_trace_csv", "read_trace_csv", "manifest", "write_manifest", "compute_history", "markdown_table", "peak_rss_mb", "git_commit", "git_info", "to_jsonable",
-    "TIME_COLUMN",
+    "TIME_COLUMN", "check_out_dir", "finished_result", "staged_dir", "swap_dir", "RESULT_MARKERS",
 ]
 
 #: Name of the time column of every trace CSV (always written first).
@@ -282,3 +289,139 @@ def compute_history(path: str | os.PathLike, fingerprint: str | None, record: Ma
 def write_manifest(path: str | os.PathLike, extra: Mapping[str, Any] | None = None) -> Path:
     """:func:`manifest` written atomically as JSON."""
     return atomic_write_json(path, manifest(extra))
+
+
+# ----------------------------------------------------------------------------------------------
+# output folders
+
+#: Entries that mark a folder as jaxtrip's (a finished result has ``manifest.json``; the
+#: others are the working state of a run: a sweep's ``chunks/``, an operability run's ``runs/``).
+RESULT_MARKERS = ("manifest.json", "config.resolved.toml", "chunks", "runs")
+
+
+def _out_error(out: Path, message: str):
+    from .config import ConfigError
+
+    return ConfigError("--out", str(out), message)
+
+
+def check_out_dir(out: str | os.PathLike) -> Path:
+    """Check, before any compute, that the output folder ``out`` exists as a folder or can be
+    created: no part of the path is a regular file, and a folder can really be made in its
+    nearest existing ancestor (probed with a temporary folder, removed at once; this also
+    catches read-only file systems, where ``os.access`` can say yes to root). Also refuses an
+    existing folder that holds files but nothing of jaxtrip's (:data:`RESULT_MARKERS`): a
+    run replaces its folder as a whole. Returns ``out``; raises a one-line
+    :class:`~jaxtrip.config.ConfigError` naming ``--out`` otherwise."""
+    out = Path(out)
+    if out.exists() or out.is_symlink():
+        if not out.is_dir():
+            raise _out_error(out, "exists and is a file, not a folder")
+        try:
+            entries = [e.name for e in os.scandir(out)]
+        except OSError as e:
+            raise _out_error(out, f"cannot read the folder: {e.strerror or e}") from None
+        if entries and not any(m in entries for m in RESULT_MARKERS):
+            raise _out_error(out, f"is a folder with other files ({len(entries)} entr{'y' if len(entries) == 1 else 'ies'}, "
+                             "no manifest.json): "
+                             "not a jaxtrip result folder, so it is not replaced; choose a new or empty folder")
+        probe_in = [out.resolve(), out.resolve().parent]   # files go in it, its swap beside it
+    else:
+        anc = out.absolute().parent
+        while not (anc.exists() or anc.is_symlink()):
+            anc = anc.parent
+        if not anc.is_dir():
+            raise _out_error(out, f"cannot create the output folder: {anc} is a file, not a folder")
+        probe_in = [anc]
+    for d in probe_in:
+        try:
+            os.rmdir(tempfile.mkdtemp(dir=d, prefix=".jaxtrip-probe-"))
+        except OSError as e:
+            raise _out_error(out, f"cannot create the output folder: cannot write in {d}: "
+                             f"{e.strerror or e}") from None
+    return out
+
+
+def finished_result(out: str | os.PathLike) -> str | None:
+    """What finished result ``out`` holds, as a short phrase (``"a finished sweep 'table_8_2'
+    (72 scenarios, 2026-12-16T09:12:00+00:00)"``), or ``None`` when it holds none (no
+    ``manifest.json``: absent, empty, or the working state of an interrupted run)."""
+    path = Path(out) / "manifest.json"
+    if not path.is_file():
+        return None
+    try:
+        man = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return "a result (manifest.json, unreadable)"
+    if not isinstance(man, Mapping):
+        return "a result (manifest.json)"
+    kind = man.get("kind") or ("sweep" if "sweep" in man else "run")
+    name = man.get("run") or man.get("sweep")
+    bits = [f"{man['n_scenarios']} scenarios"] if isinstance(man.get("n_scenarios"), int) else []
+    if man.get("timestamp"):
+        bits.append(str(man["timestamp"]))
+    return (f"a finished {kind}" + (f" '{name}'" if name else "")
+            + (f" ({', '.join(bits)})" if bits else ""))
+
+
+def swap_dir(new: str | os.PathLike, out: str | os.PathLike, keep: Sequence[str] = ()) -> Path:
+    """Put the folder ``new`` in place of ``out`` (a sibling on the same file system), then
+    move the entries named in ``keep`` (e.g. a sweep's ``chunks``) from the old ``out`` into
+    it unless ``new`` has its own, and delete what is left of the old folder. Each step is a
+    ``rename``: ``out`` is either the old folder or the new one, except for the instant
+    between the two renames. Returns ``out``."""
+    new, out = Path(new), Path(out)
+    if not (out.exists() or out.is_symlink()):
+        os.rename(new, out)
+        return out
+    if out.is_symlink():                      # swap the folder it points to, keep the link
+        out = out.resolve()
+    old = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.old-"))
+    os.rmdir(old)
+    os.rename(out, old)
+    try:
+        os.rename(new, out)
+    except OSError:
+        os.rename(old, out)                   # put the old folder back
+        raise
+    for name in keep:
+        src = old / name
+        if (src.exists() or src.is_symlink()) and not (out / name).exists():
+            os.rename(src, out / name)
+    shutil.rmtree(old, ignore_errors=True)
+    return out
+
+
+@contextlib.contextmanager
+def staged_dir(out: str | os.PathLike, keep: Sequence[str] = ()) -> Iterator[Path]:
+    """Build an output folder atomically: yields a fresh temporary sibling of ``out``
+    (``.NAME.tmp-XXXX``, same parent, so the final rename stays on one file system); on a
+    clean exit it replaces ``out`` (:func:`swap_dir`, moving ``keep`` over from the old
+    folder), on any exception it is deleted, with the parent folders this call created, and
+    ``out`` is left exactly as it was."""
+    out = Path(out)
+    if out.is_symlink():
+        out = out.resolve()
+    made: list[Path] = []
+    parent = out.absolute().parent
+    while not parent.exists():
+        made.append(parent)
+        parent = parent.parent
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.tmp-"))
+    os.chmod(tmp, 0o777 & ~_umask())
+    try:
+        yield tmp
+        swap_dir(tmp, out, keep)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        for d in made:                        # innermost first; only while still empty
+            with contextlib.suppress(OSError):
+                os.rmdir(d)
+        raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask

@@ -164,6 +164,7 @@ from .cli import (
     default_out_dir,
     example,
     load_cli_config,
+    prepare_out,
     subcommand,
 )
 from .config import find_file, option_float, option_floats, option_int
@@ -517,7 +518,7 @@ def _static_bh_gauge(params) -> tuple[float, float]:
 
     w = params.well
     with jax.enable_x64(True):
-        grid = dh.make_grid(w, int(params.sim.n_cells), jnp.float64)
+        grid = dh.make_grid(w, int(params.sim.n_cells), jnp.float64, params.sim.n_bha_cells)
         p_bh = float(dh.bottom_hole_pressure(dh.static_state(grid), grid))
         tvd = float(grid.x_bit0 + grid.L_bb0) * math.cos(float(w.theta_d))
     return p_bh - float(w.p_atm), tvd
@@ -980,12 +981,14 @@ def run_operability(cfg, out_dir: str | os.PathLike | None = None, resume: bool 
     """Run the sweeps of every candidate speed (``DIR/runs/v_<speed>/``, resumable), derive the
     counts, the safe-speed envelope and the downtime, and write every output to ``out_dir``
     (default ``results/<cfg.name>/``). Warnings (too few seeds for the bound) go to stderr.
-    In a multi-process (``jax.distributed``) run only process 0 returns the result; the
+    The speeds' sweeps run in ``DIR/runs/`` (their chunks are the resumable state); the result
+    files are written together into a temporary sibling folder that replaces ``DIR`` on success
+    with ``runs/`` moved over (:func:`jaxtrip.io.staged_dir`), so a failed run leaves the
+    previous result files as they were. In a multi-process (``jax.distributed``) run only process 0 returns the result; the
     others return ``None`` once their chunks are saved."""
     import pandas as pd
 
     from . import io
-    from .config import resolved_toml
     from .sweep import run_sweep
 
     T0 = time.perf_counter()
@@ -997,7 +1000,6 @@ def run_operability(cfg, out_dir: str | os.PathLike | None = None, resume: bool 
     plans = plans or plan_operability(cfg, spec)
     out = default_out_dir(cfg, out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    io.atomic_write_text(out / "config.resolved.toml", resolved_toml(cfg))
     if progress:
         err.write(describe_plan(plans, spec) + f"\n  -> {out}/\n")
         err.flush()
@@ -1025,6 +1027,28 @@ def run_operability(cfg, out_dir: str | os.PathLike | None = None, resume: bool 
     downtime = downtime_table(mapped, spec.thresholds, spec.baseline)
 
     csv_kw = {"index": False, "na_rep": "nan", "float_format": "%.6g"}
+    sessions = [r for v in spec.speeds
+                for r in json.loads((out / "runs" / f"v_{speed_tag(v)}" / "manifest.json").read_text())
+                .get("compute_sessions", [])]
+    # the result files appear together: written into a temporary sibling folder that replaces
+    # ``out`` on success, with the speeds' sweeps (runs/, resumable) moved over
+    with io.staged_dir(out, keep=("runs",)) as stage:
+        _write_results(cfg, spec, stage, summary=summary, counts=counts, envelope=envelope, downtime=downtime,
+                       mapped=mapped, sessions=sessions, csv_kw=csv_kw, resume=resume, T0=T0)
+    wall = time.perf_counter() - T0
+    if progress:
+        err.write(f"operability: done in {wall:.1f} s -> {out}/\n")
+        err.flush()
+    return OperabilityResult(envelope=envelope, downtime=downtime, counts=counts, mapped=mapped, spec=spec, out=out)
+
+
+def _write_results(cfg, spec: OperabilitySpec, out: Path, *, summary, counts, envelope, downtime, mapped,
+                   sessions, csv_kw, resume: bool, T0: float) -> None:
+    """Every result file of :func:`run_operability` into ``out`` (its staging folder)."""
+    from . import io
+    from .config import resolved_toml
+
+    io.atomic_write_text(out / "config.resolved.toml", resolved_toml(cfg))
     io.atomic_write_text(out / "counts.csv", counts.to_csv(**csv_kw))
     io.atomic_write_text(out / "envelope.csv", envelope.to_csv(**csv_kw))
     io.atomic_write_text(out / "downtime.csv", downtime.to_csv(**csv_kw))
@@ -1035,9 +1059,6 @@ def run_operability(cfg, out_dir: str | os.PathLike | None = None, resume: bool 
     figs = [fig_safe_speed(envelope, spec, out / "safe_speed.png", title=title),
             fig_downtime(downtime, spec, out / "downtime.png", title=title)]
     wall = time.perf_counter() - T0
-    sessions = [r for v in spec.speeds
-                for r in json.loads((out / "runs" / f"v_{speed_tag(v)}" / "manifest.json").read_text())
-                .get("compute_sessions", [])]
     io.write_manifest(out / "manifest.json", {
         "run": cfg.name, "kind": "operability", "modes": list(spec.modes), "Hs": list(spec.Hs), "Tp": list(spec.Tp),
         "speeds": list(spec.speeds), "n_realisations": spec.n, "n_needed": spec.n_needed,
@@ -1050,10 +1071,6 @@ def run_operability(cfg, out_dir: str | os.PathLike | None = None, resume: bool 
         "compute_wall_time_s": round(sum(r["wall_time_s"] for r in sessions), 1),
         "compile_time_s": round(sum(r["compile_time_s"] for r in sessions), 1),
         "peak_rss_MB": max((r["peak_rss_MB"] for r in sessions), default=None)})
-    if progress:
-        err.write(f"operability: done in {wall:.1f} s -> {out}/\n")
-        err.flush()
-    return OperabilityResult(envelope=envelope, downtime=downtime, counts=counts, mapped=mapped, spec=spec, out=out)
 
 
 def _mapped_frame(mapped: Mapping[str, Any]):
@@ -1315,7 +1332,8 @@ def _cmd_operability(args: argparse.Namespace) -> int:
         # every scenario of every speed through validate() with the model's checks (plan_sweep);
         # the base config's own trip.v_peak is replaced by each candidate, so it is not checked alone
         plans = plan_operability(cfg, spec)
-    out = default_out_dir(cfg, args.out)
+    # --out before any compute: creatable, and a finished result only with --force / --resume
+    out = prepare_out(args, default_out_dir(cfg, args.out), resumable=True, dry_run=args.dry_run)
     if args.dry_run:
         for w in spec.warnings:
             print(f"operability: warning: {w}", file=sys.stderr)
@@ -1370,9 +1388,10 @@ def _setup_operability(sub: Any) -> None:
             "operable, the expected trip time and the expected weather downtime per trip E[T|op] (1/f - 1)\n"
             "(no persistence statistics). Writes envelope.csv, counts.csv, downtime.csv, scatter_mapped.csv,\n"
             "tables.md, safe_speed.png, downtime.png, config.resolved.toml, manifest.json to --out\n"
-            "(default results/<config name>/).\n\n" + _keys_help()),
+            "(default results/<config name>/), together, through a temporary sibling folder swapped in\n"
+            "on success; a folder holding a finished result needs --force (or --resume).\n\n" + _keys_help()),
         epilog=example(
-            "jaxtrip operability sweeps/operability.toml",
+            "jaxtrip operability sweeps/operability.toml --force   # regenerate results/operability/",
             "jaxtrip operability sweeps/operability.toml --resume",
             "jaxtrip operability sweeps/operability.toml --dry-run",
             "jaxtrip operability sweeps/operability.toml --set operability.seeds=20 "

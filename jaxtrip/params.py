@@ -111,11 +111,16 @@ class WellParams:
     p_atm: float = param(1e5, symbol="p_atm", unit="Pa", doc="atmospheric pressure", positive=True)
     p_choke: float = param(0.0, symbol="", unit="Pa", doc="annulus top back-pressure above atmospheric (choke / MPD); 0 = open to atmosphere", nonneg=True)
     p_vap: float = param(2.3e3, symbol="", unit="Pa", nonneg=True,
-                         doc="vapour pressure of the mud (absolute), used when bore_cavitation is on")
-    bore_cavitation: bool = static_field(False, doc="let a cavity open under the closed pipe top when the bore "
-                                                    "pressure there would fall below p_vap (off = thesis model: "
-                                                    "the liquid column is linear-elastic)")
-    pipe_top_open: bool = static_field(False, doc="pipe interior open to atmosphere at the top (default: closed, pump off)")
+                         doc="vapour pressure of the mud (absolute): no liquid cell goes below it (a cavity opens)")
+    bore_top: str = static_field("open", choices=("open", "closed", "closed_linear"),
+                                 doc="pipe bore top while tripping with the pump off: 'open' to the atmosphere "
+                                     "(the level falls as mud drains through the float, air fills the space); "
+                                     "'closed' (a vapour cavity opens under the cap instead of tension); "
+                                     "'closed_linear' (the thesis's linear-elastic column, which can carry "
+                                     "liquid tension: kept only as a named option)")
+    friction: str = static_field("api13d", choices=("api13d", "laminar"),
+                                 doc="wall-friction law: 'api13d' = exact laminar HB blended smoothly into "
+                                     "transitional and turbulent (API RP 13D 2010, Dodge-Metzner); 'laminar' only")
 
     @property
     def A_steel(self):
@@ -207,7 +212,11 @@ class SimParams:
 
     dt: float = static_field(1.0 / 140.0, symbol="Delta t", unit="s", positive=True,
                              doc="plant time step (1/140 s: 14 steps per 10 Hz control tick, Courant 0.78)")
-    n_cells: int = static_field(32, symbol="", unit="-", positive=True, doc="hydraulic cells along the string length")
+    n_cells: int = static_field(32, symbol="", unit="-", positive=True,
+                                doc="hydraulic cells along the string length (pipe zone + shoulder cell + BHA zone)")
+    n_bha_cells: int = static_field(2, symbol="", unit="-", positive=True,
+                                    doc="hydraulic cells below the BHA shoulder cell; the zone lengths stay traced "
+                                        "(L_d and L_BHA sweepable), the counts are structural")
     duration: float = static_field(50.0, symbol="", unit="s", positive=True, doc="simulated time after t = 0")
     dtype: str = static_field("float32", choices=("float32", "float64"), doc="floating-point precision")
     u_hoist: float = param(600.0, symbol="u", unit="V", doc="constant motor voltage for open-loop runs (Sections 4.1, 4.3)")

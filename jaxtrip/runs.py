@@ -24,10 +24,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import downhole, hoist, io, plotting
-from .config import ConfigError, RunConfig, register_check
+from .config import ConfigError, RunConfig, format_value, register_check
 from .params import Params
 
-__all__ = ["run_simulation", "check_numerics"]
+__all__ = ["run_simulation", "check_numerics", "check_trip_duration", "trip_end"]
 
 
 @register_check
@@ -36,7 +36,7 @@ def check_numerics(cfg: RunConfig) -> None:
     p = cfg.params
     if cfg.kind != "hoist":
         try:
-            downhole.check_cfl(p.well, p.sim.n_cells, float(p.sim.dt))
+            downhole.check_cfl(p.well, p.sim.n_cells, float(p.sim.dt), n_bha_cells=p.sim.n_bha_cells)
         except ValueError as e:
             raise ConfigError("sim.dt", p.sim.dt, str(e).split(": ", 1)[-1]) from None
     if cfg.kind == "trip":
@@ -51,6 +51,48 @@ def check_numerics(cfg: RunConfig) -> None:
             check_reference(p.trip)
         except ValueError as e:
             raise ConfigError("trip.stand_length", p.trip.stand_length, str(e)) from None
+
+
+def trip_end(p: Params) -> float:
+    """End of the whole trip [s]: the reference start t0 (``trip.t_start``) plus
+    ``trip.n_stands`` stands, each followed by its ``trip.t_connection`` s in slips
+    (:func:`jaxtrip.reference.make_reference`, :func:`~jaxtrip.reference.trip_duration`, on
+    the concrete values; the largest over a batch)."""
+    from .reference import make_reference, trip_duration
+
+    ref = make_reference(p.trip)
+    end = np.asarray(ref.t0, float) + np.asarray(
+        trip_duration(ref, int(p.trip.n_stands), np.asarray(p.trip.t_connection, float)), float)
+    return float(np.max(end))
+
+
+@register_check
+def check_trip_duration(cfg: RunConfig, *, always: bool = False) -> None:
+    """A trip (kind ``trip``) must simulate its whole reference, connections included:
+    ``sim.duration >= trip_end`` (a position hold, v_peak = 0, needs ``sim.duration >
+    trip.t_start``: its window [t_start, T] must not be empty). Configs with a ``[sweep]`` or
+    ``[operability]`` table are skipped unless ``always``: the sweep engine simulates each
+    group for ``ceil(its longest trip end + duration_margin)``, raised to an explicit
+    ``sim.duration`` (:func:`jaxtrip.sweep.plan_sweep`), so no sweep scenario can run short;
+    ``jaxtrip simulate`` passes ``always`` because it runs ``sim.duration`` as given."""
+    if cfg.kind != "trip" or (not always and (cfg.sweep is not None or cfg.operability is not None)):
+        return
+    p = cfg.params
+    end = trip_end(p)
+    dur = float(p.sim.duration)
+    hold = float(np.max(np.asarray(p.trip.v_peak, float))) <= 0
+    if dur < end * (1.0 - 1e-6) or (hold and dur <= end):
+        n = int(p.trip.n_stands)
+        what = (f"trip.t_start = {format_value(p.trip.t_start)} s, {n} stand{'s' if n != 1 else ''}"
+                + (f" with trip.t_connection = {format_value(p.trip.t_connection)} s in slips after each"
+                   if float(np.max(np.asarray(p.trip.t_connection, float))) > 0 else ""))
+        if hold:
+            raise ConfigError("sim.duration", p.sim.duration,
+                              f"too short for the position hold ({what}): the minimum duration is more than "
+                              f"{end:.6g} s")
+        raise ConfigError("sim.duration", p.sim.duration,
+                          f"shorter than the trip: its reference ({what}) ends at t = {end:.6g} s; "
+                          f"the minimum duration is {end:.6g} s")
 
 
 def _np(tree):
@@ -115,7 +157,7 @@ def _hoist_run(cfg: RunConfig, out_dir: Path, t0: float) -> dict:
 
 
 def _static_reference(p: Params):
-    grid = downhole.make_grid(p.well, p.sim.n_cells)
+    grid = downhole.make_grid(p.well, p.sim.n_cells, n_bha_cells=p.sim.n_bha_cells)
     return float(downhole.bottom_hole_pressure(downhole.static_state(grid), grid)), grid
 
 
@@ -174,6 +216,7 @@ def _trip_run(cfg: RunConfig, out_dir: Path, t0: float) -> dict:
     m = {k: float(v) for k, v in metrics.items()}
     summary = {"dp_bh_bar": m["dp_bh"] / 1e5, "rms_persist_bar": m["rms_persist"] / 1e5,
                "p_min_rel_bar": m["p_min_rel"] / 1e5, "p_max_rel_bar": m["p_max_rel"] / 1e5,
+               "p_abs_min_bar": m["p_abs_min"] / 1e5,
                "peak_power_kW": m["peak_power"] / 1e3, "saturated_frac": m["saturated_frac"],
                "bit_travel_m": m["bit_travel"], "trip_time_s": m["trip_time"],
                "t1_s": m["t1"], "t2_s": m["t2"], "status": "diverged" if m["diverged"] else "ok"}

@@ -26,7 +26,7 @@ Time line of a ``trip`` run (all static, from ``Params``)::
 Integration. The plant uses its own one-evaluation-per-step scheme: semi-implicit
 ("symplectic") Euler on the staggered string/mud grids with implicit friction, valve and
 CMC damper (:mod:`jaxtrip.downhole`, :mod:`jaxtrip.hoist`). It is not a diffrax solver:
-MODEL_NOTES measured diffrax ``Euler`` at the same speed as hand-written code but explicit
+Measured on this CPU: diffrax ``Euler`` runs at the same speed as hand-written code but explicit
 Euler is unstable on undamped wave equations, ``SemiImplicitEuler`` cannot express the
 set-valued yield friction and the non-return valve, and ``Heun``/``Tsit5`` were 6-30x
 slower. diffrax is used where an ODE solver is the right tool (reference solutions of the
@@ -131,8 +131,9 @@ def _plant_step(ps: PlantState, u, rig, params: Params, grid, F_hl0, dt, limit_p
     closest to it that keeps |u i_a| <= P_max at the end of the step. ``slips`` (traced bool):
     the string is in the slips, its top locked to the rig floor (top velocity = rig heave),
     and the hoist is parked in ``hoist_parked`` (at rest at its pick-up position, holding the
-    static hook load). Returns ``(state, v_block, F_hl, u_applied)``; in slips ``v_block`` is
-    the string-top velocity.
+    static hook load). Returns ``(state, v_block, F_hl, u_applied, info)``; in slips ``v_block`` is
+    the string-top velocity; ``info`` is the string/well step's diagnostics
+    (:func:`jaxtrip.downhole.downhole_step`).
     """
     hp = params.hoist
     z, v, a = rig
@@ -149,7 +150,7 @@ def _plant_step(ps: PlantState, u, rig, params: Params, grid, F_hl0, dt, limit_p
         hs = jax.tree_util.tree_map(lambda a, b: jnp.where(slips, a, b), hoist_parked, hs)
         v_block = jnp.where(slips, v, v_block)
     ds, info = dh.downhole_step(ps.downhole, v_block, grid, dt)
-    return PlantState(hoist=hs, downhole=ds), v_block, F_hl, u
+    return PlantState(hoist=hs, downhole=ds), v_block, F_hl, u, info
 
 
 # --------------------------------------------------------------------------- trip
@@ -173,7 +174,7 @@ def _metrics_init(dtype):
                 sat_steps=z, n_steps=z, bit_rise_end=z, diverged=jnp.zeros((), bool),
                 # smooth statistics over the window for gradient-based tuning
                 hi_max=-big, hi_sum=z, lo_max=-big, lo_sum=z, win_n=z, win_sum=z, win_sum2=z,
-                sat_excess2=z, slips_min=big, slips_max=-big)
+                sat_excess2=z, slips_min=big, slips_max=-big, p_abs_min=big)
 
 
 def _lse_update(m, s, x, mask, name):
@@ -182,6 +183,22 @@ def _lse_update(m, s, x, mask, name):
     shift = jnp.where(mask, jnp.minimum(m - m_new, 0.0), 0.0)
     s_new = jnp.where(mask, s * jnp.exp(shift) + jnp.exp(jnp.where(mask, x - m_new, 0.0)), s)
     return {f"{name}_max": m_new, f"{name}_sum": s_new}
+
+
+def _runtime_inputs(params: Params, key):
+    """The scenario's numeric inputs behind an optimisation barrier, so that XLA never
+    constant-folds them (params closed over by ``jit``) and every path computes the same
+    float32 numbers. The closed loop has discrete elements (the heave filter's spectral peak
+    bin (6.8), stick/slip faces, the float valve) that turn the last-bit differences between
+    folded and compiled transcendentals into ~0.5 % of delta p otherwise."""
+    leaves, treedef = jax.tree_util.tree_flatten(params)
+    leaves = jax.lax.optimization_barrier([jnp.asarray(x) for x in leaves])
+    if jax.dtypes.issubdtype(key.dtype, jax.dtypes.prng_key):
+        key = jax.random.wrap_key_data(jax.lax.optimization_barrier(jax.random.key_data(key)),
+                                       impl=jax.random.key_impl(key))
+    else:
+        key = jax.lax.optimization_barrier(key)
+    return jax.tree_util.tree_unflatten(treedef, leaves), key
 
 
 def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0, twin: bool = False,
@@ -198,7 +215,8 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
 
     Metrics (SI): ``dp_bh`` (8.3), max - min bottom-hole pressure over the constant-reference
     window [t1, t2]; ``rms_persist`` (8.4) over the same window (NaN without ``twin``);
-    ``p_min_rel``/``p_max_rel`` over the recorded run; ``peak_power`` |u i_a|;
+    ``p_min_rel``/``p_max_rel`` over the recorded run; ``p_abs_min`` the lowest absolute
+    pressure anywhere in the mud over the recorded run (>= p_vap unless the bore is linear); ``peak_power`` |u i_a|;
     ``saturated_frac`` of plant steps whose applied voltage differs from the command;
     ``bit_travel``; ``trip_time`` (the whole trip: ``trip.n_stands`` x (t3 - t0 +
     ``trip.t_connection``)); ``t1``, ``t2`` (of the first stand); ``diverged``;
@@ -220,10 +238,11 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     block's activations plus the per-block carries).
     """
     dtype = _dtype(params)
+    params, key = _runtime_inputs(params, key)
     tl = timeline(params, t_plant_preroll)
     dt = tl["dt"]
     sp, cp, hp = params.sensors, params.control, params.hoist
-    grid = dh.make_grid(params.well, params.sim.n_cells, dtype)
+    grid = dh.make_grid(params.well, params.sim.n_cells, dtype, params.sim.n_bha_cells)
     plant0, F_hl_static, i_hold = static_plant(params, grid, dtype)
     p_static = dh.bottom_hole_pressure(plant0.downhole, grid)
     ref = make_reference(params.trip)
@@ -276,7 +295,7 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
         t_new = t_begin + (j_global + 1) * dt
         rig = _faded(wz @ nodes, wv @ nodes, wa @ nodes, t_new, t_begin, t_fade)
         tau, _, slips = stand_clock(ref, t_new, n_stands, t_conn)
-        plant_new, v_block, _, u = _plant_step(lp.plant, lp.u_cmd, rig, params, grid, F_hl0, dt,
+        plant_new, v_block, _, u, step_info = _plant_step(lp.plant, lp.u_cmd, rig, params, grid, F_hl0, dt,
                                                limit_power=True, slips=slips, hoist_parked=plant0.hoist)
         u = jnp.where(slips, u_hold, u)   # the parked drive holds the static load
         # load cell: sample and hold at f_hl, low-pass at each new sample
@@ -310,6 +329,7 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
             sat_excess2=acc["sat_excess2"] + jnp.where(recorded & ~slips, ((lp.u_cmd - u) / cp.u_max) ** 2, 0.0),
             slips_min=jnp.where(recorded & slips, jnp.minimum(acc["slips_min"], p_bh), acc["slips_min"]),
             slips_max=jnp.where(recorded & slips, jnp.maximum(acc["slips_max"], p_bh), acc["slips_max"]),
+            p_abs_min=jnp.where(recorded, jnp.minimum(acc["p_abs_min"], step_info["p_abs_min"]), acc["p_abs_min"]),
         )
         new = dataclasses.replace(lp, plant=plant_new, hl_raw=hl_raw, hl_lp=hl_lp, acc=acc)
         rec = None
@@ -327,6 +347,9 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
                        v_bit_m_s=plant_new.downhole.v[-1],
                        z_block_rel_m=2.0 / hp.n_lines * (ho.spooled - hp.spooled0) + ho.crown_stroke,
                        crown_stroke_m=ho.crown_stroke, z_top_m=plant_new.downhole.top_rise,
+                       p_bore_top_bar=dh.bore_top_pressure(plant_new.downhole, grid) / 1e5,
+                       bore_level_m=dh.bore_level(plant_new.downhole, grid),
+                       p_abs_min_bar=step_info["p_abs_min"] / 1e5,
                        in_slips=slips.astype(dtype))
         return new, (p_bh, rec)
 
@@ -419,7 +442,7 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
         p_min_rel=acc["p_min"] - p_static, p_max_rel=acc["p_max"] - p_static,
         peak_power=acc["power_peak"], saturated_frac=acc["sat_steps"] / n_rec,
         bit_travel=acc["bit_rise_end"], trip_time=trip_duration(ref, n_stands, t_conn), t1=t1, t2=t2,
-        diverged=acc["diverged"] | diverged_twin, p_static=p_static,
+        diverged=acc["diverged"] | diverged_twin, p_static=p_static, p_abs_min=acc["p_abs_min"],
     )
     had_slips = acc["slips_max"] > -1e29
     metrics["p_slips_min_rel"] = jnp.where(had_slips, acc["slips_min"] - p_static, jnp.nan)
@@ -455,7 +478,7 @@ def simulate_string_well(params: Params, record_every: int = 2):
     """Section 4.2: the string top follows the trip reference (relative to a still rig)."""
     dtype = _dtype(params)
     dt = float(params.sim.dt)
-    grid = dh.make_grid(params.well, params.sim.n_cells, dtype)
+    grid = dh.make_grid(params.well, params.sim.n_cells, dtype, params.sim.n_bha_cells)
     ds = dh.static_state(grid)
     p_static = dh.bottom_hole_pressure(ds, grid)
     ref = make_reference(params.trip)
@@ -464,9 +487,11 @@ def simulate_string_well(params: Params, record_every: int = 2):
     def body(s, k):
         t = (k + 1) * dt
         v_top = reference(ref, t).velocity
-        s, _ = dh.downhole_step(s, jnp.asarray(v_top, dtype), grid, dt)
+        s, info = dh.downhole_step(s, jnp.asarray(v_top, dtype), grid, dt)
         p = dh.bottom_hole_pressure(s, grid)
         return s, dict(t_s=t, v_top_m_s=v_top, hook_load_kN=dh.hook_load(s, grid) / 1e3,
+                       p_bore_top_bar=dh.bore_top_pressure(s, grid) / 1e5, bore_level_m=dh.bore_level(s, grid),
+                       p_abs_min_bar=info["p_abs_min"] / 1e5,
                        p_bh_bar=p / 1e5, p_bh_rel_bar=(p - p_static) / 1e5,
                        z_bit_m=grid.x_bit0 - s.bit_rise, v_bit_m_s=s.v[-1])
 
@@ -479,7 +504,7 @@ def simulate_coupled_open_loop(params: Params, record_every: int = 2):
     dtype = _dtype(params)
     dt = float(params.sim.dt)
     hp, sim = params.hoist, params.sim
-    grid = dh.make_grid(params.well, sim.n_cells, dtype)
+    grid = dh.make_grid(params.well, sim.n_cells, dtype, sim.n_bha_cells)
     plant, F_hl0, _ = static_plant(params, grid, dtype)
     p_static = dh.bottom_hole_pressure(plant.downhole, grid)
     field = waves.sinusoid(sim.heave_amp, sim.heave_period, dtype)
@@ -489,7 +514,7 @@ def simulate_coupled_open_loop(params: Params, record_every: int = 2):
     def body(ps, k):
         t = (k + 1) * dt
         rig = waves.heave(field, jnp.asarray(t, dtype))
-        ps, v_block, F_hl, _ = _plant_step(ps, u, rig, params, grid, F_hl0, dt)
+        ps, v_block, F_hl, _, info = _plant_step(ps, u, rig, params, grid, F_hl0, dt)
         ho, dso = ps.hoist, ps.downhole
         p = dh.bottom_hole_pressure(dso, grid)
         z_rel = 2.0 / hp.n_lines * (ho.spooled - hp.spooled0) + ho.crown_stroke
@@ -498,6 +523,8 @@ def simulate_coupled_open_loop(params: Params, record_every: int = 2):
                         z_block_abs_m=rig[0] + z_rel, v_block_abs_m_s=v_block, z_block_rel_m=z_rel,
                         u_V=u + 0.0 * t, i_A=ho.i_a, power_kW=u * ho.i_a / 1e3, omega_m_rad_s=ho.omega_m,
                         hook_load_kN=F_hl / 1e3, p_bh_bar=p / 1e5, p_bh_rel_bar=(p - p_static) / 1e5,
+                        p_bore_top_bar=dh.bore_top_pressure(dso, grid) / 1e5, bore_level_m=dh.bore_level(dso, grid),
+                        p_abs_min_bar=info["p_abs_min"] / 1e5,
                         z_bit_m=grid.x_bit0 - dso.bit_rise, v_bit_m_s=dso.v[-1])
 
     _, rec = jax.lax.scan(body, plant, jnp.arange(n))

@@ -107,7 +107,7 @@ from typing import Any
 import numpy as np
 
 from .cli import (EXIT_OK, HelpFormatter, add_config_arguments, config_stage, default_out_dir, example,
-                  load_cli_config, subcommand)
+                  load_cli_config, prepare_out, subcommand)
 from .config import (ALIASES, ConfigError, RunConfig, UnknownKeyError, check_param, get_param, option_floats,
                      option_int, param_names, seed_list, set_params, validate)
 from .io import markdown_table, peak_rss_mb
@@ -136,25 +136,27 @@ DEFAULT_MARGIN = 5.0
 HOLD_GAMMAS = (1.0, 1.5, 2.0)
 
 #: Metric columns of summary.csv (chi_* and rms_hold_bar added for position-hold sweeps).
-METRIC_COLUMNS = ("dp_bh_bar", "rms_persist_bar", "p_min_rel_bar", "p_max_rel_bar", "peak_power_kW",
+METRIC_COLUMNS = ("dp_bh_bar", "rms_persist_bar", "p_min_rel_bar", "p_max_rel_bar", "p_abs_min_bar", "peak_power_kW",
                   "saturated_frac", "bit_travel_m", "trip_time_s", "t1_s", "t2_s")
 #: The leading columns of summary.csv.
 SUMMARY_COLUMNS = ("scenario", "mode", "v_peak", "a_peak", "Hs", "Tp", "seed", "zeta", "omega_b")
 _UNITS = {"v_peak": "m/s", "a_peak": "m/s^2", "Hs": "m", "Tp": "s", "zeta": "-", "omega_b": "rad/s",
           "dp_bh_bar": "bar", "rms_persist_bar": "bar", "p_min_rel_bar": "bar", "p_max_rel_bar": "bar",
+          "p_abs_min_bar": "bar",
           "peak_power_kW": "kW", "saturated_frac": "-", "bit_travel_m": "m", "trip_time_s": "s",
           "t1_s": "s", "t2_s": "s", "rms_hold_bar": "bar", "duration_s": "s",
           "p_slips_min_rel_bar": "bar", "p_slips_max_rel_bar": "bar"}
 _LABELS = {"dp_bh_bar": "bottom-hole pressure variation dp [bar]",
            "rms_persist_bar": "rms persistence [bar]", "p_min_rel_bar": "min p_bh - p_static [bar]",
            "p_max_rel_bar": "max p_bh - p_static [bar]", "peak_power_kW": "peak motor power [kW]",
+           "p_abs_min_bar": "lowest absolute pressure in the mud [bar]",
            "saturated_frac": "saturated fraction [-]", "bit_travel_m": "bit travel [m]",
            "trip_time_s": "trip time [s]", "rms_hold_bar": "rms of p_bh about its mean [bar]",
            "Hs": "significant wave height Hs [m]", "a_peak": "peak tripping acceleration a_peak [m/s^2]",
            "v_peak": "peak tripping velocity v_peak [m/s]"}
 # raw metrics of simulate_trip taken into the summary, in this order
 _RAW = ("dp_bh", "rms_persist", "p_min_rel", "p_max_rel", "peak_power", "saturated_frac", "bit_travel",
-        "trip_time", "t1", "t2", "p_static", "diverged", "p_slips_min_rel", "p_slips_max_rel")
+        "trip_time", "t1", "t2", "p_static", "diverged", "p_slips_min_rel", "p_slips_max_rel", "p_abs_min")
 
 
 # ==============================================================================================
@@ -560,7 +562,7 @@ def plan_sweep(cfg: RunConfig, *, chunk_size: int | None = None, lanes: int | No
             if wkey not in checked_well:
                 checked_well.add(wkey)
                 try:
-                    downhole.check_cfl(p.well, p.sim.n_cells, float(p.sim.dt))
+                    downhole.check_cfl(p.well, p.sim.n_cells, float(p.sim.dt), n_bha_cells=p.sim.n_bha_cells)
                 except ValueError as e:
                     raise ConfigError("sim.dt", p.sim.dt, str(e).split(": ", 1)[-1] + ctx) from None
             if float(p.trip.v_peak) > 0:
@@ -833,9 +835,22 @@ def run_sweep(cfg: RunConfig, out_dir: str | os.PathLike | None = None, resume: 
 
     ``resume``: keep the chunk files of an interrupted run of the same sweep (refused with a
     ``ConfigError`` when the sweep changed) and compute only the missing chunks; otherwise old
-    chunk files are discarded. ``chunk_size`` overrides ``[sweep] chunk_size``. ``max_chunks``
-    computes at most that many new chunks and returns ``None`` without writing the summary
-    (finish later with ``resume=True``). Under ``jax.distributed`` (``jax.process_count() > 1``)
+    chunk files are discarded.
+
+    The folder: ``out_dir/chunks/`` is the working state of the latest run (its own
+    ``fingerprint.json``; chunks written atomically, shared by every process, kept for
+    ``--resume``), so it lives in the real folder while the sweep runs. The result files
+    (summary, tables, figures, ``fit.json``, ``config.resolved.toml``, ``manifest.json``) are
+    written only once every chunk is there, into a temporary sibling folder that then replaces
+    ``out_dir`` with ``chunks/`` moved over (:func:`jaxtrip.io.staged_dir`): the summary, tables
+    and manifest in the folder are always those of one finished run, never a mix, and a run
+    that fails leaves the previous result files as they were (only ``chunks/`` has moved on;
+    ``--resume`` continues from it). ``jaxtrip sweep`` refuses a folder holding a finished
+    result unless ``--force`` or ``--resume`` (this function, called directly, replaces it).
+
+    ``chunk_size`` overrides ``[sweep] chunk_size``. ``max_chunks`` computes at most that many
+    new chunks and returns ``None`` without writing the summary (finish later with
+    ``resume=True``). Under ``jax.distributed`` (``jax.process_count() > 1``)
     each process computes its share of the chunks; process 0 waits up to ``wait_timeout`` s for
     the others' chunk files and writes the outputs; the other processes return ``None``.
     """
@@ -876,8 +891,6 @@ def run_sweep(cfg: RunConfig, out_dir: str | os.PathLike | None = None, resume: 
             if k % n_proc == pid or k >= len(plan.chunks):
                 p.unlink(missing_ok=True)
     atomic_write_json(fp_path, fp_doc)
-    if pid == 0:
-        atomic_write_text(out / "config.resolved.toml", resolved_toml(cfg))
 
     label = f"sweep {cfg.name}" + (f" [process {pid}/{n_proc}]" if n_proc > 1 else "")
     prog = _Progress(len(plan.chunks), plan.n_scenarios, progress, label=label)
@@ -952,23 +965,26 @@ def run_sweep(cfg: RunConfig, out_dir: str | os.PathLike | None = None, resume: 
                "scenarios_computed": n_computed, "wall_time_s": wall, "compile_time_s": compile_s,
                "compute_time_s": compute_s, "peak_rss_MB": peak_rss_mb()}
     history = compute_history(out / "manifest.json", plan.fingerprint if resume else None, session)
-    _write_outputs(plan, df, out, extra={
-        "sweep": cfg.name, "n_scenarios": plan.n_scenarios, "n_chunks": len(plan.chunks),
-        "n_diverged": int((df["status"] == "diverged").sum()),
-        "chunk_size": plan.chunk_size, "lanes": plan.lanes, "twin": plan.twin,
-        "chi_gammas": list(plan.chi_gammas), "groups": [{"n": len(g.rows), "duration_s": g.duration,
-                                                         "statics": g.statics} for g in plan.groups],
-        "processes": n_proc, "local_devices": [str(d) for d in devices],
-        "dtype": sorted({g.params.sim.dtype for g in plan.groups}),
-        "fingerprint": plan.fingerprint, "resumed": bool(resume),
-        "scenarios_computed_here": n_computed, "wall_time_s": wall, "compile_time_s": compile_s,
-        "compute_time_s": compute_s,
-        "scenarios_per_s": (n_computed / compute_s) if compute_s > 0 else None,
-        "scenarios_per_s_wall": (n_computed / wall) if wall > 0 and n_computed else None,
-        "peak_rss_MB": peak_rss_mb(),
-        # every invocation that computed chunks of these results (a resume appends to it)
-        "compute_sessions": history,
-    })
+    from .io import staged_dir
+    with staged_dir(out, keep=("chunks",)) as stage:   # the result files appear together, chunks/ kept
+        atomic_write_text(stage / "config.resolved.toml", resolved_toml(cfg))
+        _write_outputs(plan, df, stage, extra={
+            "sweep": cfg.name, "n_scenarios": plan.n_scenarios, "n_chunks": len(plan.chunks),
+            "n_diverged": int((df["status"] == "diverged").sum()),
+            "chunk_size": plan.chunk_size, "lanes": plan.lanes, "twin": plan.twin,
+            "chi_gammas": list(plan.chi_gammas), "groups": [{"n": len(g.rows), "duration_s": g.duration,
+                                                             "statics": g.statics} for g in plan.groups],
+            "processes": n_proc, "local_devices": [str(d) for d in devices],
+            "dtype": sorted({g.params.sim.dtype for g in plan.groups}),
+            "fingerprint": plan.fingerprint, "resumed": bool(resume),
+            "scenarios_computed_here": n_computed, "wall_time_s": wall, "compile_time_s": compile_s,
+            "compute_time_s": compute_s,
+            "scenarios_per_s": (n_computed / compute_s) if compute_s > 0 else None,
+            "scenarios_per_s_wall": (n_computed / wall) if wall > 0 and n_computed else None,
+            "peak_rss_MB": peak_rss_mb(),
+            # every invocation that computed chunks of these results (a resume appends to it)
+            "compute_sessions": history,
+        })
     prog.note(f"{plan.n_scenarios} scenarios ({n_computed} computed here, "
               f"{int((df['status'] == 'diverged').sum())} diverged) in {wall:.1f} s -> {out}/summary.csv")
     return df
@@ -984,7 +1000,7 @@ def _summary_frame(plan: SweepPlan, values: np.ndarray, names: list[str]):
     cols = {
         "dp_bh_bar": v["dp_bh"] / 1e5, "rms_persist_bar": v["rms_persist"] / 1e5,
         "p_min_rel_bar": v["p_min_rel"] / 1e5, "p_max_rel_bar": v["p_max_rel"] / 1e5,
-        "peak_power_kW": v["peak_power"] / 1e3, "saturated_frac": v["saturated_frac"],
+        "p_abs_min_bar": v["p_abs_min"] / 1e5, "peak_power_kW": v["peak_power"] / 1e3, "saturated_frac": v["saturated_frac"],
         "bit_travel_m": v["bit_travel"], "trip_time_s": v["trip_time"], "t1_s": v["t1"], "t2_s": v["t2"],
     }
     if any(float(np.max(np.asarray(g.params.trip.t_connection))) > 0 for g in plan.groups) \
@@ -1482,10 +1498,11 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
                                    process_id=args.process_id)
     with config_stage():
         plan = plan_sweep(cfg, chunk_size=args.chunk_size, lanes=args.lanes)
+    # --out before any compute: creatable, and a finished result only with --force / --resume
+    out = prepare_out(args, default_out_dir(cfg, args.out), resumable=True, dry_run=args.dry_run)
     if args.dry_run:
         print(plan.describe())
         return EXIT_OK
-    out = default_out_dir(cfg, args.out)
     df = run_sweep(cfg, out, resume=args.resume, progress=not args.quiet and not args.no_progress,
                    max_chunks=args.max_chunks, plan=plan, wait_timeout=args.wait_timeout)
     if df is not None and not args.quiet:
@@ -1504,10 +1521,13 @@ def _setup_sweep(sub: Any) -> None:
             "together) into scenarios, validate them all, then run them in chunks on every local device.\n"
             "Writes summary.csv (+ .parquet), tables.md, figures, config.resolved.toml and manifest.json to\n"
             "--out (default results/<config name>/); chunks/ keeps one file per finished chunk so that\n"
-            "--resume finishes an interrupted sweep. Multi-host: run the same command on every host with\n"
-            "--coordinator/--num-processes/--process-id and an --out on a shared file system."),
+            "--resume finishes an interrupted sweep. The result files are written together into a\n"
+            "temporary sibling folder swapped in when the sweep finishes; a folder that already holds a\n"
+            "finished result is refused unless --force (recompute, replace) or --resume (reuse its chunks).\n"
+            "Multi-host: run the same command on every host with --coordinator/--num-processes/--process-id\n"
+            "and an --out on a shared file system."),
         epilog=example(
-            "jaxtrip sweep sweeps/table_8_2.toml",
+            "jaxtrip sweep sweeps/table_8_2.toml --force     # regenerate results/table_8_2/",
             "jaxtrip sweep sweeps/table_8_2_mc.toml --resume",
             "jaxtrip sweep sweeps/modes.toml --set sweep.seeds=5 --out results/modes_quick",
             "jaxtrip sweep sweeps/table_8_2.toml --dry-run",

@@ -132,7 +132,8 @@ from typing import Any
 
 import numpy as np
 
-from .cli import EXIT_OK, RESULTS_DIR, HelpFormatter, add_config_arguments, config_stage, example, load_cli_config, subcommand
+from .cli import (EXIT_OK, RESULTS_DIR, HelpFormatter, add_config_arguments, config_stage, example, load_cli_config,
+                  prepare_out, subcommand)
 from .config import is_number, option_float, option_floats, option_int
 from .io import markdown_table, peak_rss_mb
 
@@ -1139,7 +1140,18 @@ def probe_memory(cfg, batch: int, *, checkpoint: bool = True) -> dict:
 def run_tuning(cfg, out_dir: str | os.PathLike | None = None, *, spec: TuneSpec | None = None,
                progress: bool = True, stream=None) -> dict:
     """Fit (global and per band), evaluate on held-out seeds, write every output; returns a
-    summary dict (also written as tuned.json)."""
+    summary dict (also written as tuned.json). The outputs are written into a temporary
+    sibling of ``out_dir`` (default ``results/tuning/``) that replaces it only when the whole
+    run succeeds (:func:`jaxtrip.io.staged_dir`): a failed run leaves the folder as it was."""
+    from . import io
+
+    final = Path(out_dir) if out_dir is not None else DEFAULT_OUT
+    with io.staged_dir(final) as stage:
+        return _run_tuning(cfg, stage, spec=spec, progress=progress, stream=stream)
+
+
+def _run_tuning(cfg, out: Path, *, spec: TuneSpec | None, progress: bool, stream) -> dict:
+    """The body of :func:`run_tuning`, writing into ``out`` (the staging folder)."""
     import pandas as pd
 
     from . import io
@@ -1148,8 +1160,6 @@ def run_tuning(cfg, out_dir: str | os.PathLike | None = None, *, spec: TuneSpec 
     T0 = time.perf_counter()
     stream = (stream or sys.stderr) if progress else None
     spec = spec or parse_tune(cfg)
-    out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
-    out.mkdir(parents=True, exist_ok=True)
     io.atomic_write_text(out / "config.resolved.toml", resolved_toml(cfg))
     base = cfg.params
     box = make_box(spec, base)
@@ -1322,7 +1332,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     with config_stage():
         validate(cfg)
         spec = parse_tune(cfg)
-    out = Path(args.out) if args.out is not None else DEFAULT_OUT
+    # --out before any compute: creatable, and a finished result only with --force
+    out = prepare_out(args, Path(args.out) if args.out is not None else DEFAULT_OUT)
     if not args.quiet:
         print(f"jaxtrip: tuning {', '.join(_short(n) for n in spec.names)} for '{cfg.name}' -> {out}/")
     res = run_tuning(cfg, out, spec=spec, progress=not (args.no_progress or args.quiet))
@@ -1355,8 +1366,9 @@ def _setup_tune(sub: Any) -> None:
             "Optionally one fit per Hs band (a gain schedule, one config per band). Then evaluates the\n"
             "real delta p (8.3), rms persistence (8.4) and trip time on fresh held-out seeds, default vs\n"
             "tuned vs scheduled. Writes tuned.json, history.csv, tuning.png, tables.md, heldout.csv,\n"
-            "gain_schedule.csv, schedule_Hs_*.toml to --out (default results/tuning/)."),
-        epilog=example("jaxtrip tune sweeps/tune.toml",
+            "gain_schedule.csv, schedule_Hs_*.toml to --out (default results/tuning/), through a temporary\n"
+            "sibling folder swapped in on success; a folder holding a finished result needs --force."),
+        epilog=example("jaxtrip tune sweeps/tune.toml --force   # regenerate results/tuning/",
                        "jaxtrip tune sweeps/tune.toml --set tune.steps=5 --set tune.seeds=4 --out /tmp/tune",
                        "jaxtrip tune sweeps/tune.toml --set tune.lambda_T=0.5"))
     add_config_arguments(p)

@@ -108,7 +108,8 @@ def test_simulate_calls_runs(capsys, good, tmp_path, fake_runs):
     out = tmp_path / "out"
     assert cli.main(["simulate", str(good), "--out", str(out), "--set", "Hs=3", "--set", "run.seed=5"]) == 0
     (cfg, out_dir), = fake_runs
-    assert out_dir == out
+    assert out_dir.parent == out.parent and out_dir.name.startswith(".out.tmp-")   # built in a sibling ...
+    assert not out_dir.exists() and (out / "trace.csv").is_file()                 # ... swapped in on success
     assert cfg.name == "calm" and cfg.seed == 5 and cfg.params.waves.Hs == 3.0 and cfg.mode == "active_cmc"
     resolved = load_config(out / "config.resolved.toml")
     assert resolved.params == cfg.params and resolved.seed == 5
@@ -120,7 +121,7 @@ def test_simulate_default_out_dir_and_quiet(capsys, good, tmp_path, fake_runs, m
     monkeypatch.chdir(tmp_path)
     assert cli.main(["simulate", str(good), "--quiet"]) == 0
     (_, out_dir), = fake_runs
-    assert out_dir == Path("results") / "calm"
+    assert out_dir.parent == Path("results") and out_dir.name.startswith(".calm.tmp-")
     assert (tmp_path / "results" / "calm" / "config.resolved.toml").is_file()
     assert capsys.readouterr().out == ""
 

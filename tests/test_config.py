@@ -57,12 +57,12 @@ n_lines = 10
 
 def test_aliases():
     cfg = config_from_dict({"Hs": 4, "Tp": 9.0, "v_peak": 0.5, "a_peak": 0.1, "zeta": 0.8, "omega_b": 5.0,
-                            "dt": 0.0025, "n_cells": 16, "duration": 30.0, "dtype": "float64"})
+                            "dt": 0.0025, "n_cells": 16, "duration": 90.0, "dtype": "float64"})
     p = cfg.params
     assert (p.waves.Hs, p.waves.Tp) == (4.0, 9.0)
     assert (p.trip.v_peak, p.trip.a_peak) == (0.5, 0.1)
     assert (p.control.zeta, p.control.omega_b) == (0.8, 5.0)
-    assert (p.sim.dt, p.sim.n_cells, p.sim.duration, p.sim.dtype) == (0.0025, 16, 30.0, "float64")
+    assert (p.sim.dt, p.sim.n_cells, p.sim.duration, p.sim.dtype) == (0.0025, 16, 90.0, "float64")
 
 
 @pytest.mark.parametrize("mode", list(MODES))
@@ -190,7 +190,8 @@ def test_unknown_key_in_override():
     ({"hoist": {"n_lines": 12.5}}, "'hoist.n_lines' = 12.5: expected an integer, got a float"),
     ({"hoist": {"n_lines": 12.0}}, "'hoist.n_lines' = 12.0: expected an integer, got a float (write 12)"),
     ({"n_cells": True}, "'sim.n_cells' = true: expected an integer, got a boolean"),
-    ({"well": {"pipe_top_open": 1}}, "'well.pipe_top_open' = 1: expected true or false, got an integer"),
+    ({"well": {"bore_top": 1}}, "'well.bore_top' = 1: expected a string, got an integer"),
+    ({"well": {"bore_top": "shut"}}, "'well.bore_top' = \"shut\": must be one of \"open\", \"closed\", \"closed_linear\""),
     ({"dtype": 32}, "'sim.dtype' = 32: expected a string, got an integer"),
     ({"well": 5}, "'well' = 5: expected a table ([well]), got an integer"),
     ({"sweep": 3}, "'sweep' = 3: expected a table ([sweep]), got an integer"),
@@ -268,7 +269,7 @@ def test_preroll_check():
 
 
 def test_rao_file_relative_to_config(tmp_path):
-    (tmp_path / "rao.csv").write_text("T_s,amp\n1,0\n")
+    (tmp_path / "rao.csv").write_text("period_s,amplitude\n5,0.1\n10,0.5\n")   # read at config time
     cfg = load_config(write(tmp_path, '[waves]\nrao_file = "rao.csv"\n'))
     assert cfg.params.waves.rao_file == str((tmp_path / "rao.csv").resolve())
 
@@ -325,7 +326,7 @@ Hs = 3.5
 dt = 0.0025
 [well]
 tau_0 = 6.25
-pipe_top_open = true
+bore_top = "closed"
 [hoist]
 n_g = 0.0952380952380952
 [run]
