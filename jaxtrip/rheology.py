@@ -1,4 +1,4 @@
-"""Herschel-Bulkley wall friction for laminar flow in the pipe bore and the annulus.
+"""Herschel-Bulkley wall friction in the pipe bore and the annulus, laminar to turbulent.
 
 Thesis eq. (3.4) gives the Herschel-Bulkley (HB) law tau = tau_0 + K |gamma_dot|^n. The
 thesis leaves the wall friction terms F_i, F_a,in, F_a,out of (3.6) and (3.8) open; here they
@@ -8,26 +8,29 @@ are the *exact* steady laminar HB wall shear stresses:
   with phi = tau_0 / tau_w and m = 1 + 1/n,
   ``u = R (tau_w/K)^(1/n) / m * (1-phi)^m * [1 - 2(1-phi)^2/(m+2) - 2 phi (1-phi)/(m+1)]``
   (Buckingham-Reiner generalised to HB);
-* annulus as a slot of gap h = r_w - r_o and width pi (r_w + r_o) (narrow-annulus
-  approximation; r_o/r_w = 0.6 here),
-  ``u = (h/2) (tau_w/K)^(1/n) n/(n+1) * (1-phi)^m * [1 - (1-phi)/(m+1)]``.
+* concentric annulus (gap h = r_w - r_o): the slot law
+  ``u = (h/2) (tau_w/K)^(1/n) n/(n+1) * (1-phi)^m * [1 - (1-phi)/(m+1)]`` times the exact
+  power-law concentric factor ``psi`` (:func:`concentric_factors`; 1.006 for the default
+  well: at equal mean wall stress the concentric annulus carries 0.6 % more flow).
 
-Both relations are inverted once per parameter set into a Chebyshev series of
+Turbulence: the laminar stress gives the generalised (Metzner-Reed) Reynolds number
+Re = 8 rho u^2 / tau_w; the friction factor follows API RP 13D's laminar / transitional /
+turbulent blend (Dodge-Metzner's turbulent law, :func:`_api13d_log_ratio`), smooth in Re.
+
+Each law is inverted once per parameter set into two Chebyshev series of
 log(tau_w/tau_0 - 1) against the log of a dimensionless velocity (see :class:`HBTable`), so
-the per-step cost is one log, one exp and a few multiply-adds per face; both tails are
-asymptotically straight lines in these coordinates (power law at high rate,
-(tau_w - tau_0) ~ u^(n/(n+1)) near yield) and are extended linearly. The fit's error is below
-0.1% against the closed forms (tested).
+the per-step cost is one log, one exp and a few multiply-adds per face, no table look-up;
+both tails are asymptotically straight lines in these coordinates and are extended linearly.
 
 Moving pipe wall (surge/swab): in the pipe bore the wall moves with the pipe, so the law
 is applied to the velocity relative to the pipe (exact, Galilean). In the annulus the inner
-wall moves at v_p and the outer wall is fixed. For a Newtonian fluid the slot flow is exactly
-Poiseuille (driven by u - v_p/2) plus Couette (v_p over the gap); the total wall force on
-the mud is the Poiseuille part only and the pipe feels half of it plus the Couette shear.
-That superposition is used here with the HB Poiseuille law and the HB Couette stress
-tau_0 + K |v_p/h|^n (exact for pure Couette flow); tests compare the resulting steady swab
-and surge pressures with an independent numerical solution of the full moving-wall HB slot
-problem. Laminar flow is assumed (generalised Reynolds numbers of a 1 m/s trip are ~600).
+wall moves at v_p and the outer wall is fixed. For a Newtonian fluid the flow is exactly
+Poiseuille (driven by u - alpha v_p, alpha the mean velocity fraction of annular Couette
+flow) plus Couette; the total wall force on the mud is the Poiseuille part, the pipe takes
+its share of it (from the zero-stress radius) plus the Couette shear. That superposition is
+used here with the HB Poiseuille law and the power-law annular Couette shear; the tests
+compare the steady swab/surge and the drag with an independent integration of the full
+moving-wall HB concentric problem (swab within 1 %, drag 6 % high).
 
 Yield regularisation: none in the law itself. The time step treats the yield stress as a
 set-valued (Coulomb-like) friction: a face whose driving impulse over one step cannot exceed
@@ -45,7 +48,8 @@ import numpy as np
 from .pytree import pytree_dataclass
 
 __all__ = ["HBTable", "hb_table", "u_pipe", "u_slot", "wall_stress", "viscous_stress",
-           "implicit_friction_update", "TAU0_FLOOR", "V_SECANT"]
+           "implicit_friction_update", "concentric_factors", "select_faces", "api13d_friction_factor",
+           "TAU0_FLOOR", "V_SECANT", "BLEND_EXPONENT"]
 
 #: Yield stresses below this are replaced by it (Pa) so the dimensionless form stays finite.
 TAU0_FLOOR = 1e-4

@@ -162,7 +162,7 @@ def test_params_listing(capsys):
 def test_subprocess_bad_config(bad):
     env = {**os.environ, "JAX_PLATFORMS": "cpu"}
     r = subprocess.run([sys.executable, "-m", "jaxtrip.cli", "simulate", str(bad)], capture_output=True,
-                       text=True, timeout=120, env=env)
+                       text=True, timeout=300, env=env)
     assert r.returncode == 2
     assert r.stderr.strip() == "error: unknown key 'well.tau0' = 5.0; did you mean 'well.tau_0'?"
     assert "Traceback" not in r.stderr

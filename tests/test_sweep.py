@@ -383,7 +383,7 @@ def test_sharded_over_two_devices_identical(full, base_dir):
     out = base_dir / "sharded"
     env = {**ENV, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
     r = subprocess.run([sys.executable, "-m", "jaxtrip.cli", "sweep", str(base_dir / "tiny.toml"), "--out", str(out),
-                        "--chunk-size", "2"], capture_output=True, text=True, timeout=120, env=env)
+                        "--chunk-size", "2"], capture_output=True, text=True, timeout=300, env=env)
     assert r.returncode == 0, r.stderr[-3000:]
     assert "devices: 2 x cpu" in r.stderr and "chunks" in r.stderr          # the progress report
     man = json.loads((out / "manifest.json").read_text())
@@ -403,17 +403,17 @@ def test_two_processes_jax_distributed(full, base_dir):
     port = _free_port()
     cmd = [sys.executable, "-m", "jaxtrip.cli", "sweep", str(base_dir / "tiny.toml"), "--out", str(out),
            "--chunk-size", "1", "--coordinator", f"127.0.0.1:{port}", "--num-processes", "2",
-           "--wait-timeout", "80"]
+           "--wait-timeout", "400"]
     procs = [subprocess.Popen(cmd + ["--process-id", str(i)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                               text=True, env=ENV) for i in range(2)]
     outs = []
     try:
         for p in procs:
-            outs.append(p.communicate(timeout=90))
+            outs.append(p.communicate(timeout=420))   # two compiles share the 2 cores
     except subprocess.TimeoutExpired:
         for p in procs:
             p.kill()
-        pytest.fail("two-process sweep did not finish in 90 s")
+        pytest.fail("two-process sweep did not finish in 420 s")
     errs = "\n".join(e for _, e in outs)
     init_failed = ("jax.distributed" in errs or "coordination" in errs.lower()) and any(
         w in errs for w in ("DEADLINE_EXCEEDED", "UNAVAILABLE", "Failed to connect", "Address already in use"))

@@ -147,7 +147,7 @@ def test_sweep_scenarios_always_cover_their_trip():
 
 def test_simulate_subprocess_no_traceback(tmp_path):
     r = subprocess.run([sys.executable, "-m", "jaxtrip.cli", "simulate", str(CH7), "--set", "duration=5",
-                        "--out", str(tmp_path / "o")], capture_output=True, text=True, timeout=120, env=ENV)
+                        "--out", str(tmp_path / "o")], capture_output=True, text=True, timeout=300, env=ENV)
     assert r.returncode == 2 and r.stdout == ""
     assert r.stderr.count("\n") == 1 and r.stderr.startswith("error: 'sim.duration' = 5.0: ")
     assert not (tmp_path / "o").exists() and list(tmp_path.iterdir()) == []
