@@ -419,9 +419,9 @@ def _cap_force(grid, state):
 def static_state(grid: DownholeGrid) -> DownholeState:
     """Exact discrete static equilibrium: no flow, hydrostatic mud, string hanging still.
 
-    A bore column heavier than the annulus at the bit (rho_d > rho_a, or a choke on the
-    annulus is absent) drains through the float until it balances: its level starts below
-    the top (open top) or under a vapour cavity (closed top)."""
+    A bore column heavier at the bit than the annulus (rho_d > rho_a with no choke to hold
+    it) drains through the float until the two balance: its level starts below the top
+    (open top) or under a vapour cavity (closed top)."""
     dtype = grid.node_mass.dtype
     n = grid.face_len.shape[0] - 1
     n_p = grid.node_mass.shape[0] - 1
