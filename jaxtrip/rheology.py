@@ -201,7 +201,8 @@ def _api13d_log_ratio(log_re, n_prime):
     (f_trans^-e + f_turb^-e)^(-1/e), f = (f_partial^e + f_lam^e)^(1/e). API uses e = 8 and
     12; here e = 3 (:data:`BLEND_EXPONENT`) for both, which rounds the two corners more (f is
     26% above laminar at Re_c instead of 6%; transitional friction data scatter by more than
-    that) so that the fitted law follows it within 0.1% in value and 6% in slope. Smooth (C-infinity) in Re, so gradients stay finite. ``n'`` is the local flow index
+    that) so that the fitted law follows it within 1% in value and 6% in slope (tested).
+    Smooth (C-infinity) in Re, so gradients stay finite. ``n'`` is the local flow index
     d log tau_w / d log u."""
     n_p = jnp.clip(n_prime, 0.1, 2.0)
     log10_n = jnp.log10(n_p)
