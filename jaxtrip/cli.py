@@ -93,14 +93,25 @@ def add_config_arguments(p: argparse.ArgumentParser, *, out: bool = True) -> Non
         p.add_argument("--force", action="store_true",
                        help="replace a finished result already in the output folder (refused without it); "
                             "the folder is swapped only when the new run succeeds")
+    p.add_argument("--no-cache", action="store_true",
+                   help="compile without the persistent compilation cache (default: on, in $JAXTRIP_CACHE_DIR, "
+                        "else $XDG_CACHE_HOME/jaxtrip, else ~/.cache/jaxtrip; `jaxtrip cache info`)")
+    p.add_argument("--strict", action="store_true",
+                   help="refuse (exit 2) an input outside its plausible range instead of warning "
+                        "(`jaxtrip params` lists both ranges of every parameter)")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
 
 
 def load_cli_config(args: argparse.Namespace):
-    """Load and validate ``args.config`` with ``args.overrides`` (raises ``ConfigError``)."""
+    """Load and validate ``args.config`` with ``args.overrides`` (raises ``ConfigError``),
+    then warn about implausible inputs, one line each (``--strict``: refuse the first)."""
     from .config import load_config
+    from .plausible import warn_implausible
 
-    return load_config(args.config, list(getattr(args, "overrides", []) or []))
+    with geometry_warnings():
+        cfg = load_config(args.config, list(getattr(args, "overrides", []) or []))
+    warn_implausible(cfg, strict=bool(getattr(args, "strict", False)))
+    return cfg
 
 
 def default_out_dir(cfg, out: str | os.PathLike | None = None) -> Path:
@@ -210,8 +221,8 @@ def _setup_simulate(sub: Any) -> None:
             "--out only when the run succeeds; a finished result there is replaced only with --force."),
         epilog=example(
             "jaxtrip simulate sweeps/ch7_active.toml --force   # regenerate results/ch7_active/",
-            "jaxtrip simulate run.toml --out results/test --set Hs=4 --set mode=active_cmc",
-            "jaxtrip simulate run.toml --set well.tau_0=7.5 --set run.seed=3 --quiet"))
+            "jaxtrip simulate sweeps/ch7_active.toml --out /tmp/run --set Hs=4 --set mode=active_cmc",
+            "jaxtrip simulate sweeps/ch7_constant.toml --out /tmp/run2 --set well.tau_0=7.5 --set run.seed=3 --quiet"))
     add_config_arguments(p)
     p.set_defaults(func=_cmd_simulate)
 
@@ -247,10 +258,35 @@ def check_tables(cfg) -> list[str]:
     return notes
 
 
+@contextlib.contextmanager
+def geometry_warnings(stream=None):
+    """Inside this block, :class:`jaxtrip.config.GeometryWarning` s (a drilling-terms input
+    the model cannot represent exactly) are collected and, when the block succeeds, printed one
+    line each as ``jaxtrip: warning: ...`` on ``stream`` (default stderr); other warnings go on
+    to Python's usual display."""
+    import warnings
+
+    from .config import GeometryWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", GeometryWarning)
+        yield
+    out = sys.stderr if stream is None else stream
+    for w in caught:
+        if issubclass(w.category, GeometryWarning):
+            print(f"jaxtrip: warning: {w.message}", file=out)
+        else:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+
+
 def _cmd_check(args: argparse.Namespace) -> int:
+    """Validate as ``simulate`` would (and the reserved tables as their commands would);
+    ``--print``: the resolved config in SI (values given with units or in drilling terms are
+    noted in comments) followed by :func:`jaxtrip.derived.format_derived` as TOML comments, so
+    that the output stays a loadable config."""
     from .config import resolved_toml, validate
 
-    with config_stage():
+    with config_stage(), geometry_warnings():
         cfg = load_cli_config(args)
     try:
         _register_model_checks()
@@ -261,7 +297,12 @@ def _cmd_check(args: argparse.Namespace) -> int:
         validate(cfg)
         notes = check_tables(cfg)
     if args.print:
+        from .derived import derived_values, format_derived
+
         sys.stdout.write(resolved_toml(cfg))
+        with config_stage():
+            d = derived_values(cfg.params)
+        sys.stdout.write("\n" + format_derived(d, prefix="# "))
     else:
         extra = "".join(f"; {n}" for n in notes)
         _say(args, f"{args.config}: ok (run '{cfg.name}', kind = {cfg.kind}, mode = {cfg.mode or '-'}{extra})")
@@ -277,9 +318,11 @@ def _setup_check(sub: Any) -> None:
                      "and its [sweep], [tune] and [operability] tables as `sweep`, `tune` and `operability`\n"
                      "would (every scenario, input files included), but run nothing. Exit status 0 when\n"
                      "valid, 2 (with a one-line error) when not.\n"
-                     "--print writes the fully resolved config (every parameter) to stdout."),
-        epilog=example("jaxtrip check run.toml",
-                       "jaxtrip check run.toml --set dt=0.002 --print > resolved.toml"))
+                     "--print writes the fully resolved config (every parameter, in SI) to stdout, then\n"
+                     "the derived values (annulus areas, static bottom-hole pressure and EMW, buoyed hook\n"
+                     "load, wave speeds, Courant numbers, annulus quarter-wave period) as # comments."),
+        epilog=example("jaxtrip check sweeps/ch7_active.toml",
+                       "jaxtrip check sweeps/own_well.toml --print > resolved.toml"))
     add_config_arguments(p, out=False)
     p.add_argument("--print", action="store_true", help="print the resolved config as TOML")
     p.set_defaults(func=_cmd_check)
@@ -296,28 +339,89 @@ def _short(v: Any) -> str:
     return format_value(v, 40)
 
 
+def _ranges(name: str) -> tuple[str, str, str]:
+    """(valid, plausible, extra doc) of a parameter: the physical rule (refused outside) and
+    the plausible range (warned outside), ``-`` when there is none; a list of choices goes to
+    the description instead (it is no range)."""
+    from .config import param_plausible, param_rule
+
+    rule = param_rule(name)
+    extra = ""
+    if "one of " in rule:
+        head, _, choices = rule.partition("one of ")
+        extra = f" (one of {choices})"
+        rule = head.rstrip(", ") or "choice"
+    return rule or "any", param_plausible(name) or "-", extra
+
+
+def _geometry_rows(pattern: str | None) -> list[tuple[str, str, str, str]]:
+    """(key, SI unit, example, meaning) of the drilling-terms keys matching ``pattern``."""
+    from .config import matches
+    from .geometry import GEOMETRY_KEYS
+
+    return [(k, g.unit, f'"{g.example}"', g.doc) for k, g in GEOMETRY_KEYS.items() if matches(pattern, k, g.doc)]
+
+
+def _unit_lines(si_units: list[str]) -> list[str]:
+    """One line per SI unit: the field units accepted for it (examples; any unit of the same
+    dimension is)."""
+    from .units import UnitError, dimension_name, units_for
+
+    lines = []
+    for u in si_units:
+        shown = units_for(u)
+        if not shown:
+            continue
+        try:
+            what = dimension_name(u)
+        except UnitError:
+            what = ""
+        lines.append(f"  {u:<8} ({what}): " + ", ".join(f'"1 {x}"' if not x[0].isdigit() else f'"{x}"' for x in shown))
+    return lines
+
+
 def params_text(pattern: str | None = None) -> str:
-    """Every parameter (optionally only names containing ``pattern``) as aligned text."""
-    from .config import ALIASES, KINDS, RESERVED_TABLES, RUN_KEYS, describe_params, group_docs, param_rule
+    """Every parameter (optionally only those whose name or description contains
+    ``pattern``, case-insensitive) as aligned text: default, SI unit, symbol, the physical
+    range (``valid``: refused outside) and the plausible one (warned outside), meaning; then
+    the drilling-terms keys and the units a value may be given in."""
+    from .config import ALIASES, KINDS, RESERVED_TABLES, RUN_KEYS, describe_params, group_docs
     from .params import MODES
 
-    rows = [r for r in describe_params() if not pattern or pattern.lower() in r.name.lower()]
-    if not rows:
-        return f"no parameter name contains {pattern!r}\n"
-    head = ("name", "default", "unit", "symbol")
-    cells = [(r.name, _short(r.default), r.unit or "", r.symbol or "") for r in rows]
-    w = [max(len(c[i]) for c in [head, *cells]) for i in range(4)]
-    lines: list[str] = [f"  {head[0]:<{w[0]}}  {head[1]:<{w[1]}}  {head[2]:<{w[2]}}  {head[3]:<{w[3]}}  meaning (rule)"]
-    docs = group_docs()
-    group = None
-    for r, c in zip(rows, cells):
-        g = r.name.split(".", 1)[0]
-        if g != group:
-            group = g
-            lines += ["", f"[{g}]  {docs.get(g, '')}"]
-        rule = param_rule(r.name)
-        doc = r.doc + (f" ({rule})" if rule else "")
-        lines.append(f"  {c[0]:<{w[0]}}  {c[1]:<{w[1]}}  {c[2]:<{w[2]}}  {c[3]:<{w[3]}}  {doc}")
+    rows = describe_params(pattern)
+    geo = _geometry_rows(pattern)
+    if not rows and not geo:
+        return f"no parameter name or description contains {pattern!r}\n"
+    lines: list[str] = []
+    if rows:
+        head = ("name", "default", "unit", "symbol", "valid", "plausible")
+        cells = []
+        for r in rows:
+            valid, plaus, _ = _ranges(r.name)
+            cells.append((r.name, _short(r.default), r.unit or "", r.symbol or "", valid, plaus))
+        w = [max(len(c[i]) for c in [head, *cells]) for i in range(len(head))]
+        lines.append("  " + "  ".join(f"{h:<{w[i]}}" for i, h in enumerate(head)) + "  meaning")
+        docs = group_docs()
+        group = None
+        for r, c in zip(rows, cells):
+            g = r.name.split(".", 1)[0]
+            if g != group:
+                group = g
+                lines += ["", f"[{g}]  {docs.get(g, '')}".rstrip()]
+            extra = _ranges(r.name)[2]
+            lines.append("  " + "  ".join(f"{x:<{w[i]}}" for i, x in enumerate(c)) + f"  {r.doc}{extra}")
+    if geo:
+        wk = max(len(k) for k, *_ in geo)
+        wu = max(len(u) for _, u, *_ in geo)
+        lines += ["", "Drilling terms ([well] keys turned into the parameters above; giving a key and the "
+                      "parameter it sets is refused, except mud_density, which an explicit rho_d / rho_a / rho_bb "
+                      "overrides per column):"]
+        lines += [f"  {k:<{wk}}  {u:<{wu}}  {doc} (e.g. {ex})" for k, u, ex, doc in geo]
+    si_units = list(dict.fromkeys([r.unit for r in rows] + [u for _, u, *_ in geo]))
+    unit_lines = _unit_lines(si_units)
+    if unit_lines:
+        lines += ["", "Units: a bare number is SI; a string \"NUMBER UNIT\" is converted when the unit's dimension "
+                      "is the parameter's (\"5000 ft\", \"12 1/4 in\", \"10.8 ppg\"), e.g.:", *unit_lines]
     if not pattern:
         lines += ["", "Top-level keys:",
                   "  mode = " + " | ".join(f'"{m}"' for m in MODES)
@@ -331,19 +435,23 @@ def params_text(pattern: str | None = None) -> str:
 
 
 def params_markdown(pattern: str | None = None) -> str:
-    """Every parameter as a Markdown table (for the README)."""
-    from .config import describe_params, param_rule
+    """Every parameter as a Markdown table (for the README): name, default, SI unit, symbol,
+    the physical range, the plausible range and the description; then the drilling-terms keys
+    (a second table). ``pattern`` filters names and descriptions as in :func:`params_text`."""
+    from .config import describe_params
 
     def esc(s: str) -> str:
         return s.replace("|", "\\|")
 
-    out = ["| name | default | unit | symbol | description |", "|---|---|---|---|---|"]
-    for r in describe_params():
-        if pattern and pattern.lower() not in r.name.lower():
-            continue
-        rule = param_rule(r.name)
-        doc = r.doc + (f" ({rule})" if rule else "")
-        out.append(f"| `{r.name}` | `{esc(_short(r.default))}` | {esc(r.unit)} | {esc(r.symbol)} | {esc(doc)} |")
+    out = ["| name | default | unit | symbol | valid | plausible | description |", "|---|---|---|---|---|---|---|"]
+    for r in describe_params(pattern):
+        valid, plaus, extra = _ranges(r.name)
+        out.append(f"| `{r.name}` | `{esc(_short(r.default))}` | {esc(r.unit)} | {esc(r.symbol)} | {esc(valid)} "
+                   f"| {esc(plaus)} | {esc(r.doc + extra)} |")
+    geo = _geometry_rows(pattern)
+    if geo:
+        out += ["", "| drilling-terms key | SI unit | example | sets |", "|---|---|---|---|"]
+        out += [f"| `{k}` | {esc(u)} | `{esc(ex)}` | {esc(doc)} |" for k, u, ex, doc in geo]
     return "\n".join(out) + "\n"
 
 
@@ -359,10 +467,15 @@ def _setup_params(sub: Any) -> None:
         "params", formatter_class=HelpFormatter,
         help="list every parameter with its default, unit, symbol and meaning",
         description=("List every parameter a config can set, by its dotted name (group.field), with its\n"
-                     "default, SI unit, thesis symbol, meaning and validity rule; then the top-level keys\n"
-                     "(mode, aliases) and the [run] options."),
-        epilog=example("jaxtrip params", "jaxtrip params well.", "jaxtrip params --format markdown > PARAMS.md"))
-    p.add_argument("pattern", nargs="?", default=None, help="only names containing this text (case-insensitive)")
+                     "default, SI unit, thesis symbol, valid range (refused outside), plausible range (warned\n"
+                     "outside) and meaning; then the drilling-terms keys ([well] hole_diameter, pipe_od, ...),\n"
+                     "the units a value may be given in (\"5000 ft\"), the top-level keys (mode, aliases) and\n"
+                     "the [run] options. PATTERN keeps the parameters whose name or description contains it."),
+        epilog=example("jaxtrip params", "jaxtrip params well.", "jaxtrip params mud",
+                       "jaxtrip params --format markdown > PARAMS.md"))
+    p.add_argument("pattern", nargs="?", default=None,
+                   help="only parameters whose name or description contains this text (case-insensitive), "
+                        "e.g. `mud`")
     p.add_argument("--format", choices=("text", "markdown"), default="text", help="output format")
     p.set_defaults(func=_cmd_params)
 
@@ -370,6 +483,7 @@ def _setup_params(sub: Any) -> None:
 subcommand("sweep")(lambda sub: __import__("jaxtrip.sweep", fromlist=["_setup_sweep"])._setup_sweep(sub))  # jaxtrip/sweep.py
 subcommand("tune")(lambda sub: __import__("jaxtrip.tuning", fromlist=["_setup_tune"])._setup_tune(sub))  # jaxtrip/tuning.py
 subcommand("operability")(lambda sub: __import__("jaxtrip.operability", fromlist=["_setup_operability"])._setup_operability(sub))  # jaxtrip/operability.py
+subcommand("compare")(lambda sub: __import__("jaxtrip.compare", fromlist=["_setup_compare"])._setup_compare(sub))  # jaxtrip/compare.py
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -418,8 +532,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="jaxtrip", formatter_class=argparse.RawDescriptionHelpFormatter, description=DESCRIPTION,
         epilog=example("jaxtrip params well.",
-                       "jaxtrip check run.toml",
-                       "jaxtrip simulate run.toml --set Hs=4 --set mode=active_cmc",
+                       "jaxtrip check sweeps/ch7_active.toml",
+                       "jaxtrip simulate sweeps/ch7_active.toml --set Hs=4 --set mode=active_cmc --out /tmp/run",
                        "jaxtrip <subcommand> --help"))
     parser.add_argument("--version", action="version", version=f"jaxtrip {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="<subcommand>", title="subcommands")
@@ -457,6 +571,37 @@ def _error(message: str) -> int:
     return EXIT_USAGE
 
 
+#: Commands that compile simulations and use the persistent compilation cache (:mod:`jaxtrip.cache`).
+CACHED_COMMANDS = ("simulate", "sweep", "tune", "operability")
+
+
+def _cmd_cache(args: argparse.Namespace) -> int:
+    from . import cache
+
+    if args.action == "clear":
+        n = cache.clear()
+        print(f"jaxtrip: compilation cache {cache.cache_dir()}/ cleared ({n} file(s) removed)")
+        return EXIT_OK
+    d = cache.info()
+    print(f"compilation cache: {d['path']}/" + ("" if d["exists"] else " (not created yet)"))
+    print(f"  entries: {d['entries']}, size: {d['size_MB']:.1f} MB")
+    return EXIT_OK
+
+
+@subcommand("cache")
+def _setup_cache(sub: Any) -> None:
+    p = sub.add_parser(
+        "cache", formatter_class=HelpFormatter,
+        help="report or clear the persistent compilation cache",
+        description=("simulate, sweep, tune and operability keep their compiled programs in a persistent\n"
+                     "cache ($JAXTRIP_CACHE_DIR, else $XDG_CACHE_HOME/jaxtrip, else ~/.cache/jaxtrip): any\n"
+                     "config with the same compiled shapes (lanes, cells, dtype, switches) reuses them,\n"
+                     "whatever its parameter values. --no-cache on those commands compiles afresh."),
+        epilog=example("jaxtrip cache info", "jaxtrip cache clear"))
+    p.add_argument("action", choices=("info", "clear"), help="info: where and how big; clear: delete every entry")
+    p.set_defaults(func=_cmd_cache)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``jaxtrip`` console script; returns the exit status."""
     from .config import ConfigError
@@ -468,8 +613,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     if args.command in MULTI_DEVICE_COMMANDS:
         use_host_cores(getattr(args, "host_devices", 0) or None)
+    cached = (args.command in CACHED_COMMANDS and not getattr(args, "no_cache", False)
+              and not getattr(args, "dry_run", False))
     try:
-        return int(args.func(args) or 0)
+        if cached:
+            from . import cache
+
+            folder = cache.enable()
+        status = int(args.func(args) or 0)
+        if cached and folder is not None and not getattr(args, "quiet", False):
+            hits, secs = cache.saved()
+            if hits:
+                print(f"jaxtrip: {hits} compiled program(s) read from the compilation cache {folder}/ "
+                      f"({secs:.1f} s of compiling saved; --no-cache compiles afresh)", file=sys.stderr)
+        return status
     except ConfigError as e:
         return _error(str(e))
     except _ConfigStage as e:

@@ -30,6 +30,15 @@ reach into the reserved tables: ``--set seeds=5`` sets the ``seeds`` of the conf
 (``--set Hs=[2.0, 4.0]``, :data:`AXIS_SHORTCUTS`) sets that ``[sweep]`` axis (a scalar still
 sets the base parameter).
 
+Units and drilling terms: a float parameter may be given as a string with a unit
+(``well.L_d = "5000 ft"``, ``--set well.rho_a="10.8 ppg"``), converted into its SI unit when
+the dimensions agree (:mod:`jaxtrip.units`; the resolved config holds the SI number, the
+original text in a comment). ``[well]`` also takes drilling-terms keys (``hole_diameter``,
+``pipe_od``, ``pipe_id``, ``pipe_weight``, ``bha_od``, ``bha_id``, ``mud_density``) that are
+turned into the parameters they set before validation (:mod:`jaxtrip.geometry`; a key and the
+parameter it sets together are refused; what the model cannot represent exactly is a
+:class:`GeometryWarning`).
+
 Input files named by the config (``waves.rao_file``) are read and parsed at validation time
 with the loader the run uses, so a missing or corrupt file stops ``jaxtrip check`` and
 ``--dry-run`` too (:class:`InputFileError`, one line naming the key and the full path).
@@ -59,12 +68,14 @@ import numbers
 import os
 import re
 import tomllib
+import warnings
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
 
+from . import geometry, units
 from .params import MODES, Params
 
 __all__ = [
@@ -73,7 +84,7 @@ __all__ = [
     "params_to_dict", "resolved_toml", "to_toml", "describe_params", "ParamRow", "param_rule",
     "param_names", "get_param", "set_params", "check_param", "format_value",
     "seed_list", "find_file", "is_number", "option_float", "option_int", "option_floats",
-    "InputFileError", "CATEGORICAL", "AXIS_SHORTCUTS",
+    "InputFileError", "CATEGORICAL", "AXIS_SHORTCUTS", "GeometryWarning", "param_plausible", "matches",
 ]
 
 #: What ``jaxtrip simulate`` can run (``[run] kind``).
@@ -241,8 +252,9 @@ def _is_array(v: Any) -> bool:
     return hasattr(v, "shape") and hasattr(v, "dtype") and not isinstance(v, (str, bytes))
 
 
-def _check_numeric_constraints(key: str, f: dataclasses.Field, value: Any) -> None:
-    """Finite / positive / nonneg / bounds, elementwise for arrays (batched parameters)."""
+def _check_numeric_constraints(key: str, f: dataclasses.Field, value: Any, shown: Any = None) -> None:
+    """Finite / positive / nonneg / bounds, elementwise for arrays (batched parameters);
+    ``shown``: the value as written (a string with a unit) for the message."""
     md = f.metadata
     try:
         arr = np.asarray(value, dtype=float)
@@ -253,12 +265,12 @@ def _check_numeric_constraints(key: str, f: dataclasses.Field, value: Any) -> No
     def fail(mask: np.ndarray, message: str) -> None:
         if mask.any():
             bad = flat[mask][0] if arr.ndim else value
-            shown = value if arr.ndim == 0 else float(bad)
+            given = (value if shown is None else shown) if arr.ndim == 0 else float(bad)
             prefix = "" if arr.ndim == 0 else "every element "
-            raise ConfigError(key, shown, prefix + message)
+            raise ConfigError(key, given, prefix + message + ("" if shown is None else f" (= {_num(value)}{u})"))
 
-    fail(~np.isfinite(flat), "must be finite")
     u = _unit_suffix(f)
+    fail(~np.isfinite(flat), "must be finite")
     if md.get("positive"):
         fail(flat <= 0, f"must be > 0{u}")
     if md.get("nonneg"):
@@ -268,12 +280,41 @@ def _check_numeric_constraints(key: str, f: dataclasses.Field, value: Any) -> No
         fail((flat < lo) | (flat > hi), f"must be within [{_num(lo)}, {_num(hi)}]{u}")
 
 
+def _has_unit(text: str) -> bool:
+    """A string that starts with a number and goes on with something (a unit)."""
+    q = units.parse_quantity(text)
+    return q is not None and bool(q[1])
+
+
+def _convert_unit(key: str, f: dataclasses.Field, text: str) -> float:
+    """``"5000 ft"`` -> 1524.0 in the parameter's SI unit (:func:`jaxtrip.units.to_si`);
+    ``ConfigError`` naming the key and the text for an unknown unit or a wrong dimension (a
+    length given to an area names the drilling-terms key it probably meant)."""
+    si = f.metadata.get("unit", "")
+    try:
+        return units.to_si(text, si)
+    except units.UnitError as e:
+        hint = ""
+        alt = geometry.FORM_OF.get(key)
+        q = units.parse_quantity(text)
+        if alt is not None and q is not None:
+            try:
+                if units.same_dimension(q[1], geometry.GEOMETRY_KEYS[alt].unit):
+                    hint = f"; did you mean '{alt}' = {_toml_str(text)}?"
+            except units.UnitError:
+                pass  # an unknown unit: the message says so
+        raise ConfigError(key, text, str(e) + hint) from None
+
+
 def check_param(key: str, value: Any) -> Any:
     """Type-check, convert and range-check one parameter value; returns the converted value.
 
     Floats accept integers (converted); integers reject floats; booleans and strings must be
     exactly that. Leaf (non-static) float parameters also accept numeric arrays (batched
-    parameters), checked elementwise and returned unchanged.
+    parameters), checked elementwise and returned unchanged. A float parameter also accepts
+    a string with a unit (``"5000 ft"``, :mod:`jaxtrip.units`), returned in its SI unit; the
+    unit must have the parameter's dimension. A number in quotes without a unit stays an
+    error (a bare number is SI).
     """
     if key not in _FIELDS:
         raise UnknownKeyError(key, value, _suggest(key))
@@ -290,6 +331,10 @@ def check_param(key: str, value: Any) -> Any:
             return value
         if _is_array(value) and np.ndim(value) == 0 and np.asarray(value).dtype.kind in "fiu":
             value = np.asarray(value).item()
+        if isinstance(value, str) and _has_unit(value):
+            x = _convert_unit(key, f, value)
+            _check_numeric_constraints(key, f, x, shown=value)
+            return x
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
             hint = " (remove the quotes)" if isinstance(value, str) and _looks_numeric(value) else ""
             raise ConfigError(key, value, f"expected a number, got {_type_name(value)}{hint}")
@@ -348,7 +393,7 @@ def set_params(params: Params, values: Mapping[str, Any], *, check: bool = True)
 
 def _valid_keys() -> list[str]:
     return (list(_FIELDS) + list(ALIASES) + ["mode"] + [f"run.{k}" for k in RUN_KEYS]
-            + list(RESERVED_TABLES) + list(_GROUPS) + ["run"])
+            + list(RESERVED_TABLES) + list(_GROUPS) + ["run"] + list(geometry.GEOMETRY_KEYS))
 
 
 def _suggest(key: str) -> str:
@@ -446,6 +491,7 @@ class _Layer:
         self.params: dict[str, tuple[str, Any, Any]] = {}
         self.run: dict[str, tuple[str, Any, Any]] = {}
         self.reserved: list[tuple[list[str], Any]] = []  # (path, value), path[0] in RESERVED_TABLES
+        self.geometry: dict[str, tuple[str, Any, Any]] = {}  # drilling-terms keys (jaxtrip.geometry), SI
 
     @staticmethod
     def _put(store: dict, canon: str, written: str, value: Any, shown: Any = None) -> None:
@@ -535,7 +581,7 @@ def _add_to_layer(layer: _Layer, path: list[str], value: Any, *, raw_text: str |
             canon = ALIASES[head]
             if raw_text is not None and _kind(_FIELDS[canon]) == "str" and not isinstance(value, str):
                 value = raw_text
-            layer.set_param(canon, head, check_param(canon, value))
+            layer.set_param(canon, head, check_param(canon, value), value if isinstance(value, str) else None)
             return value
         if head in _GROUPS or head == "run":
             raise ConfigError(key, value, f"expected a table ([{head}]), got {_type_name(value)}")
@@ -551,7 +597,14 @@ def _add_to_layer(layer: _Layer, path: list[str], value: Any, *, raw_text: str |
     if head in _GROUPS and len(path) == 2 and key in _FIELDS:
         if raw_text is not None and _kind(_FIELDS[key]) == "str" and not isinstance(value, str):
             value = raw_text
-        layer.set_param(key, key, check_param(key, value))
+        layer.set_param(key, key, check_param(key, value), value if isinstance(value, str) else None)
+        return value
+    if len(path) == 2 and (key in geometry.GEOMETRY_KEYS or key in geometry.REFUSED_KEYS):
+        try:
+            si = geometry.check_value(key, value)
+        except geometry.GeometryError as e:
+            raise ConfigError(e.key, e.value, e.message) from None
+        layer._put(layer.geometry, key, key, si, value)
         return value
     raise UnknownKeyError(key, value, _suggest(key))
 
@@ -719,10 +772,12 @@ def config_from_dict(d: Mapping, name: str = "config", overrides: Iterable[str] 
         _deep_set(raw, path_, _deep_copy(used))
 
     param_values: dict[str, Any] = {}
+    geo: dict[str, tuple[Any, float]] = {}
     run: dict[str, Any] = {"name": name, "kind": DEFAULT_KIND, "seed": 0, "title": None, "description": None}
     reserved: dict[str, Any] = {}
     for i, layer in enumerate(layers):
         param_values.update({k: v for k, (_, _, v) in layer.params.items()})
+        geo.update({k: (shown, v) for k, (_, shown, v) in layer.geometry.items()})
         run.update({k: v for k, (_, _, v) in layer.run.items()})
         for path_, value in layer.reserved:
             if len(path_) == 1 and i == 0:  # the file's [sweep] table (merged with quoted "sweep.x" keys)
@@ -730,6 +785,8 @@ def config_from_dict(d: Mapping, name: str = "config", overrides: Iterable[str] 
             else:  # an override (or a quoted dotted key) replaces what it names
                 _deep_set(reserved, path_, _deep_copy(value))
 
+    if geo:
+        param_values.update(_derive_geometry(geo, param_values).values)
     params = set_params(Params(), param_values, check=False)
     params = _resolve_rao_file(params, Path(base_dir) if base_dir is not None else None)
     cfg = RunConfig(params=params, name=run["name"], kind=run["kind"], seed=run["seed"], title=run["title"],
@@ -740,6 +797,25 @@ def config_from_dict(d: Mapping, name: str = "config", overrides: Iterable[str] 
     if check:
         validate(cfg)
     return cfg
+
+
+class GeometryWarning(UserWarning):
+    """A drilling-terms input the model cannot represent exactly (:mod:`jaxtrip.geometry`:
+    a nominal pipe weight or a collar bore that differs from the model's steel mass)."""
+
+
+def _derive_geometry(geo: Mapping[str, tuple[Any, float]], param_values: Mapping[str, Any], *,
+                     warn: bool = True) -> geometry.Derivation:
+    """:func:`jaxtrip.geometry.derive` with its errors as ``ConfigError`` and its warnings
+    issued as :class:`GeometryWarning` (``warn``)."""
+    try:
+        d = geometry.derive(geo, param_values, Params().well)
+    except geometry.GeometryError as e:
+        raise ConfigError(e.key, e.value, e.message) from None
+    if warn:
+        for w in d.warnings:
+            warnings.warn(w, GeometryWarning, stacklevel=3)
+    return d
 
 
 def load_config(path: str | os.PathLike, overrides: Iterable[str] = (), *, check: bool = True) -> RunConfig:
@@ -1140,6 +1216,39 @@ def to_toml(d: Mapping, *, comments: Mapping[str, str] | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _input_notes(cfg: RunConfig) -> dict[str, str]:
+    """Dotted parameter -> where its value came from, when the input was not a bare SI number:
+    ``from "5000 ft"`` (a value with a unit) or ``from well.hole_diameter = "12.25 in"`` (a
+    drilling-terms key, :mod:`jaxtrip.geometry`). Read back from ``cfg.raw``; a note is kept
+    only while the parameter still has the value that input gave (a config whose params were
+    replaced since keeps none)."""
+    if not cfg.raw:
+        return {}
+    try:
+        layer = _layer_from_dict(cfg.raw)
+    except ConfigError:   # the merged input of several layers may not re-read as one: no notes
+        return {}
+
+    def still(key: str, value: Any) -> bool:
+        v = get_param(cfg.params, key)
+        return np.ndim(v) == 0 and isinstance(value, numbers.Real) and float(v) == float(value)
+
+    notes: dict[str, str] = {}
+    for key, (written, shown, value) in layer.params.items():
+        if isinstance(shown, str) and _kind(_FIELDS[key]) == "float" and still(key, value):
+            notes[key] = f"from {written} = {_toml_str(shown)}" if written != key else f"from {_toml_str(shown)}"
+    if layer.geometry:
+        explicit = {k: v for k, (_, _, v) in layer.params.items()}
+        try:
+            d = _derive_geometry({k: (shown, v) for k, (_, shown, v) in layer.geometry.items()}, explicit, warn=False)
+        except ConfigError:
+            return notes
+        for key, (gkey, shown) in d.sources.items():
+            if still(key, d.values[key]):
+                notes[key] = f"from {gkey} = {format_value(shown, 400)}"
+    return notes
+
+
 def resolved_toml(cfg: RunConfig) -> str:
     """The fully resolved config as TOML: every parameter (the mode expanded into
     ``control.active`` / ``control.cmc_free``), the ``[run]`` options and the reserved tables.
@@ -1156,10 +1265,11 @@ def resolved_toml(cfg: RunConfig) -> str:
         if v is not None:
             doc[t] = v
     comments = {}
+    notes = _input_notes(cfg)
     for key, f in _FIELDS.items():
         unit = f.metadata.get("unit", "")
         sym = f.metadata.get("symbol", "")
-        bits = [b for b in (sym, f"[{unit}]" if unit else "") if b]
+        bits = [b for b in (sym, f"[{unit}]" if unit else "", notes.get(key, "")) if b]
         if bits:
             comments[key] = " ".join(bits)
     header = [
@@ -1185,17 +1295,44 @@ class ParamRow(NamedTuple):
     doc: str
 
 
-def describe_params() -> list[ParamRow]:
-    """Every parameter: (dotted name, default, symbol, unit, doc), in declaration order."""
+def matches(pattern: str | None, *texts: str) -> bool:
+    """Whether ``pattern`` (case-insensitive; ``None`` or empty: everything) occurs in any of
+    ``texts`` (a parameter's name and its description)."""
+    if not pattern:
+        return True
+    p = pattern.lower()
+    return any(p in (t or "").lower() for t in texts)
+
+
+def describe_params(pattern: str | None = None) -> list[ParamRow]:
+    """Every parameter: (dotted name, default, symbol, unit, doc), in declaration order;
+    with ``pattern``, only those whose name or description contains it (case-insensitive)."""
     defaults = params_to_dict(Params())
     rows = []
     for key, f in _FIELDS.items():
+        if not matches(pattern, key, f.metadata.get("doc", "")):
+            continue
         g, name = key.split(".", 1)
         rows.append(ParamRow(key, defaults[g][name], f.metadata.get("symbol", ""),
                              f.metadata.get("unit", ""), f.metadata.get("doc", "")))
     return rows
 
 
+def param_plausible(name: str) -> str:
+    """The plausible range of a parameter as text (``'[0.005, 0.8]'``; field metadata
+    ``plausible``, a ``(lo, hi)`` tuple), or ``''`` when it has none."""
+    rng = _FIELDS[name].metadata.get("plausible")
+    if rng is None:
+        return ""
+    lo, hi = rng
+    return f"[{_num(lo)}, {_num(hi)}]"
+
+
 def group_docs() -> dict[str, str]:
-    """First line of each parameter group's docstring."""
-    return {g: (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else "" for g, cls in _GROUPS.items()}
+    """Each parameter group's heading: the first paragraph of its docstring, whole (joined
+    into one line, never cut at the docstring's line break)."""
+    out = {}
+    for g, cls in _GROUPS.items():
+        para = (cls.__doc__ or "").strip().split("\n\n", 1)[0]
+        out[g] = " ".join(para.split())
+    return out

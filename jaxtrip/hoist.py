@@ -265,7 +265,7 @@ def friction_torque(hp: HoistParams, omega_m, F_hl, r_d, g=_G):
     referral; see module notes). As in (2.18)/(2.24) the line tension is F_hl / n_l (the block's
     own weight is not added) and every sheave uses the crown-sheave normal force.
     """
-    rho = jnp.asarray(sheave_ratios(hp.n_lines))
+    rho = jnp.asarray(sheave_ratios(hp.n_lines), jnp.result_type(omega_m, jnp.float32))  # run's precision
     k = r_d * hp.n_g / hp.r_s
     w_i = rho * (k * jnp.asarray(omega_m))[..., None]
     N = jnp.abs(2.0 * jnp.asarray(F_hl)[..., None] / hp.n_lines

@@ -977,7 +977,8 @@ class OperabilityResult:
 
 
 def run_operability(cfg, out_dir: str | os.PathLike | None = None, resume: bool = False, progress: bool = True, *,
-                    spec: OperabilitySpec | None = None, plans=None, stream=None) -> OperabilityResult | None:
+                    spec: OperabilitySpec | None = None, plans=None, stream=None,
+                    flags: Mapping[str, Any] | None = None) -> OperabilityResult | None:
     """Run the sweeps of every candidate speed (``DIR/runs/v_<speed>/``, resumable), derive the
     counts, the safe-speed envelope and the downtime, and write every output to ``out_dir``
     (default ``results/<cfg.name>/``). Warnings (too few seeds for the bound) go to stderr.
@@ -985,7 +986,9 @@ def run_operability(cfg, out_dir: str | os.PathLike | None = None, resume: bool 
     files are written together into a temporary sibling folder that replaces ``DIR`` on success
     with ``runs/`` moved over (:func:`jaxtrip.io.staged_dir`), so a failed run leaves the
     previous result files as they were. In a multi-process (``jax.distributed``) run only process 0 returns the result; the
-    others return ``None`` once their chunks are saved."""
+    others return ``None`` once their chunks are saved. ``flags`` (the command line's ``--set``
+    overrides as ``{"set": [...]}``) are stored with every speed's chunks
+    (:func:`jaxtrip.sweep.run_sweep`), so that ``jaxtrip operability --resume`` reuses them."""
     import pandas as pd
 
     from . import io
@@ -1010,7 +1013,7 @@ def run_operability(cfg, out_dir: str | os.PathLike | None = None, resume: bool 
             err.write(f"operability: speed {i + 1}/{len(plans)}: v_peak = {v:g} m/s ({plan.n_scenarios} scenarios) "
                       f"-> {run_dir}/\n")
             err.flush()
-        df = run_sweep(sub, run_dir, resume=resume, progress=progress, plan=plan)
+        df = run_sweep(sub, run_dir, resume=resume, progress=progress, plan=plan, flags=flags)
         if df is not None:      # None: a process other than 0 of a multi-process run
             frames.append(df)
     if len(frames) < len(plans):
@@ -1324,8 +1327,33 @@ def fig_downtime(downtime, spec: OperabilitySpec, path: Path, title: str | None 
 # ==============================================================================================
 # command line
 
+def _run_docs(out: Path) -> list:
+    """The ``chunks/fingerprint.json`` of every speed's sweep in ``out/runs/`` (what
+    ``--resume`` takes the interrupted run's flags from)."""
+    from .sweep import read_run_doc
+
+    return [read_run_doc(d) for d in sorted((out / "runs").glob("v_*/chunks"))]
+
+
 def _cmd_operability(args: argparse.Namespace) -> int:
+    """``jaxtrip operability``: check the [operability] table, take over an interrupted run's
+    ``--set`` for ``--resume`` (refusing changed ones), plan and validate every speed's sweep,
+    check ``--out`` (default ``results/<config name>/``), then print the plan (``--dry-run``;
+    with ``--resume`` the chunks done per speed) or run it."""
+    import warnings
+
+    from .config import load_config
+    from .sweep import check_resumable, done_chunks, read_run_doc, resume_cli_flags
+
     with config_stage():
+        out_dir = None
+        if args.resume:     # the interrupted run's --set where none are given; changed ones refused
+            with warnings.catch_warnings():   # only for the folder: the final load below warns
+                warnings.simplefilter("ignore")
+                out_dir = default_out_dir(load_config(args.config, list(args.overrides or [])), args.out)
+            notes = resume_cli_flags(args, _run_docs(out_dir), out_dir, what="operability run", options=False)
+            if notes and not args.quiet:
+                print(f"operability: --resume with the interrupted run's {' '.join(notes)}", file=sys.stderr)
         cfg = load_cli_config(args)
         spec = parse_operability(cfg)  # the [operability] table's own errors first (nothing compiled)
     with config_stage():
@@ -1333,14 +1361,26 @@ def _cmd_operability(args: argparse.Namespace) -> int:
         # the base config's own trip.v_peak is replaced by each candidate, so it is not checked alone
         plans = plan_operability(cfg, spec)
     # --out before any compute: creatable, and a finished result only with --force / --resume
-    out = prepare_out(args, default_out_dir(cfg, args.out), resumable=True, dry_run=args.dry_run)
+    out = prepare_out(args, out_dir if out_dir is not None else default_out_dir(cfg, args.out), resumable=True,
+                      dry_run=args.dry_run)
     if args.dry_run:
         for w in spec.warnings:
             print(f"operability: warning: {w}", file=sys.stderr)
         print(describe_plan(plans, spec))
+        if args.resume:
+            for v, _, plan in plans:
+                run_dir = out / "runs" / f"v_{speed_tag(v)}"
+                stored = read_run_doc(run_dir / "chunks")
+                if stored is None:
+                    print(f"  resume v_peak = {v:g} m/s: no interrupted run in {run_dir}/chunks/")
+                    continue
+                check_resumable(plan, stored, run_dir)      # the refusal a real --resume would give
+                k, m = done_chunks(plan, run_dir / "chunks")
+                print(f"  resume v_peak = {v:g} m/s: {k} of {len(plan.chunks)} chunks done ({m} of "
+                      f"{plan.n_scenarios} scenarios)")
         return EXIT_OK
     res = run_operability(cfg, out, resume=args.resume, progress=not (args.quiet or args.no_progress), spec=spec,
-                          plans=plans)
+                          plans=plans, flags={"chunk_size": None, "lanes": None, "set": list(args.overrides or [])})
     if res is not None and not args.quiet:
         d = res.downtime
         base = d.attrs.get("baseline")
@@ -1399,7 +1439,9 @@ def _setup_operability(sub: Any) -> None:
             "jaxtrip operability sweeps/operability.toml --set operability.scatter=my_site.csv"))
     add_config_arguments(p)
     p.add_argument("--resume", action="store_true",
-                   help="keep the finished chunks of an interrupted run (each speed's sweep) and compute the rest")
-    p.add_argument("--dry-run", action="store_true", help="validate and print the plan; compute nothing")
+                   help="keep the finished chunks of an interrupted run (each speed's sweep) and compute the rest; "
+                        "the interrupted run's --set overrides are reused when none are given (others are refused)")
+    p.add_argument("--dry-run", action="store_true",
+                   help="validate and print the plan (with --resume: the chunks done per speed); compute nothing")
     p.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=_cmd_operability)

@@ -38,14 +38,21 @@ def _series(entry: Any) -> tuple[str | None, Any, dict]:
 def plot_panels(path: str | os.PathLike, t: Any, panels: Sequence[Mapping[str, Any]], *,
                 title: str | None = None, xlabel: str = "time [s]", width: float = 9.0,
                 panel_height: float = 2.3, dpi: int = DPI) -> Path:
-    """Draw a vertical stack of panels sharing the time axis and save it as PNG (atomically).
+    """Draw a vertical stack of panels sharing the time axis (:func:`panels_figure`) and save
+    it as PNG (atomically). Returns ``path``."""
+    fig = panels_figure(t, panels, title=title, xlabel=xlabel, width=width, panel_height=panel_height)
+    return save_png(fig, path, dpi)
+
+
+def panels_figure(t: Any, panels: Sequence[Mapping[str, Any]], *, title: str | None = None,
+                  xlabel: str = "time [s]", width: float = 9.0, panel_height: float = 2.3):
+    """A ``matplotlib.figure.Figure`` of a vertical stack of panels sharing the time axis.
 
     ``panels``: dicts with ``"title"`` (optional), ``"ylabel"`` (with units, e.g.
     ``"power [kW]"``), ``"series"``: ``[(label, y, style_kwargs), ...]`` (style optional; a
     ``"t"`` entry in it gives that series its own time vector, e.g. for sampled sensors; other
     entries go to ``Axes.plot``). Optional panel keys: ``"hlines"``: ``[(y, label, style), ...]``
     for limits, ``"ylim"``: ``(lo, hi)``, ``"yscale"``: ``"log"``, ``"legend_loc"``.
-    Returns ``path``.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -92,7 +99,7 @@ def plot_panels(path: str | os.PathLike, t: Any, panels: Sequence[Mapping[str, A
         axes[-1].set_xlim(float(np.min(t)), float(np.max(t)))
     if title:
         fig.suptitle(title)
-    return save_png(fig, path, dpi)
+    return fig
 
 
 def save_png(fig: Any, path: str | os.PathLike, dpi: int = DPI) -> Path:

@@ -17,22 +17,27 @@ __all__ = ["pytree_dataclass", "param", "group", "static_field", "replace", "lea
 
 def param(default: Any, *, symbol: str = "", unit: str = "", doc: str = "",
           positive: bool = False, nonneg: bool = False,
-          bounds: tuple[float, float] | None = None) -> Any:
+          bounds: tuple[float, float] | None = None,
+          plausible: tuple[float, float] | None = None) -> Any:
     """A numeric (pytree-leaf) parameter with its thesis symbol, SI unit and validity rule.
 
-    ``positive``: must be > 0; ``nonneg``: must be >= 0; ``bounds``: inclusive (lo, hi).
+    ``positive``: must be > 0; ``nonneg``: must be >= 0; ``bounds``: inclusive (lo, hi) (the
+    physical range: outside it the config is refused). ``plausible``: inclusive (lo, hi) of
+    values a real rig, string, mud or sea can have (outside it the run warns, ``--strict``
+    refuses; see :mod:`jaxtrip.plausible`).
     """
     return dataclasses.field(default=default, metadata=dict(
         symbol=symbol, unit=unit, doc=doc, positive=positive, nonneg=nonneg,
-        bounds=bounds, static=False))
+        bounds=bounds, plausible=plausible, static=False))
 
 
 def static_field(default: Any, *, symbol: str = "", unit: str = "", doc: str = "",
-                 positive: bool = False, choices: tuple | None = None) -> Any:
+                 positive: bool = False, choices: tuple | None = None,
+                 plausible: tuple[float, float] | None = None) -> Any:
     """A structural field (shape, count, switch, string): pytree metadata, not a leaf."""
     return dataclasses.field(default=default, metadata=dict(
         symbol=symbol, unit=unit, doc=doc, positive=positive, nonneg=False,
-        bounds=None, static=True, choices=choices))
+        bounds=None, plausible=plausible, static=True, choices=choices))
 
 
 def group(cls: type) -> Any:

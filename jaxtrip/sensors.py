@@ -13,13 +13,13 @@ Key-splitting scheme (:func:`noise_streams`)
 A run draws all its sensor noise up front from one key (the scenario's sensor key)::
 
     key_s = jax.random.fold_in(key, s)        s = 0 MRU, 1 load cell, 2 encoder
-    z_s[i] = jax.random.normal(jax.random.fold_in(key_s, i), (), dtype)
+    z_s[i] = jax.random.normal(jax.random.fold_in(key_s, i), (), float32).astype(dtype)
 
 so (a) a scenario is reproducible from its seed; (b) the same key gives the same noise in every
 tripping mode and in the no-wave twin run; (c) sample i does not depend on the stream length,
 so runs of different durations share their common prefix, and (d) adding a sensor (a new ``s``)
-leaves the others' noise unchanged. The draws do depend on ``dtype`` (float32 and float64
-streams differ).
+leaves the others' noise unchanged. The draws are made in float32 and cast to ``dtype``, so a
+seed gives the same noise in float32 and float64 runs.
 
 Load-cell low-pass: the thesis (6.1.2, after Cayeux et al.) recommends low-pass filtering the
 hook load against the ~1 s drill-line oscillation; :func:`lowpass_step` is the exact
@@ -63,7 +63,7 @@ def sensor_keys(key):
 def normal_stream(key, n: int, dtype=jnp.float32):
     """``n`` standard normals, sample i from ``fold_in(key, i)`` (length-independent prefix)."""
     keys = jax.vmap(lambda i: jax.random.fold_in(key, i))(jnp.arange(n, dtype=jnp.uint32))
-    return jax.vmap(lambda k: jax.random.normal(k, (), dtype))(keys)
+    return jax.vmap(lambda k: jax.random.normal(k, (), jnp.float32))(keys).astype(dtype)
 
 
 @functools.partial(jax.jit, static_argnums=(1, 2, 3, 4))
@@ -102,7 +102,7 @@ def encoder_from_noise(omega_true, z, sp: SensorParams):
 def _normal_like(key, x):
     x = jnp.asarray(x)
     dtype = x.dtype if jnp.issubdtype(x.dtype, jnp.floating) else jnp.result_type(float)
-    return jax.random.normal(key, x.shape, dtype)
+    return jax.random.normal(key, x.shape, jnp.float32).astype(dtype)   # same draws in both precisions
 
 
 def mru(a_true, key, sp: SensorParams):

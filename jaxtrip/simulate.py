@@ -34,6 +34,7 @@ hoist in the tests).
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 from typing import Any
@@ -52,12 +53,26 @@ from .params import Params
 from .pytree import pytree_dataclass
 from .reference import make_reference, reference, stand_clock, trip_duration
 
-__all__ = ["timeline", "simulate_trip", "simulate_coupled_open_loop",
+__all__ = ["timeline", "precision", "simulate_trip", "simulate_coupled_open_loop",
            "simulate_string_well", "static_plant", "fade"]
 
 
 def _dtype(params: Params):
     return jnp.float64 if params.sim.dtype == "float64" else jnp.float32
+
+
+def precision(dtype: str):
+    """The context a run in ``dtype`` ("float32" | "float64") traces, compiles and runs in:
+    float64 inside ``jax.enable_x64(True)``, scoped to the run and never process-wide;
+    float32 as the process is (also under ``JAX_ENABLE_X64=1``: :func:`simulate_trip` casts
+    every input to the run's precision)."""
+    return jax.enable_x64(True) if dtype == "float64" else contextlib.nullcontext()
+
+
+def _sqrt0(x):
+    """sqrt(max(x, 0)): exactly 0 at 0 (no 1e-15 floor), with a finite zero gradient there."""
+    pos = x > 0
+    return jnp.where(pos, jnp.sqrt(jnp.where(pos, x, 1.0)), 0.0)
 
 
 # --------------------------------------------------------------------------- time line
@@ -185,14 +200,15 @@ def _lse_update(m, s, x, mask, name):
     return {f"{name}_max": m_new, f"{name}_sum": s_new}
 
 
-def _runtime_inputs(params: Params, key):
-    """The scenario's numeric inputs behind an optimisation barrier, so that XLA never
+def _runtime_inputs(params: Params, key, dtype):
+    """The scenario's numeric inputs in the run's precision ``dtype`` (so a float32 run stays
+    float32 under ``JAX_ENABLE_X64``), behind an optimisation barrier, so that XLA never
     constant-folds them (params closed over by ``jit``) and every path computes the same
     float32 numbers. The closed loop has discrete elements (the heave filter's spectral peak
     bin (6.8), stick/slip faces, the float valve) that turn the last-bit differences between
     folded and compiled transcendentals into ~0.5 % of delta p otherwise."""
     leaves, treedef = jax.tree_util.tree_flatten(params)
-    leaves = jax.lax.optimization_barrier([jnp.asarray(x) for x in leaves])
+    leaves = jax.lax.optimization_barrier([jnp.asarray(x, dtype) for x in leaves])
     if jax.dtypes.issubdtype(key.dtype, jax.dtypes.prng_key):
         key = jax.random.wrap_key_data(jax.lax.optimization_barrier(jax.random.key_data(key)),
                                        impl=jax.random.key_impl(key))
@@ -215,6 +231,8 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
 
     Metrics (SI): ``dp_bh`` (8.3), max - min bottom-hole pressure over the constant-reference
     window [t1, t2]; ``rms_persist`` (8.4) over the same window (NaN without ``twin``);
+    ``window_complete`` (bool): the run covers [t1, t2]; if not, ``dp_bh``, ``rms_persist``,
+    ``soft_dp`` and ``p_win_std`` are NaN, never the partial window's number;
     ``p_min_rel``/``p_max_rel`` over the recorded run; ``p_abs_min`` the lowest absolute
     pressure anywhere in the mud over the recorded run (>= p_vap unless the bore is linear); ``peak_power`` |u i_a|;
     ``saturated_frac`` of plant steps whose applied voltage differs from the command;
@@ -238,7 +256,7 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     block's activations plus the per-block carries).
     """
     dtype = _dtype(params)
-    params, key = _runtime_inputs(params, key)
+    params, key = _runtime_inputs(params, key, dtype)
     tl = timeline(params, t_plant_preroll)
     dt = tl["dt"]
     sp, cp, hp = params.sensors, params.control, params.hoist
@@ -292,7 +310,7 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     def plant_substep(lp: _Loop, xs_step, tick_index, z_hl, nodes):
         j_in_tick, wz, wv, wa = xs_step
         j_global = tick_index * spt + j_in_tick
-        t_new = t_begin + (j_global + 1) * dt
+        t_new = t_begin + (j_global + 1).astype(dtype) * dt   # times in the run's precision
         rig = _faded(wz @ nodes, wv @ nodes, wa @ nodes, t_new, t_begin, t_fade)
         tau, _, slips = stand_clock(ref, t_new, n_stands, t_conn)
         plant_new, v_block, _, u, step_info = _plant_step(lp.plant, lp.u_cmd, rig, params, grid, F_hl0, dt,
@@ -362,7 +380,7 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
 
     def tick(lp: _Loop, xs):
         tick_index, z_mru, z_enc, z_hl = xs
-        t_tick = t_begin + tick_index * spt * dt
+        t_tick = t_begin + tick_index.astype(dtype) * spt * dt
         # MRU and encoder at the tick; heave filter; controller
         _, _, a_true = rig_at(lp.phasor, t_tick)
         a_meas = sensors.mru_from_noise(a_true, z_mru, sp)
@@ -407,7 +425,7 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
                 default=1)
 
     def t_of_block(b):
-        return t_begin + dt * (b * steps_per_block + 1 + jnp.arange(steps_per_block))
+        return t_begin + dt * (b * steps_per_block + 1 + jnp.arange(steps_per_block)).astype(dtype)
 
     if twin:
         pair0 = jax.tree_util.tree_map(lambda a, b: jnp.stack([a, b]), init_loop(wave_scale), init_loop(0.0))
@@ -425,7 +443,7 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
         (pair, sq, _), (p_dec, recs) = jax.lax.scan(outer, (pair0, jnp.zeros((), dtype), 0), xs)
         final = jax.tree_util.tree_map(lambda a: a[0], pair)
         n_win = jnp.maximum(pair.acc["win_n"][0], 1.0)
-        rms_persist = jnp.sqrt(jnp.maximum(sq / n_win, 1e-30))
+        rms_persist = _sqrt0(sq / n_win)
         diverged_twin = pair.acc["diverged"][1]
     else:
         def outer(lp, x):
@@ -453,11 +471,16 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     soft_lo = jnp.where(has_win, acc["lo_max"], 0.0) + jnp.log(jnp.where(has_win, acc["lo_sum"], 1.0))
     metrics["soft_dp"] = jnp.where(has_win, soft_tau * (soft_hi + soft_lo), 0.0)
     mean_w = acc["win_sum"] / n_w
-    metrics["p_win_std"] = jnp.sqrt(jnp.maximum(acc["win_sum2"] / n_w - mean_w ** 2, 1e-30))
-    metrics["sat_excess_rms"] = jnp.sqrt(jnp.maximum(acc["sat_excess2"] / n_rec, 1e-30))
+    metrics["p_win_std"] = _sqrt0(acc["win_sum2"] / n_w - mean_w ** 2)
+    metrics["sat_excess_rms"] = _sqrt0(acc["sat_excess2"] / n_rec)
+    # a window the run does not cover gives no number: NaN, and window_complete says why
+    complete = t2 <= t_end + 0.5 * dt
+    metrics["window_complete"] = complete
+    for k in ("dp_bh", "rms_persist", "soft_dp", "p_win_std"):
+        metrics[k] = jnp.where(complete, metrics[k], jnp.nan)
     if chi_gammas:
         p_rel = p_dec.reshape(-1) - p_static
-        t_dec = (t_begin + dt * (1 + jnp.arange(n_blocks_total * steps_per_block)))[::decim]
+        t_dec = (t_begin + dt * (1 + jnp.arange(n_blocks_total * steps_per_block)).astype(dtype))[::decim]
         w = (t_dec >= ref.t0).astype(dtype)
         nw = jnp.maximum(jnp.sum(w), 1.0)
         mean = jnp.sum(w * p_rel) / nw

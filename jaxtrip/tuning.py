@@ -113,7 +113,7 @@ later for a lower a_peak, delta p is also reported over a common window [max t1,
 same samples for every design: ``dp_common_bar``), which separates a quieter trip from a
 shorter window.
 
-Outputs in --out DIR (default ``results/tuning/``): tuned.json, history.csv, tuning.png,
+Outputs in --out DIR (default ``results/<config name>/``; the committed run: ``--out results/tuning``): tuned.json, history.csv, tuning.png,
 heldout.csv (one row per held-out run), tables.md, gain_schedule.csv, schedule_Hs_*.toml,
 config.resolved.toml, manifest.json.
 """
@@ -132,8 +132,8 @@ from typing import Any
 
 import numpy as np
 
-from .cli import (EXIT_OK, RESULTS_DIR, HelpFormatter, add_config_arguments, config_stage, example, load_cli_config,
-                  prepare_out, subcommand)
+from .cli import (EXIT_OK, HelpFormatter, add_config_arguments, config_stage, default_out_dir, example,
+                  load_cli_config, prepare_out, subcommand)
 from .config import is_number, option_float, option_floats, option_int
 from .io import markdown_table, peak_rss_mb
 
@@ -143,8 +143,6 @@ __all__ = [
     "schedule_toml", "run_tuning", "peak_rss_mb", "probe_memory",
 ]
 
-#: Default output folder of ``jaxtrip tune``.
-DEFAULT_OUT = RESULTS_DIR / "tuning"
 #: Parameters tuned by default (canonical dotted names).
 DEFAULT_PARAMS: tuple[str, ...] = ("control.zeta", "control.omega_b", "trip.a_peak")
 #: Default ranges [lo, hi] of the reparameterisation.
@@ -1141,11 +1139,12 @@ def run_tuning(cfg, out_dir: str | os.PathLike | None = None, *, spec: TuneSpec 
                progress: bool = True, stream=None) -> dict:
     """Fit (global and per band), evaluate on held-out seeds, write every output; returns a
     summary dict (also written as tuned.json). The outputs are written into a temporary
-    sibling of ``out_dir`` (default ``results/tuning/``) that replaces it only when the whole
-    run succeeds (:func:`jaxtrip.io.staged_dir`): a failed run leaves the folder as it was."""
+    sibling of ``out_dir`` (default ``results/<cfg.name>/``, as every command: one folder per
+    config, not one shared by every tuning config) that replaces it only when the whole run
+    succeeds (:func:`jaxtrip.io.staged_dir`): a failed run leaves the folder as it was."""
     from . import io
 
-    final = Path(out_dir) if out_dir is not None else DEFAULT_OUT
+    final = default_out_dir(cfg, out_dir)
     with io.staged_dir(final) as stage:
         return _run_tuning(cfg, stage, spec=spec, progress=progress, stream=stream)
 
@@ -1323,17 +1322,23 @@ def _plot(path: Path, fits: Mapping[str, dict], names: Sequence[str], spec: Tune
 # command line
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from .config import validate
+    """``jaxtrip tune``: refuse a config without a [tune] table (as sweep and operability
+    refuse theirs: tuning with every default is never what a config meant), validate, check
+    ``--out`` (default ``results/<config name>/``), then tune, evaluate and write."""
+    from .config import ConfigError, validate
 
     with config_stage():
         cfg = load_cli_config(args)
+        if cfg.tune is None:
+            raise ConfigError("tune", None, "a tuning config needs a [tune] table (params, Hs, Tp, seeds, steps, "
+                              "...): see `jaxtrip tune --help` and sweeps/tune.toml")
     import jaxtrip.runs  # noqa: F401  (registers the model's config checks)
 
     with config_stage():
         validate(cfg)
         spec = parse_tune(cfg)
     # --out before any compute: creatable, and a finished result only with --force
-    out = prepare_out(args, Path(args.out) if args.out is not None else DEFAULT_OUT)
+    out = prepare_out(args, default_out_dir(cfg, args.out))
     if not args.quiet:
         print(f"jaxtrip: tuning {', '.join(_short(n) for n in spec.names)} for '{cfg.name}' -> {out}/")
     res = run_tuning(cfg, out, spec=spec, progress=not (args.no_progress or args.quiet))
@@ -1366,14 +1371,12 @@ def _setup_tune(sub: Any) -> None:
             "Optionally one fit per Hs band (a gain schedule, one config per band). Then evaluates the\n"
             "real delta p (8.3), rms persistence (8.4) and trip time on fresh held-out seeds, default vs\n"
             "tuned vs scheduled. Writes tuned.json, history.csv, tuning.png, tables.md, heldout.csv,\n"
-            "gain_schedule.csv, schedule_Hs_*.toml to --out (default results/tuning/), through a temporary\n"
-            "sibling folder swapped in on success; a folder holding a finished result needs --force."),
-        epilog=example("jaxtrip tune sweeps/tune.toml --force   # regenerate results/tuning/",
+            "gain_schedule.csv, schedule_Hs_*.toml to --out (default results/<config name>/), through a\n"
+            "temporary sibling folder swapped in on success; a folder holding a finished result needs\n"
+            "--force. A config without a [tune] table is refused."),
+        epilog=example("jaxtrip tune sweeps/tune.toml --out results/tuning --force   # regenerate results/tuning/",
                        "jaxtrip tune sweeps/tune.toml --set tune.steps=5 --set tune.seeds=4 --out /tmp/tune",
                        "jaxtrip tune sweeps/tune.toml --set tune.lambda_T=0.5"))
     add_config_arguments(p)
-    for action in p._actions:
-        if action.dest == "out":
-            action.help = f"output folder (default: {DEFAULT_OUT}/)"
     p.add_argument("--no-progress", action="store_true", help="no per-step progress lines on stderr")
     p.set_defaults(func=_cmd_tune)

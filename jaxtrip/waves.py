@@ -402,7 +402,7 @@ def realise(key, Hs, Tp, sea: SeaStateParams = SeaStateParams(), rao=None,
 
     amplitude_k = RAO(omega_k) sqrt(2 S(omega_k) d_omega) = sqrt(2 R(omega_k) d_omega),
     R = S RAO^2 (6.11), S = ``torsethaugen(omega, Hs, Tp)``; phase_k uniform on [0, 2 pi)
-    from ``key``; omega_k from ``frequency_grid(sea)`` (bin centres, no jitter).
+    from ``key`` (drawn in float32 and cast, so a seed gives the same sea in float32 and float64); omega_k from ``frequency_grid(sea)`` (bin centres, no jitter).
 
     ``Hs``, ``Tp`` are the sea state (``sea.Hs``/``sea.Tp`` are not read, so they can be
     batched separately); ``sea`` supplies the grid (n_freq, omega_min, omega_max) and, when
@@ -428,7 +428,8 @@ def _realise(key, Hs, Tp, omega, d_omega, table):
     dtype = omega.dtype
     S = torsethaugen(omega, Hs, Tp)
     amp = rao_amplitude(omega, table).astype(dtype) * _sqrt0(2.0 * S * d_omega)
-    phase = jax.random.uniform(key, omega.shape, dtype, 0.0, 2.0 * jnp.pi)
+    # drawn in float32 whatever the run's precision, so one seed is one sea in both precisions
+    phase = jax.random.uniform(key, omega.shape, jnp.float32, 0.0, 2.0 * jnp.pi).astype(dtype)
     return WaveField(omega=omega, amplitude=amp.astype(dtype), phase=phase)
 
 

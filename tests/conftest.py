@@ -1,0 +1,26 @@
+"""Session set-up: one fresh persistent compilation cache for the whole test session, never
+the user's ~/.cache: made before collection (so the subprocess environments that test modules
+build at import inherit it), shared by the xdist workers, which inherit the variable, and
+enabled in-process, so a program compiled by one test is read back by the next that builds
+the same one. Removed at the end."""
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+
+_OWNER = "JAXTRIP_TEST_CACHE_OWNER"
+
+
+def pytest_configure(config):
+    if os.environ.get(_OWNER) is None:                 # the first process: make the folder
+        os.environ["JAXTRIP_CACHE_DIR"] = tempfile.mkdtemp(prefix="jaxtrip-test-cache-")
+        os.environ[_OWNER] = str(os.getpid())
+    from jaxtrip import cache
+
+    cache.enable(os.environ["JAXTRIP_CACHE_DIR"])
+
+
+def pytest_unconfigure(config):
+    if os.environ.get(_OWNER) == str(os.getpid()):
+        shutil.rmtree(os.environ["JAXTRIP_CACHE_DIR"], ignore_errors=True)

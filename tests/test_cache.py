@@ -1,0 +1,79 @@
+"""Issue 18 [Performance], the persistent compilation cache: on by default in
+$JAXTRIP_CACHE_DIR, a second run reads its programs back (and says so), identical results, and
+a corrupt or unusable cache never fails a run. Uses the hoist-only validation run (a 5 s
+compile) in subprocesses, each with its own cache folder."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from jaxtrip import cache
+
+ROOT = Path(__file__).resolve().parents[1]
+CFG = ROOT / "sweeps" / "hoist_validation.toml"
+
+
+def _simulate(out: Path, cache_dir: Path, *extra: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "JAX_PLATFORMS": "cpu", "JAXTRIP_CACHE_DIR": str(cache_dir)}
+    return subprocess.run([sys.executable, "-m", "jaxtrip.cli", "simulate", str(CFG), "--out", str(out), "--force",
+                           *extra], env=env, capture_output=True, text=True, timeout=300, cwd=ROOT)
+
+
+def test_second_run_reads_the_cache_and_gives_the_same_numbers(tmp_path):
+    cdir = tmp_path / "cache"
+    r1 = _simulate(tmp_path / "a", cdir)
+    assert r1.returncode == 0, r1.stderr[-2000:]
+    assert "read from the compilation cache" not in r1.stderr
+    n = cache.info(cdir)["entries"]
+    assert n >= 1
+    r2 = _simulate(tmp_path / "b", cdir)
+    assert r2.returncode == 0, r2.stderr[-2000:]
+    hit = [ln for ln in r2.stderr.splitlines() if "read from the compilation cache" in ln]
+    assert len(hit) == 1 and str(cdir) in hit[0]
+    assert (tmp_path / "a" / "trace.csv").read_bytes() == (tmp_path / "b" / "trace.csv").read_bytes()
+    # --no-cache compiles afresh and says nothing about the cache
+    r3 = _simulate(tmp_path / "c", cdir, "--no-cache")
+    assert r3.returncode == 0 and "compilation cache" not in r3.stderr
+    # a corrupt entry: JAX warns and compiles; the run succeeds with the same numbers
+    for p in cdir.rglob("*"):
+        if p.is_file():
+            p.write_bytes(b"not an executable")
+    r4 = _simulate(tmp_path / "d", cdir)
+    assert r4.returncode == 0, r4.stderr[-2000:]
+    assert (tmp_path / "d" / "trace.csv").read_bytes() == (tmp_path / "a" / "trace.csv").read_bytes()
+
+
+def test_an_unusable_cache_folder_warns_in_one_line_and_the_run_goes_on(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    r = _simulate(tmp_path / "out", blocker / "cache")
+    assert r.returncode == 0, r.stderr[-2000:]
+    warn = [ln for ln in r.stderr.splitlines() if "compilation cache" in ln]
+    assert len(warn) == 1 and "not usable" in warn[0] and "compiling without it" in warn[0]
+    assert (tmp_path / "out" / "trace.csv").is_file()
+
+
+def test_cache_dir_follows_the_environment(monkeypatch, tmp_path):
+    monkeypatch.delenv("JAXTRIP_CACHE_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert cache.cache_dir() == tmp_path / "xdg" / "jaxtrip"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    assert cache.cache_dir() == Path.home() / ".cache" / "jaxtrip"
+    monkeypatch.setenv("JAXTRIP_CACHE_DIR", str(tmp_path / "mine"))
+    assert cache.cache_dir() == tmp_path / "mine"
+
+
+def test_cache_info_and_clear(tmp_path, monkeypatch, capsys):
+    from jaxtrip import cli
+
+    d = tmp_path / "c"
+    (d / "sub").mkdir(parents=True)
+    (d / "sub" / "entry").write_bytes(b"x" * 2048)
+    monkeypatch.setenv("JAXTRIP_CACHE_DIR", str(d))
+    assert cli.main(["cache", "info"]) == 0
+    out = capsys.readouterr().out
+    assert str(d) in out and "entries: 1" in out
+    assert cli.main(["cache", "clear"]) == 0
+    assert "1 file(s) removed" in capsys.readouterr().out and not d.exists()

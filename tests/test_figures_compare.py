@@ -1,0 +1,56 @@
+"""Issue 14 [Usability], figures: a user's title is a prefix, constant hoisting draws no
+heave-filter or estimate lines, and ``jaxtrip compare`` overlays several runs (from the
+committed simulate folders, so nothing is computed here)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from jaxtrip import cli
+from jaxtrip.compare import PANELS, compare_runs
+from jaxtrip.config import load_config
+from jaxtrip.io import read_trace_csv
+from jaxtrip.runs import figure_title, trip_figure
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _labels(panels) -> list[str]:
+    return [e[0] for p in panels for e in p["series"]]
+
+
+def test_user_title_is_a_prefix_of_the_automatic_one():
+    cfg = load_config(ROOT / "sweeps" / "ch7_active.toml")
+    rec = read_trace_csv(ROOT / "results" / "ch7_active" / "trace.csv")
+    _, auto = trip_figure(rec, cfg)
+    assert "mode active" in auto and "Hs 6 m" in auto and f"seed {cfg.seed}" in auto
+    mine = cfg.replace(title="Well A-12, 8.5 in section")
+    assert figure_title(mine, auto) == f"Well A-12, 8.5 in section: {auto}"
+    assert figure_title(cfg.replace(title=None), auto) == auto
+
+
+def test_constant_mode_draws_no_heave_filter_or_estimate_lines():
+    rec = read_trace_csv(ROOT / "results" / "ch7_constant" / "trace.csv")
+    constant = load_config(ROOT / "sweeps" / "ch7_constant.toml")
+    active = load_config(ROOT / "sweeps" / "ch7_active.toml")
+    lc, la = _labels(trip_figure(rec, constant)[0]), _labels(trip_figure(rec, active)[0])
+    assert "heave filter" not in lc and "estimated" not in lc and "reference" in lc
+    assert "heave filter" in la and "estimated" in la
+
+
+def test_compare_overlays_runs_and_refuses_a_folder_without_trace(tmp_path, capsys):
+    runs = [ROOT / "results" / "ch7_active", ROOT / "results" / "ch7_constant"]
+    out = compare_runs(runs, tmp_path / "cmp.png")
+    assert out.is_file() and out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20_000
+    assert {c for c, _, _ in PANELS} <= set(read_trace_csv(runs[0] / "trace.csv"))
+    assert cli.main(["compare", *map(str, runs), "--out", str(tmp_path / "c2.png"), "-q"]) == 0
+    assert (tmp_path / "c2.png").is_file()
+    capsys.readouterr()
+    assert cli.main(["compare", str(runs[0]), str(ROOT / "results" / "table_8_2"), "--out",
+                     str(tmp_path / "c3.png")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "holds no trace.csv" in err and not (tmp_path / "c3.png").exists()
+    assert cli.main(["compare", *map(str, runs), "--label", "only one", "--out", str(tmp_path / "c4.png")]) == 2
+    assert "give one label per run (2 runs)" in capsys.readouterr().err
+    assert np.isfinite(read_trace_csv(runs[1] / "trace.csv")["p_bh_rel_bar"]).all()
