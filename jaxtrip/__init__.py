@@ -1,7 +1,7 @@
 """jaxtrip: heave-compensated tripping simulator and control-design tool on JAX.
 
 The Python face (:mod:`jaxtrip.api`): :func:`load_config`, :func:`config_from_dict`,
-:func:`simulate` (a :class:`~jaxtrip.runs.Result`), :func:`simulate_trip` (pure: jit, vmap,
+:func:`simulate` (a :class:`~jaxtrip.engines.runs.Result`), :func:`simulate_trip` (pure: jit, vmap,
 grad), :func:`sweep` (the summary DataFrame), :func:`tune`, :func:`operability`,
 :func:`stack` (a batch for vmap), and the parameter pytrees :class:`Params` and its groups.
 """
@@ -11,7 +11,7 @@ __version__ = "0.1.0"
 
 from .api import (config_from_dict, load_config, operability, simulate, simulate_trip, stack,  # noqa: E402
                   sweep, tune)
-from .params import (ControlParams, HoistParams, MODES, Params, SeaStateParams, SensorParams,  # noqa: E402
+from .model.params import (ControlParams, HoistParams, MODES, Params, SeaStateParams, SensorParams,  # noqa: E402
                      SimParams, TripParams, WellParams, mode_flags)
 
 __all__ = ["__version__", "load_config", "config_from_dict", "simulate", "simulate_trip", "sweep", "tune",

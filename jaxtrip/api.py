@@ -28,18 +28,12 @@ __all__ = ["load_config", "config_from_dict", "simulate", "simulate_trip", "swee
            "stack"]
 
 
-def _model_checks() -> None:
-    """The model's config checks (CFL limit, trip duration: :mod:`jaxtrip.runs`) registered."""
-    import jaxtrip.runs  # noqa: F401
-
-
 def load_config(path: str | os.PathLike, overrides: Iterable[str] = ()):
     """Read and validate a TOML run config; ``overrides`` as ``--set`` takes them
     (``"Hs=4"``, ``"well.L_d=\\"5000 ft\\""``). Returns a :class:`jaxtrip.config.RunConfig`;
     a bad input raises a one-line :class:`jaxtrip.config.ConfigError`."""
     from .config import load_config as _load
 
-    _model_checks()
     return _load(path, list(overrides))
 
 
@@ -48,7 +42,6 @@ def config_from_dict(d: Mapping[str, Any], name: str = "config", overrides: Iter
     (``{"well": {"L_d": 2500.0}, "mode": "constant", "sweep": {...}}``)."""
     from .config import config_from_dict as _from_dict
 
-    _model_checks()
     return _from_dict(d, name=name, overrides=list(overrides))
 
 
@@ -57,19 +50,19 @@ def _cfg(cfg_or_dict: Any):
 
 
 def simulate(cfg):
-    """One run of ``cfg`` (a config or a dict), in memory: a :class:`jaxtrip.runs.Result`
+    """One run of ``cfg`` (a config or a dict), in memory: a :class:`jaxtrip.engines.runs.Result`
     with ``metrics`` (output units, named like ``metrics.json``), ``trace`` (a DataFrame),
     ``plot(path=None)`` and ``save(dir)``."""
-    from .runs import simulate as _simulate
+    from .engines.runs import simulate as _simulate
 
     return _simulate(_cfg(cfg))
 
 
 def simulate_trip(params, key, **kw):
-    """The pure closed-loop trip (:func:`jaxtrip.simulate.simulate_trip`): ``(metrics,
+    """The pure closed-loop trip (:func:`jaxtrip.model.trip.simulate_trip`): ``(metrics,
     trace)`` in SI from a :class:`jaxtrip.Params` pytree and a PRNG key; jit, vmap and grad
     through it."""
-    from .simulate import simulate_trip as _trip
+    from .model.trip import simulate_trip as _trip
 
     return _trip(params, key, **kw)
 
@@ -79,7 +72,7 @@ def sweep(cfg, out_dir: str | os.PathLike | None = None, *, progress: bool = Fal
     (one row per scenario, metrics in output units, ``status`` and ``flags``). ``out_dir``:
     also write the run folder there (summary, tables, figures, chunks for ``resume``);
     without it the chunks go to a temporary folder that is removed afterwards."""
-    from .sweep import run_sweep
+    from .engines.sweep import run_sweep
 
     cfg = _cfg(cfg)
     if out_dir is not None:
@@ -91,7 +84,7 @@ def sweep(cfg, out_dir: str | os.PathLike | None = None, *, progress: bool = Fal
 def tune(cfg, out_dir: str | os.PathLike | None = None, *, progress: bool = False) -> dict:
     """Run the ``[tune]`` of ``cfg`` and return its summary dict (as ``tuned.json``);
     ``out_dir`` as :func:`sweep`."""
-    from .tuning import run_tuning
+    from .engines.tuning import run_tuning
 
     cfg = _cfg(cfg)
     if out_dir is not None:
@@ -103,7 +96,7 @@ def tune(cfg, out_dir: str | os.PathLike | None = None, *, progress: bool = Fals
 def operability(cfg, out_dir: str | os.PathLike | None = None, *, progress: bool = False, resume: bool = False):
     """Run the ``[operability]`` study of ``cfg`` and return its result (counts, envelope,
     downtime as DataFrames); ``out_dir`` as :func:`sweep`."""
-    from .operability import run_operability
+    from .engines.operability import run_operability
 
     cfg = _cfg(cfg)
     if out_dir is not None:

@@ -36,13 +36,23 @@ import numpy as np
 __all__ = [
     "atomic_open", "atomic_write_text", "atomic_write_bytes", "atomic_write_json", "atomic_write_csv",
     "write_trace_csv", "read_trace_csv", "manifest", "write_manifest", "compute_history", "markdown_table", "peak_rss_mb", "git_commit", "git_info", "to_jsonable",
-    "TIME_COLUMN", "check_out_dir", "finished_result", "staged_dir", "swap_dir", "RESULT_MARKERS",
+    "TIME_COLUMN", "RESULTS_DIR", "default_out_dir", "check_out_dir", "finished_result", "staged_dir", "swap_dir", "RESULT_MARKERS",
 ]
 
 #: Name of the time column of every trace CSV (always written first).
 TIME_COLUMN = "t_s"
 #: Default number format of trace CSVs (compact; ~float32 precision).
 TRACE_FMT = "%.7g"
+
+
+#: Where results go by default: ``results/<config name>/`` under the working folder.
+RESULTS_DIR = Path("results")
+
+
+def default_out_dir(cfg, out: str | os.PathLike | None = None) -> Path:
+    """``out`` if given, else ``results/<cfg.name>/`` (:data:`RESULTS_DIR`): the default output
+    folder of every command, passed to the engines by the command line."""
+    return Path(out) if out is not None else RESULTS_DIR / cfg.name
 
 
 def _file_mode() -> int:

@@ -1,4 +1,4 @@
-"""The command line: help texts, exit codes, config errors, simulate's contract with jaxtrip.runs."""
+"""The command line: help texts, exit codes, config errors, simulate's contract with jaxtrip.engines.runs."""
 from __future__ import annotations
 
 import os
@@ -15,9 +15,9 @@ from jaxtrip.config import load_config
 
 @pytest.fixture
 def fake_runs(monkeypatch):
-    """A stand-in for jaxtrip.runs (written elsewhere) recording its calls."""
+    """A stand-in for jaxtrip.engines.runs (written elsewhere) recording its calls."""
     calls = []
-    mod = types.ModuleType("jaxtrip.runs")
+    mod = types.ModuleType("jaxtrip.engines.runs")
 
     def run_simulation(cfg, out_dir):
         calls.append((cfg, Path(out_dir)))
@@ -26,7 +26,7 @@ def fake_runs(monkeypatch):
         return {"trace": str(Path(out_dir) / "trace.csv")}
 
     mod.run_simulation = run_simulation
-    monkeypatch.setitem(sys.modules, "jaxtrip.runs", mod)
+    monkeypatch.setitem(sys.modules, "jaxtrip.engines.runs", mod)
     return calls
 
 
@@ -77,12 +77,12 @@ def test_registry():
 
 
 def test_bad_config_exit_2(capsys, bad, monkeypatch):
-    monkeypatch.delitem(sys.modules, "jaxtrip.runs", raising=False)
+    monkeypatch.delitem(sys.modules, "jaxtrip.engines.runs", raising=False)
     assert cli.main(["simulate", str(bad)]) == 2
     cap = capsys.readouterr()
     assert cap.err == "error: unknown key 'well.tau0' = 5.0; did you mean 'well.tau_0'?\n"
     assert "Traceback" not in cap.err and cap.out == ""
-    assert "jaxtrip.runs" not in sys.modules  # config errors never import the model
+    assert "jaxtrip.engines.runs" not in sys.modules  # config errors never import the model
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -127,7 +127,7 @@ def test_simulate_default_out_dir_and_quiet(capsys, good, tmp_path, fake_runs, m
 
 
 def test_simulate_extra_check_registered_by_model(capsys, good, tmp_path, fake_runs, monkeypatch):
-    from jaxtrip import config as C
+    from jaxtrip.config import checks as C  # validate() reads checks.extra_checks
 
     def refuse(cfg):
         raise C.ConfigError("trip.v_peak", cfg.params.trip.v_peak, "reference infeasible")

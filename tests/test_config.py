@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from jaxtrip import config as C
+from jaxtrip.config import checks
 from jaxtrip.config import ConfigError, UnknownKeyError, config_from_dict, load_config, resolved_toml
-from jaxtrip.params import MODES, Params
+from jaxtrip.model.params import MODES, Params
 
 
 def write(tmp_path, text, name="run.toml"):
@@ -275,20 +276,22 @@ def test_rao_file_relative_to_config(tmp_path):
 
 
 def test_extra_checks_hook(monkeypatch):
-    monkeypatch.setattr(C, "extra_checks", [])
+    monkeypatch.setattr(checks, "extra_checks", [])  # the list validate() reads
     seen = []
 
     @C.register_check
-    def cfl(cfg):
+    def calm_only(cfg):                 # a check of some engine's own, after the built-in ones
         seen.append(cfg.name)
-        if cfg.params.sim.dt > 0.01:
-            raise ConfigError("sim.dt", cfg.params.sim.dt, "violates the CFL limit")
+        if cfg.params.waves.Hs > 8.0:
+            raise ConfigError("waves.Hs", cfg.params.waves.Hs, "too rough for this rig")
 
-    C.register_check(cfl)  # registering twice is a no-op
-    assert C.extra_checks == [cfl]
+    C.register_check(calm_only)  # registering twice is a no-op
+    assert checks.extra_checks == [calm_only]
     config_from_dict({}, name="ok")
     assert seen == ["ok"]
-    assert err({"dt": 0.0125}) == "'sim.dt' = 0.0125: violates the CFL limit"
+    assert err({"Hs": 9.0}) == "'waves.Hs' = 9.0: too rough for this rig"
+    # the model's own checks are built in: the CFL limit holds whatever was registered
+    assert err({"dt": 0.0125}).startswith("'sim.dt' = 0.0125: the steel wave")
 
 
 def test_validate_programmatic_and_batched():

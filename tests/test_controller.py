@@ -2,8 +2,8 @@
 
 The plant here is the design model itself: the locked-crown hoist without sheave friction at a
 fixed spooled length, ``M v'' + C v' + D v = u - (hook-load terms)`` (5.9) with the
-coefficients ``a2_locked, a1_locked, a0_locked`` of :class:`jaxtrip.hoist.DesignModel` that
-:func:`jaxtrip.controller.controller_gains` uses. Checks:
+coefficients ``a2_locked, a1_locked, a0_locked`` of :class:`jaxtrip.model.hoist.DesignModel` that
+:func:`jaxtrip.model.controller.controller_gains` uses. Checks:
 
 * the design model is the linearisation of the simulated (locked, friction-free) hoist;
 * without the integral, the error dynamics (5.14) have the designed damping and natural
@@ -25,10 +25,10 @@ import scipy.integrate
 import scipy.linalg
 import scipy.optimize
 
-from jaxtrip import hoist as H
-from jaxtrip.controller import (bandwidth_factor, control_step, controller_gains, drive_voltage,
+from jaxtrip.model import hoist as H
+from jaxtrip.model.controller import (bandwidth_factor, control_step, controller_gains, drive_voltage,
                                 init_controller)
-from jaxtrip.params import ControlParams, HoistParams
+from jaxtrip.model.params import ControlParams, HoistParams
 
 G = 9.81
 DESIGNS = [(1.0, 8.0), (0.7, 5.0), (1.2, 10.0)]     # (zeta, omega_b [rad/s])
@@ -287,7 +287,7 @@ def test_drive_voltage_respects_voltage_and_power_limits():
 
 
 def test_sampling_check_refuses_designs_too_fast_for_the_controller_rate():
-    from jaxtrip.controller import check_sampling
+    from jaxtrip.model.controller import check_sampling
     check_sampling(1.0, 8.0, 10.0)                       # the thesis design: omega_n / f_c = 1.24
     check_sampling(0.7, 5.0, 10.0)
     with pytest.raises(ValueError, match=r"control.omega_b = 10 rad/s with control.zeta = 1.2"):

@@ -8,10 +8,10 @@ import jax
 import numpy as np
 import pytest
 
-from jaxtrip import downhole as dh
+from jaxtrip.model import downhole as dh
 from jaxtrip.config import load_config
-from jaxtrip.params import Params
-from jaxtrip.simulate import simulate_coupled_open_loop, static_plant
+from jaxtrip.model.params import Params
+from jaxtrip.model.trip import simulate_coupled_open_loop, static_plant
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -10,9 +10,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxtrip import downhole as dh
-from jaxtrip.params import Params, WellParams
-from jaxtrip.simulate import simulate_string_well
+from jaxtrip.model import downhole as dh
+from jaxtrip.model.params import Params, WellParams
+from jaxtrip.model.trip import simulate_string_well
 from exact_annulus import concentric_moving_wall, steady_swab_concentric
 
 DT = 5e-3
@@ -192,7 +192,7 @@ def test_drag_on_the_string_is_the_exact_inner_wall_shear(steady_trips):
     w = p.well
     grid = dh.make_grid(w, p.sim.n_cells, n_bha_cells=p.sim.n_bha_cells)
     dt = float(p.sim.dt)
-    from jaxtrip.reference import make_reference, reference
+    from jaxtrip.model.reference import make_reference, reference
     ref = make_reference(p.trip)
 
     def body(s, k):

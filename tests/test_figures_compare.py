@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 
 from jaxtrip import cli
-from jaxtrip.compare import PANELS, compare_runs
+from jaxtrip.engines.compare import PANELS, compare_runs
 from jaxtrip.config import load_config
 from jaxtrip.io import read_trace_csv
-from jaxtrip.runs import figure_title, trip_figure
+from jaxtrip.engines.runs import figure_title, trip_figure
 
 ROOT = Path(__file__).resolve().parents[1]
 

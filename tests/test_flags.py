@@ -1,8 +1,8 @@
 """Issue 14 [Usability], "silent wrong answers": no number marked ``ok`` that is not one.
 
-* statuses and flags of a result row (:mod:`jaxtrip.flags`): diverged, window_incomplete,
+* statuses and flags of a result row (:mod:`jaxtrip.report.flags`): diverged, window_incomplete,
   tension, negative_pressure, saturated, implausible_input;
-* plausible ranges next to the physical ones (:mod:`jaxtrip.plausible`): a one-line warning,
+* plausible ranges next to the physical ones (:mod:`jaxtrip.config.plausible`): a one-line warning,
   ``--strict`` refuses;
 * float64 end to end (scoped x64), float32 under ``JAX_ENABLE_X64=1``, one sea in both
   precisions;
@@ -26,9 +26,9 @@ import pytest
 from jaxtrip import cli
 from jaxtrip import io as jio
 from jaxtrip.config import load_config
-from jaxtrip.flags import SATURATED_FRAC, status_and_flags
-from jaxtrip.params import Params
-from jaxtrip.plausible import implausible, plausible_range
+from jaxtrip.report.flags import SATURATED_FRAC, status_and_flags
+from jaxtrip.model.params import Params
+from jaxtrip.config.plausible import implausible, plausible_range
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "JAX_PLATFORMS": "cpu"}
@@ -75,7 +75,7 @@ def test_summary_rows_carry_status_and_flags(tmp_path, capsys):
     """Made-up chunk values through the sweep engine's summary: a run below the vapour
     pressure, a saturated one, one whose window was cut short and a diverged one are never
     ``ok``-and-silent; Hs = 20 m rows are ``implausible_input``; statistics skip NaN rows."""
-    from jaxtrip import sweep as S
+    from jaxtrip.engines import sweep as S
 
     p = tmp_path / "tiny.toml"
     p.write_text(TINY)
@@ -159,7 +159,7 @@ def test_a_50_m_per_m_rao_warns(tmp_path, capsys):
 # float64 end to end, and the traced window check
 
 def test_sqrt0_is_exactly_zero_at_zero_with_a_finite_gradient():
-    from jaxtrip.simulate import _sqrt0
+    from jaxtrip.model.trip import _sqrt0
 
     assert float(_sqrt0(jnp.float32(0.0))) == 0.0 and float(_sqrt0(jnp.float32(4.0))) == 2.0
     assert float(jax.grad(_sqrt0)(0.0)) == 0.0
@@ -195,8 +195,8 @@ def test_float32_under_jax_enable_x64_and_a_window_past_the_end_is_nan():
     12 s run), never the partial window's number."""
     code = """
 import dataclasses, json, jax, jax.numpy as jnp
-from jaxtrip.params import Params
-from jaxtrip.simulate import simulate_trip
+from jaxtrip.model.params import Params
+from jaxtrip.model.trip import simulate_trip
 p = Params()
 p = dataclasses.replace(p, sim=dataclasses.replace(p.sim, n_cells=16, duration=12.0),
                         trip=dataclasses.replace(p.trip, stand_length=20.0))

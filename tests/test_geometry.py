@@ -1,4 +1,4 @@
-"""Geometry in drilling terms (jaxtrip.geometry via jaxtrip.config): the derived parameters
+"""Geometry in drilling terms (jaxtrip.config.geometry via jaxtrip.config): the derived parameters
 against hand formulas, the both-forms rule, partner keys, unit slips, warnings, refusals."""
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ import warnings
 import pytest
 
 from jaxtrip import config as C
-from jaxtrip import geometry as G
-from jaxtrip.params import Params, WellParams
+from jaxtrip.config import geometry as G
+from jaxtrip.model.params import Params, WellParams
 
 IN = 0.0254
 RHO_P = 7800.0

@@ -6,9 +6,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxtrip import heave_filter as hf
-from jaxtrip import sensors
-from jaxtrip.params import ControlParams, SensorParams
+from jaxtrip.model import heave_filter as hf
+from jaxtrip.model import sensors
+from jaxtrip.model.params import ControlParams, SensorParams
 
 CP = ControlParams()
 DT = 0.1

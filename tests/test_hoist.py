@@ -1,4 +1,4 @@
-"""Tests of the drawworks / block-and-tackle / CMC model (jaxtrip.hoist, thesis ch. 2, app. A-C)."""
+"""Tests of the drawworks / block-and-tackle / CMC model (jaxtrip.model.hoist, thesis ch. 2, app. A-C)."""
 from __future__ import annotations
 
 import math
@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from jaxtrip import hoist as H
-from jaxtrip.params import HoistParams
-from jaxtrip.pytree import replace
+from jaxtrip.model import hoist as H
+from jaxtrip.model.params import HoistParams
+from jaxtrip.model.pytree import replace
 
 G = 9.81
 F_2T = 2000.0 * G

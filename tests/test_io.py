@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from jaxtrip import io as jio
-from jaxtrip.plotting import plot_panels
+from jaxtrip.report.plotting import plot_panels
 
 
 def _no_temp_files(folder):

@@ -1,7 +1,8 @@
-"""Operability (:mod:`jaxtrip.operability`, ``jaxtrip operability``).
+"""Operability (:mod:`jaxtrip.engines.operability`, ``jaxtrip operability``).
 
-* the one-sided Clopper-Pearson bound against scipy's beta quantile, its 0-in-n closed form and
-  the realisations it needs (299 for 1 % at 95 %);
+* the one-sided Clopper-Pearson bound against scipy's beta quantile, against the values of the
+  hand-written bound it replaced, its 0-in-n closed form and the realisations it needs (299 for
+  1 % at 95 %);
 * the safe-speed search on a synthetic logistic exceedance model (expected and drawn counts),
   non-monotone counts, nothing passing;
 * the scatter-diagram weighting on a hand-computed 4-bin diagram (fractions, trip time,
@@ -24,7 +25,7 @@ import pytest
 from scipy import special, stats
 
 from jaxtrip import cli
-from jaxtrip import operability as O
+from jaxtrip.engines import operability as O
 from jaxtrip.config import ConfigError, config_from_dict
 
 SCATTER = """\
@@ -106,6 +107,47 @@ def test_zero_exceedance_closed_form_and_n_needed():
     assert O.clopper_pearson_upper(7, 7) == 1.0
     with pytest.raises(ValueError):
         O.clopper_pearson_upper(3, 2)
+
+
+#: (k, n, confidence, bound) of the hand-written bound this package had before scipy (bisection on
+#: a continued-fraction incomplete beta, to ~1e-15), computed once: scipy's beta quantile must
+#: give the same numbers.
+OLD_CLOPPER_PEARSON = [
+    (0, 1, 0.9, 0.9), (1, 1, 0.9, 1.0), (0, 13, 0.9, 0.16232235993170813), (1, 13, 0.9, 0.2678357079703235),
+    (2, 13, 0.9, 0.35977620464238713), (3, 13, 0.9, 0.4442633819221542), (6, 13, 0.9, 0.6691408196780064),
+    (12, 13, 0.9, 0.9919280991193289), (13, 13, 0.9, 1.0), (0, 299, 0.9, 0.00767137711674496),
+    (1, 299, 0.9, 0.012946395340268868), (2, 299, 0.9, 0.017701741914420754), (3, 299, 0.9, 0.02220650754295983),
+    (42, 299, 0.9, 0.1697046652116474), (149, 299, 0.9, 0.5369753330164069), (298, 299, 0.9, 0.9996476857706909),
+    (299, 299, 0.9, 1.0), (0, 1000, 0.9, 0.002299936177446683), (1, 1000, 0.9, 0.0038841043983954826),
+    (2, 1000, 0.9, 0.005313485364030424), (3, 1000, 0.9, 0.0066684953370672595),
+    (142, 1000, 0.9, 0.15717322128969036), (500, 1000, 0.9, 0.5207490091502227), (999, 1000, 0.9, 0.999894645034566),
+    (1000, 1000, 0.9, 1.0), (0, 1, 0.95, 0.95), (1, 1, 0.95, 1.0), (0, 13, 0.95, 0.20581666518655062),
+    (1, 13, 0.95, 0.3163397647627293), (2, 13, 0.95, 0.410098604833816), (3, 13, 0.95, 0.4946497301513655),
+    (6, 13, 0.95, 0.7129509972056103), (12, 13, 0.95, 0.9960621357723558), (13, 13, 0.95, 1.0),
+    (0, 299, 0.95, 0.009969146792899269), (1, 299, 0.95, 0.01576678312761226), (2, 299, 0.95, 0.020905416104255448),
+    (3, 299, 0.95, 0.025726467406896436), (42, 299, 0.95, 0.17786169043544886), (149, 299, 0.95, 0.5474152680101576),
+    (298, 299, 0.95, 0.9998284652342133), (299, 299, 0.95, 1.0), (0, 1000, 0.95, 0.002991249545095295),
+    (1, 1000, 0.95, 0.004734993575497892), (2, 1000, 0.95, 0.006282284546723194),
+    (3, 1000, 0.95, 0.007735244718479084), (142, 1000, 0.95, 0.1614384781030851),
+    (500, 1000, 0.95, 0.5264822687643069), (999, 1000, 0.95, 0.9999487080210909), (1000, 1000, 0.95, 1.0),
+    (0, 1, 0.99, 0.99), (1, 1, 0.99, 1.0), (0, 13, 0.99, 0.2982961713296171), (1, 13, 0.99, 0.41282652663732167),
+    (2, 13, 0.99, 0.5061707179803556), (3, 13, 0.99, 0.5877588828021598), (6, 13, 0.99, 0.7871226749936864),
+    (12, 13, 0.99, 0.9992271960089778), (13, 13, 0.99, 1.0), (0, 299, 0.99, 0.015283904206622597),
+    (1, 299, 0.99, 0.021993669083748113), (2, 299, 0.99, 0.027814067218299154), (3, 299, 0.99, 0.03320211556956165),
+    (42, 299, 0.99, 0.19368403552709745), (149, 299, 0.99, 0.5669092963722897), (298, 299, 0.99, 0.9999663874015261),
+    (299, 299, 0.99, 1.0), (0, 1000, 0.99, 0.004594582648473036), (1, 1000, 0.99, 0.006619668395647427),
+    (2, 1000, 0.99, 0.008379068264741552), (3, 1000, 0.99, 0.010009791991707484),
+    (142, 1000, 0.99, 0.16960234549793674), (500, 1000, 0.99, 0.5372219332390009),
+    (999, 1000, 0.99, 0.9999899497146507), (1000, 1000, 0.99, 1.0),
+]
+
+
+def test_clopper_pearson_is_the_old_hand_written_bound():
+    for k, n, conf, old in OLD_CLOPPER_PEARSON:
+        got = O.clopper_pearson_upper(k, n, conf)
+        assert got == pytest.approx(old, rel=1e-9, abs=1e-13), (k, n, conf)
+        if k == 0:
+            assert got == pytest.approx(-math.expm1(math.log1p(-conf) / n), rel=1e-12), (n, conf)
 
 
 # ----------------------------------------------------------------------------------------------

@@ -1,5 +1,5 @@
 """The README's worked example "Your own well": the block equals sweeps/own_well.toml,
-`jaxtrip check --print` accepts it and prints SI, and the derived values (jaxtrip.derived)
+`jaxtrip check --print` accepts it and prints SI, and the derived values (jaxtrip.model.derived)
 equal independent hand numbers and the model's own static state."""
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import pytest
 
 from jaxtrip import cli
 from jaxtrip.config import load_config, set_params
-from jaxtrip.derived import DERIVED, derived_values, format_derived
+from jaxtrip.model.derived import DERIVED, derived_values, format_derived
 
 ROOT = Path(__file__).resolve().parents[1]
 TOML = ROOT / "sweeps" / "own_well.toml"
@@ -103,7 +103,7 @@ def test_derived_values_against_hand_numbers(cfg):
 
 
 def test_hook_load_and_bhp_equal_the_models_static_state(cfg):
-    from jaxtrip import downhole
+    from jaxtrip.model import downhole
 
     for extra in ({}, {"well.rho_d": 1500.0, "well.bore_top": "closed"}, {"well.p_choke": 2e6, "well.theta_d": 0.3}):
         p = set_params(cfg.params, extra)
@@ -116,7 +116,7 @@ def test_hook_load_and_bhp_equal_the_models_static_state(cfg):
 
 def test_courant_number_is_the_one_check_cfl_limits(cfg):
     """check_cfl refuses exactly when the derived largest Courant number passes 0.9."""
-    from jaxtrip import downhole
+    from jaxtrip.model import downhole
 
     p = cfg.params
     c = derived_values(p)["courant_max"]
@@ -130,7 +130,7 @@ def test_courant_number_is_the_one_check_cfl_limits(cfg):
 
 
 def test_batched_params_refused():
-    from jaxtrip.params import Params
+    from jaxtrip.model.params import Params
 
     p = set_params(Params(), {"well.L_d": np.array([1600.0, 1700.0])})
     with pytest.raises(ValueError, match="'well.L_d' is batched"):

@@ -8,8 +8,8 @@ import pytest
 
 from jaxtrip import cli
 from jaxtrip import config as C
-from jaxtrip.geometry import GEOMETRY_KEYS
-from jaxtrip.params import Params
+from jaxtrip.config.geometry import GEOMETRY_KEYS
+from jaxtrip.model.params import Params
 
 
 def run(capsys, *argv) -> str:

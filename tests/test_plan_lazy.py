@@ -1,4 +1,4 @@
-"""A sweep's plan without its grid (:mod:`jaxtrip.sweep`): counting, grouping, chunking and
+"""A sweep's plan without its grid (:mod:`jaxtrip.engines.sweep`): counting, grouping, chunking and
 validating cost the number of axis values, not of scenarios; the grid, the chunks' scenario
 indices and the fingerprint are those of the materialised plan of earlier versions (so an
 existing run's fingerprint is unchanged); the dry run's estimates; the scenario cap.
@@ -28,7 +28,7 @@ import pytest
 from jaxtrip import cli
 from jaxtrip import io as jio
 from jaxtrip.config import config_from_dict, get_param, load_config, resolved_toml, set_params
-S = importlib.import_module("jaxtrip.sweep")   # the module (jaxtrip.sweep is also the API's function)
+S = importlib.import_module("jaxtrip.engines.sweep")   # the module (jaxtrip.engines.sweep is also the API's function)
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "JAX_PLATFORMS": "cpu"}
@@ -116,7 +116,7 @@ def _old_grid(cfg):
 
 def _old_groups(cfg, grid, axes, margin):
     """(statics, rows, duration) per group as earlier versions computed them, over every row."""
-    from jaxtrip.reference import make_reference, trip_duration
+    from jaxtrip.model.reference import make_reference, trip_duration
 
     static_axes = [a for a in axes if a.key is not None and S._is_static(a.key)]
     order: dict = {}

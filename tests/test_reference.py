@@ -4,8 +4,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxtrip.params import TripParams
-from jaxtrip.reference import check_reference, make_reference, ramp_constants, reference
+from jaxtrip.model.params import TripParams
+from jaxtrip.model.reference import check_reference, make_reference, ramp_constants, reference
 
 CASES = [(1.0, 0.25, 1.0), (1.0, 0.25, -1.0), (0.5, 0.1, 1.0), (1.4, 0.25, -1.0), (0.3, 0.5, 1.0),
          (2.0, 1.0, 1.0)]

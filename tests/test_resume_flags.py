@@ -23,7 +23,7 @@ import pytest
 from jaxtrip import cli
 from jaxtrip import io as jio
 from jaxtrip.config import ConfigError, config_from_dict, load_config
-S = importlib.import_module("jaxtrip.sweep")   # the module (jaxtrip.sweep is also the API's function)
+S = importlib.import_module("jaxtrip.engines.sweep")   # the module (jaxtrip.engines.sweep is also the API's function)
 
 TINY = """\
 n_cells = 8
@@ -238,7 +238,7 @@ def test_operability_default_out_is_the_config_name(tmp_path, monkeypatch, fake_
 
 
 def test_tune_default_out_is_the_config_name_and_needs_a_tune_table(tmp_path, monkeypatch, capsys):
-    from jaxtrip import tuning as T
+    from jaxtrip.engines import tuning as T
 
     seen = []
     real_run_tuning = T.run_tuning

@@ -8,7 +8,7 @@ import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from jaxtrip import rheology as R
+from jaxtrip.model import rheology as R
 
 TAU0, K = 5.0, 0.2
 

@@ -5,8 +5,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxtrip import sensors
-from jaxtrip.params import SensorParams
+from jaxtrip.model import sensors
+from jaxtrip.model.params import SensorParams
 
 
 def test_same_key_same_noise_and_streams_independent():

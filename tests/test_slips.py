@@ -1,4 +1,4 @@
-"""Multi-stand trips with in-slips connections (:func:`jaxtrip.reference.stand_clock`).
+"""Multi-stand trips with in-slips connections (:func:`jaxtrip.model.reference.stand_clock`).
 
 Two 5 m stands at 0.5 m/s with 12 s in slips after each, 16 cells, 60 s: in the slips the
 string top is locked to the rig floor, so it must reproduce the rig's heave exactly, in
@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from jaxtrip.config import ConfigError, config_from_dict
-from jaxtrip.params import Params
-from jaxtrip.reference import make_reference, stand_clock, trip_duration
-from jaxtrip.simulate import simulate_trip
+from jaxtrip.model.params import Params
+from jaxtrip.model.reference import make_reference, stand_clock, trip_duration
+from jaxtrip.model.trip import simulate_trip
 
 rep = dataclasses.replace
 K, T_CONN, L, V = 2, 12.0, 5.0, 0.5
@@ -130,7 +130,7 @@ def test_too_many_stands_are_refused():
 
 
 def test_sweep_runs_long_enough_for_the_whole_trip():
-    from jaxtrip.sweep import plan_sweep
+    from jaxtrip.engines.sweep import plan_sweep
     cfg = config_from_dict({"trip": {"n_stands": K, "t_connection": T_CONN, "stand_length": L, "v_peak": 0.5},
                             "sweep": {"v_peak": [0.25, 0.5], "Hs": [2.0], "seeds": 1, "duration_margin": 3.0}})
     plan = plan_sweep(cfg)
@@ -142,7 +142,7 @@ def test_sweep_runs_long_enough_for_the_whole_trip():
 def test_slips_columns_are_metrics_not_cell_axes():
     import pandas as pd
 
-    from jaxtrip import sweep as S
+    from jaxtrip.engines import sweep as S
     df = pd.DataFrame({"scenario": range(4), "mode": ["active"] * 4, "Hs": [2.0, 2.0, 4.0, 4.0],
                        "seed": [0, 1, 0, 1], "p_min_rel_bar": [-1.0, -2, -3, -4],
                        "p_slips_min_rel_bar": [-0.5, -0.6, -0.7, -0.8], "p_slips_max_rel_bar": [0.5, 0.6, 0.7, 0.8],

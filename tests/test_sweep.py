@@ -1,7 +1,7 @@
 """Sweeps: grid expansion, validation, statistics, chunked / sharded / distributed / resumed runs.
 
 The simulations are tiny (16 cells, a 10 m stand at 1 m/s, 20 s runs, 2 lanes) and every
-in-process run of the base sweep reuses one compiled function (jaxtrip.sweep caches them by
+in-process run of the base sweep reuses one compiled function (jaxtrip.engines.sweep caches them by
 static signature; every numeric parameter is an input, so changing values never recompiles).
 """
 from __future__ import annotations
@@ -20,7 +20,7 @@ import pandas as pd
 import pytest
 
 from jaxtrip import cli
-from jaxtrip import sweep as S
+from jaxtrip.engines import sweep as S
 from jaxtrip.config import ConfigError, config_from_dict, load_config
 
 BASE = """\
@@ -117,7 +117,7 @@ def test_plan_groups_static_axes_and_durations():
     # the duration covers the slowest trip: t3 = 2 + 10/0.5 + 0.5*3.49 ... with a margin
     cfg = cfg_of(BASE.replace("duration = 20.0\n", ""), ["sweep.v_peak=[0.5, 1.0]"])
     plan = S.plan_sweep(cfg)
-    from jaxtrip.reference import make_reference
+    from jaxtrip.model.reference import make_reference
     t3 = float(make_reference(cfg.params.trip.__class__(v_peak=0.5, a_peak=1.0, stand_length=10.0)).t3)
     assert plan.groups[0].duration == math.ceil(t3 + 2.0)
     assert plan.twin and plan.tables == ("table_8_2", "persistence")
@@ -315,8 +315,8 @@ def test_matches_simulate_trip(full):
     import jax
 
     from jaxtrip.config import set_params
-    from jaxtrip.params import MODES
-    from jaxtrip.simulate import simulate_trip
+    from jaxtrip.model.params import MODES
+    from jaxtrip.model.trip import simulate_trip
 
     df, out = full
     row = df.iloc[3]

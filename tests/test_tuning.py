@@ -1,4 +1,4 @@
-"""Gradient-based tuning (:mod:`jaxtrip.tuning`, ``jaxtrip tune``).
+"""Gradient-based tuning (:mod:`jaxtrip.engines.tuning`, ``jaxtrip tune``).
 
 * the objective's gradient with respect to zeta, omega_b and a_peak agrees with central finite
   differences (float64, a short smooth scenario: deterministic sinusoidal heave, noise-free
@@ -28,12 +28,13 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxtrip import cli, waves
+from jaxtrip import cli
+from jaxtrip.model import waves
 from jaxtrip.config import ConfigError, config_from_dict, load_config
-from jaxtrip.params import Params
-from jaxtrip.reference import make_reference, ramp_constants
-from jaxtrip.tuning import (Box, Objective, Tuner, band_index, check_disjoint, evaluate, optimise, parse_tune,
-                            sampling_limit, schedule_toml)
+from jaxtrip.model.params import Params
+from jaxtrip.model.reference import make_reference, ramp_constants
+from jaxtrip.engines.tuning import (Box, Objective, Tuner, band_index, check_disjoint, evaluate, optimise,
+                                    parse_tune, sampling_limit, schedule_toml)
 
 rep = dataclasses.replace
 NAMES = ("control.zeta", "control.omega_b", "trip.a_peak")
@@ -157,7 +158,7 @@ def test_trip_time_gradient_is_analytic():
 def test_power_limited_voltage_has_finite_gradients():
     """The drive's end-of-step power limit is differentiable (its unused complex roots must not
     leak NaN cotangents: the tuner needs finite gradients through every plant step)."""
-    from jaxtrip.controller import power_limited_voltage
+    from jaxtrip.model.controller import power_limited_voltage
     cp = Params().control
     c0, c1, u = jnp.float32(1715.7), jnp.float32(0.946), jnp.float32(96.1)
     g = jax.grad(lambda a, b, v: power_limited_voltage(v, a, b, cp), argnums=(0, 1, 2))(c0, c1, u)
@@ -196,7 +197,7 @@ def test_box_keeps_every_point_in_range_and_round_trips():
 
 
 def test_sampling_limit_matches_the_controller_check():
-    from jaxtrip.controller import check_sampling
+    from jaxtrip.model.controller import check_sampling
     for z in (0.3, 0.7, 1.0, 1.2, 2.0, 3.0):
         check_sampling(z, float(sampling_limit(z, 10.0)), 10.0)        # accepted
         with pytest.raises(ValueError):
@@ -256,7 +257,7 @@ def test_bands():
 
 
 def test_schedule_config_loads_and_validates(tmp_path):
-    import jaxtrip.runs  # noqa: F401  (the model's checks: CFL, sampling limit, reference)
+    import jaxtrip.engines.runs  # noqa: F401  (the model's checks: CFL, sampling limit, reference)
 
     cfg = _cfg()
     spec = parse_tune(cfg)
@@ -273,7 +274,7 @@ def test_schedule_config_loads_and_validates(tmp_path):
 
 def test_committed_schedule_configs_load():
     from pathlib import Path
-    import jaxtrip.runs  # noqa: F401
+    import jaxtrip.engines.runs  # noqa: F401
 
     files = sorted(Path(__file__).resolve().parents[1].glob("results/tuning/schedule_Hs_*.toml"))
     if not files:

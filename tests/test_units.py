@@ -1,4 +1,4 @@
-"""Field units on input (jaxtrip.units, hooked into jaxtrip.config): exact factors, the
+"""Field units on input (jaxtrip.config.units, hooked into jaxtrip.config): exact factors, the
 dimension check, one-line errors naming the key and the value, SI in the resolved config."""
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import tomllib
 import pytest
 
 from jaxtrip import config as C
-from jaxtrip import units as U
+from jaxtrip.config import units as U
 
 
 def err(d=None, overrides=()) -> str:
@@ -146,7 +146,7 @@ def test_resolved_toml_is_si_with_the_original_text():
 
 
 def test_set_params_converts():
-    from jaxtrip.params import Params
+    from jaxtrip.model.params import Params
 
     assert C.set_params(Params(), {"well.L_bha": "492.126 ft"}).well.L_bha == pytest.approx(150.0, rel=1e-6)
 

@@ -35,11 +35,8 @@ ENV = {**os.environ, "JAX_PLATFORMS": "cpu"}
 
 
 @pytest.fixture(autouse=True)
-def _model_checks_and_xla_flags(monkeypatch):
-    """The model's config checks registered (as every command does), and cli.main kept from
-    changing XLA_FLAGS for later tests of this process."""
-    import jaxtrip.runs  # noqa: F401
-
+def _keep_xla_flags(monkeypatch):
+    """cli.main kept from changing XLA_FLAGS for later tests of this process."""
     monkeypatch.setenv("XLA_FLAGS", os.environ.get("XLA_FLAGS", ""))
     monkeypatch.setattr(cli, "use_host_cores", lambda n=None: 0)
 
@@ -94,7 +91,7 @@ duration_margin = 2.0
 # 1. a run shorter than the trip
 
 def _trip_end(trip) -> float:
-    from jaxtrip.reference import make_reference, trip_duration
+    from jaxtrip.model.reference import make_reference, trip_duration
 
     ref = make_reference(trip)
     return float(ref.t0) + float(trip_duration(ref, int(trip.n_stands), trip.t_connection))
@@ -113,7 +110,7 @@ def test_duration_shorter_than_the_trip_is_refused(capsys, tmp_path):
 
 
 def test_duration_counts_every_stand_and_connection():
-    from jaxtrip.params import Params
+    from jaxtrip.model.params import Params
 
     d = {"duration": 150.0, "trip": {"n_stands": 2, "t_connection": 40.0, "stand_length": 30.0}}
     trip = dataclasses.replace(Params().trip, n_stands=2, t_connection=40.0, stand_length=30.0)
@@ -129,8 +126,8 @@ def test_duration_counts_every_stand_and_connection():
 def test_sweep_scenarios_always_cover_their_trip():
     """A sweep sets each group's duration from its longest trip (an explicit sim.duration only
     raises it), so every scenario passes the check even with a far too short duration."""
-    from jaxtrip import runs
-    from jaxtrip import sweep as S
+    from jaxtrip.config import model_checks as runs
+    from jaxtrip.engines import sweep as S
     from jaxtrip.config import set_params
 
     cfg = config_from_dict(tomllib.loads(TINY_SWEEP.replace("duration = 20.0", "duration = 5.0")), name="s",
@@ -164,7 +161,7 @@ def test_direction_must_be_exactly_plus_or_minus_one(capsys):
     one_line_error(capsys, ["check", CH7, "--set", "trip.direction=0.5"], "'trip.direction' = 0.5")
     # on a sweep axis: each scenario is validated, the message names the scenario
     with pytest.raises(ConfigError, match=r"^'trip\.direction' = 0\.5: must be exactly .*sweep scenario"):
-        from jaxtrip.sweep import plan_sweep
+        from jaxtrip.engines.sweep import plan_sweep
         plan_sweep(config_from_dict(tomllib.loads(TINY_SWEEP), overrides=['sweep.trip.direction=[1.0, 0.5]']))
 
 
@@ -342,8 +339,8 @@ def test_staged_dir_swaps_on_success_and_keeps_the_old_folder_on_failure(tmp_pat
 
 @pytest.fixture
 def fake_runs(monkeypatch):
-    """jaxtrip.runs.run_simulation replaced: writes a trace, or raises when told to."""
-    from jaxtrip import runs
+    """jaxtrip.engines.runs.run_simulation replaced: writes a trace, or raises when told to."""
+    from jaxtrip.engines import runs
 
     calls = {"fail": False, "dirs": []}
 
@@ -390,7 +387,7 @@ def test_finished_result_needs_force(capsys, tmp_path, fake_runs):
 def _fabricate_chunks(cfg, out: Path):
     """Chunk files of ``cfg``'s sweep as an interrupted run would leave them (made-up finite
     values), so that run_sweep(resume=True) computes nothing."""
-    from jaxtrip import sweep as S
+    from jaxtrip.engines import sweep as S
 
     plan = S.plan_sweep(cfg)
     names = S._output_names(plan.chi_gammas)
@@ -406,7 +403,7 @@ def _fabricate_chunks(cfg, out: Path):
 def test_sweep_result_files_are_swapped_in_together(capsys, tmp_path, monkeypatch):
     """The reported case: a failed rerun into a sweep folder rewrote config.resolved.toml but
     left the old summary, tables and manifest."""
-    from jaxtrip import sweep as S
+    from jaxtrip.engines import sweep as S
 
     p = write(tmp_path / "tiny.toml", TINY_SWEEP)
     cfg = load_config(p)
@@ -432,7 +429,7 @@ def test_sweep_result_files_are_swapped_in_together(capsys, tmp_path, monkeypatc
 
 
 def test_tune_is_staged(tmp_path, monkeypatch):
-    from jaxtrip import tuning as T
+    from jaxtrip.engines import tuning as T
 
     out = tmp_path / "tuning"
     out.mkdir()

@@ -1,4 +1,4 @@
-"""Tests of jaxtrip.waves: Torsethaugen spectrum, RAO tables, realisations (6.10-6.12), heave."""
+"""Tests of jaxtrip.model.waves: Torsethaugen spectrum, RAO tables, realisations (6.10-6.12), heave."""
 from __future__ import annotations
 
 import math
@@ -8,8 +8,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxtrip.params import SeaStateParams
-from jaxtrip.waves import (advance, frequency_grid, heave, heave_phasors, heave_variance,
+from jaxtrip.model.params import SeaStateParams
+from jaxtrip.model.waves import (advance, frequency_grid, heave, heave_phasors, heave_variance,
                            load_rao, phasor_values, rao_amplitude, realise, reanchor, sinusoid,
                            torsethaugen, unit_rao)
 

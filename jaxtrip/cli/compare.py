@@ -1,0 +1,35 @@
+"""``jaxtrip compare``: overlay the traces of several simulate runs in one labelled figure
+(:func:`jaxtrip.engines.compare.compare_runs`)."""
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from .common import EXIT_OK, HelpFormatter, example
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from ..engines.compare import compare_runs
+
+    path = compare_runs(args.runs, args.out, labels=args.label, title=args.title)
+    if not args.quiet:
+        print(f"jaxtrip: {len(args.runs)} runs compared -> {path}")
+    return EXIT_OK
+
+
+def setup(sub: Any) -> None:
+    p = sub.add_parser(
+        "compare", formatter_class=HelpFormatter,
+        help="overlay the traces of several simulate runs in one labelled figure",
+        description=("Overlay the traces of several `jaxtrip simulate` output folders: bottom-hole pressure\n"
+                     "relative to static [bar], tripping velocity [m/s], drive power [kW], hook load [kN]."),
+        epilog=example("jaxtrip simulate sweeps/ch7_active.toml --out /tmp/a --force",
+                       "jaxtrip simulate sweeps/ch7_constant.toml --out /tmp/c --force",
+                       "jaxtrip compare /tmp/a /tmp/c --out /tmp/a_vs_c.png"))
+    p.add_argument("runs", nargs="+", metavar="RUN_DIR", help="simulate output folders (each with trace.csv)")
+    p.add_argument("--out", default="compare.png", metavar="FILE.png", help="figure to write (default: compare.png)")
+    p.add_argument("--label", action="append", default=None, metavar="TEXT",
+                   help="legend label of each run, in order (repeat once per run; default: folder, mode, Hs, Tp, seed)")
+    p.add_argument("--title", default=None, help="figure title")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(func=_cmd_compare)

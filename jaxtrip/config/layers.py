@@ -1,0 +1,192 @@
+"""One layer of settings (the config file, or one ``--set`` override) flattened into canonical
+keys, every value checked on the way in (:class:`_Layer`, ``_layer_from_dict``,
+``_add_to_layer``); ``--set KEY=VALUE`` parsed (:func:`parse_override`) with its shortcuts into
+the reserved tables (:data:`AXIS_SHORTCUTS`, ``seeds``).
+"""
+from __future__ import annotations
+
+import difflib
+import json
+import numbers
+import tomllib
+from collections.abc import Mapping
+from typing import Any
+
+from . import geometry
+from ..model.params import MODES
+from .errors import ConfigError, UnknownKeyError, format_value
+from .registry import ALIASES, _FIELDS, _GROUPS, _kind, _suggest, check_param
+from .runconfig import RESERVED_TABLES, RUN_KEYS, _check_run_option
+from .values import _type_name
+
+__all__ = ["parse_override", "AXIS_SHORTCUTS"]
+
+
+class _Layer:
+    """One source of settings, flattened: canonical key -> (key as written, value as written, value)."""
+
+    def __init__(self) -> None:
+        self.params: dict[str, tuple[str, Any, Any]] = {}
+        self.run: dict[str, tuple[str, Any, Any]] = {}
+        self.reserved: list[tuple[list[str], Any]] = []  # (path, value), path[0] in RESERVED_TABLES
+        self.geometry: dict[str, tuple[str, Any, Any]] = {}  # drilling-terms keys (jaxtrip.config.geometry), SI
+
+    @staticmethod
+    def _put(store: dict, canon: str, written: str, value: Any, shown: Any = None) -> None:
+        shown = value if shown is None else shown
+        if canon in store:
+            prev_written, prev_shown, prev = store[canon]
+            if not _same(prev, value):
+                via = f" (which sets {canon} = {format_value(prev)})" if prev_written == "mode" else ""
+                raise ConfigError(written, shown,
+                                  f"conflicts with '{prev_written}' = {format_value(prev_shown)}{via}; "
+                                  "give only one")
+        store[canon] = (written, shown, value)
+
+    def set_param(self, canon: str, written: str, value: Any, shown: Any = None) -> None:
+        self._put(self.params, canon, written, value, shown)
+
+
+def _same(a: Any, b: Any) -> bool:
+    try:
+        return (type(a) is type(b) and a == b) or (
+            isinstance(a, numbers.Real) and isinstance(b, numbers.Real)
+            and not isinstance(a, bool) and not isinstance(b, bool) and float(a) == float(b))
+    except Exception:  # noqa: BLE001
+        return False
+
+
+def _split_key(key: str) -> list[str]:
+    return [p.strip() for p in str(key).split(".")]
+
+
+def _flatten(d: Mapping, prefix: list[str] | None = None) -> list[tuple[list[str], Any]]:
+    """(path, value) pairs with quoted dotted keys split. Recursion stops at reserved tables,
+    at two-part keys (a table given for a number surfaces as a type error) and at aliases;
+    unknown tables are entered so that the error names the full key (``wel.tau_0``)."""
+    out: list[tuple[list[str], Any]] = []
+    for k, v in d.items():
+        path = [*(prefix or []), *_split_key(k)]
+        head = path[0]
+        if head in RESERVED_TABLES:
+            out.append((path, v))
+            continue
+        leaf = len(path) >= 2 or head in ALIASES or head == "mode"
+        if isinstance(v, Mapping) and not leaf and v:
+            out.extend(_flatten(v, path))
+        elif isinstance(v, Mapping) and not leaf and head in (*_GROUPS, "run"):
+            continue  # an empty [well] table is fine
+        else:
+            out.append((path, v))
+    return out
+
+
+def _layer_from_dict(d: Mapping) -> _Layer:
+    if not isinstance(d, Mapping):
+        raise ConfigError(None, d, f"a config must be a table, got {_type_name(d)}")
+    layer = _Layer()
+    for path, value in _flatten(d):
+        _add_to_layer(layer, path, value)
+    return layer
+
+
+def _add_to_layer(layer: _Layer, path: list[str], value: Any, *, raw_text: str | None = None) -> Any:
+    """Check one (path, value) and record it in ``layer``; returns the value as used."""
+    key = ".".join(path)
+    head = path[0]
+    if head in RESERVED_TABLES:
+        if len(path) == 1 and not isinstance(value, Mapping):
+            raise ConfigError(key, value, f"expected a table ([{head}]), got {_type_name(value)}")
+        layer.reserved.append((path, value))
+        return value
+    if len(path) == 1:
+        if head == "mode":
+            if raw_text is not None and not isinstance(value, str):
+                value = raw_text
+            if not isinstance(value, str):
+                raise ConfigError("mode", value, f"expected a string, got {_type_name(value)}; "
+                                  "one of " + ", ".join(json.dumps(m) for m in MODES))
+            if value not in MODES:
+                close = difflib.get_close_matches(value, list(MODES), n=1, cutoff=0.6)
+                hint = f"; did you mean {json.dumps(close[0])}?" if close else ""
+                raise ConfigError("mode", value, "unknown mode; expected one of "
+                                  + ", ".join(json.dumps(m) for m in MODES) + hint)
+            active, cmc_free = MODES[value]
+            layer.set_param("control.active", "mode", float(active), value)
+            layer.set_param("control.cmc_free", "mode", float(cmc_free), value)
+            return value
+        if head in ALIASES:
+            canon = ALIASES[head]
+            if raw_text is not None and _kind(_FIELDS[canon]) == "str" and not isinstance(value, str):
+                value = raw_text
+            layer.set_param(canon, head, check_param(canon, value), value if isinstance(value, str) else None)
+            return value
+        if head in _GROUPS or head == "run":
+            raise ConfigError(key, value, f"expected a table ([{head}]), got {_type_name(value)}")
+        raise UnknownKeyError(key, value, _suggest(key))
+    if head == "run":
+        opt = ".".join(path[1:])
+        if opt not in RUN_KEYS:
+            raise UnknownKeyError(key, value, _suggest(key))
+        if raw_text is not None and opt in ("name", "title", "description") and not isinstance(value, str):
+            value = raw_text
+        layer._put(layer.run, opt, key, _check_run_option(opt, value))
+        return value
+    if head in _GROUPS and len(path) == 2 and key in _FIELDS:
+        if raw_text is not None and _kind(_FIELDS[key]) == "str" and not isinstance(value, str):
+            value = raw_text
+        layer.set_param(key, key, check_param(key, value), value if isinstance(value, str) else None)
+        return value
+    if len(path) == 2 and (key in geometry.GEOMETRY_KEYS or key in geometry.REFUSED_KEYS):
+        try:
+            si = geometry.check_value(key, value)
+        except geometry.GeometryError as e:
+            raise ConfigError(e.key, e.value, e.message) from None
+        layer._put(layer.geometry, key, key, si, value)
+        return value
+    raise UnknownKeyError(key, value, _suggest(key))
+
+
+def parse_override(text: str) -> tuple[str, Any, str]:
+    """``'KEY=VALUE'`` -> (key, value, value text). VALUE is a TOML value if it parses as one
+    (``7.5``, ``true``, ``"constant"``, ``[1, 2]``), else the bare string."""
+    if not isinstance(text, str) or "=" not in text:
+        raise ConfigError("--set", text, "expected KEY=VALUE, e.g. --set well.tau_0=7.5")
+    key, _, vtext = text.partition("=")
+    key, vtext = key.strip(), vtext.strip()
+    if not key or any(not p.strip() for p in key.split(".")):
+        raise ConfigError("--set", text, "expected KEY=VALUE with a dotted KEY, e.g. --set well.tau_0=7.5")
+    try:
+        value = tomllib.loads(f"v = {vtext}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = vtext
+    return key, value, vtext
+
+
+#: Sweep axis names that ``--set NAME=[list]`` turns into ``sweep.NAME`` when the config has a
+#: ``[sweep]`` table (a scalar still sets the base parameter).
+AXIS_SHORTCUTS: tuple[str, ...] = ("mode", "v_peak", "a_peak", "Hs", "Tp", "zeta", "omega_b")
+#: Reserved tables that take a ``seeds`` option (``--set seeds=N``).
+_SEED_TABLES: tuple[str, ...] = ("sweep", "tune", "operability")
+
+
+def _override_shortcut(path: list[str], value: Any, tables: set[str]) -> list[str]:
+    """The dotted path an override really sets: ``seeds`` -> ``<table>.seeds`` for the one
+    reserved table of the config that takes seeds; a list for a sweep axis name
+    (:data:`AXIS_SHORTCUTS`) -> ``sweep.<name>`` when the config has a ``[sweep]`` table;
+    anything else unchanged."""
+    if len(path) != 1:
+        return path
+    head = path[0]
+    if head == "seeds":
+        have = [t for t in _SEED_TABLES if t in tables]
+        if len(have) == 1:
+            return [have[0], "seeds"]
+        if not have:
+            raise ConfigError("seeds", value, "is an option of a [sweep], [tune] or [operability] table and this "
+                              "config has none (run.seed sets the seed of a single run)")
+        raise ConfigError("seeds", value, "is ambiguous: this config has " + " and ".join(f"[{t}]" for t in have)
+                          + f"; write e.g. --set {have[0]}.seeds=...")
+    if head in AXIS_SHORTCUTS and isinstance(value, list) and "sweep" in tables:
+        return ["sweep", head]
+    return path

@@ -1,0 +1,216 @@
+"""Run configurations: TOML files that override parameter defaults, validated before compute.
+
+A config file sets any field of :class:`jaxtrip.model.params.Params` by its dotted name, either as
+nested tables or as dotted keys (TOML nests ``well.tau_0 = 5.0`` by itself; a quoted
+``"well.tau_0" = 5.0`` is split here)::
+
+    mode = "active_cmc"          # control.active / control.cmc_free from jaxtrip.model.params.MODES
+    Hs = 4.0                     # alias of waves.Hs
+    duration = 90.0              # alias of sim.duration
+    sensors.sigma_hl = 1000.0    # dotted key (a group written this way can't also be a [table])
+
+    [run]
+    kind = "trip"                # "hoist" | "string_well" | "coupled" | "trip"
+    seed = 3
+    title = "Active heave compensation, Hs = 4 m"
+
+    [well]
+    rho_a = 1200.0
+
+    [sweep]                      # reserved: stored raw, validated by the sweep module
+    "waves.Hs" = [2.0, 4.0, 6.0]
+
+Aliases (top-level keys): ``Hs``, ``Tp`` -> ``waves.*``; ``v_peak``, ``a_peak`` -> ``trip.*``;
+``zeta``, ``omega_b`` -> ``control.*``; ``dt``, ``n_cells``, ``duration``, ``dtype`` -> ``sim.*``.
+
+Command-line overrides (``--set KEY=VALUE``) are applied after the file, in order; VALUE is
+parsed as a TOML value, falling back to a bare string (``--set mode=constant``). Two shortcuts
+reach into the reserved tables: ``--set seeds=5`` sets the ``seeds`` of the config's one
+``[sweep]``, ``[tune]`` or ``[operability]`` table, and a list for a sweep axis name
+(``--set Hs=[2.0, 4.0]``, :data:`AXIS_SHORTCUTS`) sets that ``[sweep]`` axis (a scalar still
+sets the base parameter).
+
+Units and drilling terms: a float parameter may be given as a string with a unit
+(``well.L_d = "5000 ft"``, ``--set well.rho_a="10.8 ppg"``), converted into its SI unit when
+the dimensions agree (:mod:`jaxtrip.config.units`; the resolved config holds the SI number, the
+original text in a comment). ``[well]`` also takes drilling-terms keys (``hole_diameter``,
+``pipe_od``, ``pipe_id``, ``pipe_weight``, ``bha_od``, ``bha_id``, ``mud_density``) that are
+turned into the parameters they set before validation (:mod:`jaxtrip.config.geometry`; a key and the
+parameter it sets together are refused; what the model cannot represent exactly is a
+:class:`GeometryWarning`).
+
+Input files named by the config (``waves.rao_file``) are read and parsed at validation time
+with the loader the run uses, so a missing or corrupt file stops ``jaxtrip check`` and
+``--dry-run`` too (:class:`InputFileError`, one line naming the key and the full path).
+
+Every problem raises :class:`ConfigError` (a ``ValueError``) whose ``str()`` is one line naming
+the key and the offending value, e.g.::
+
+    unknown key 'well.tau0' = 5.0; did you mean 'well.tau_0'?
+    'well.tau_0' = -1.0: must be >= 0 Pa
+    'hoist.n_lines' = 12.5: expected an integer, got a float
+
+Validation (:mod:`.checks`) runs before the config is returned.
+"""
+from __future__ import annotations
+
+import os
+import tomllib
+import warnings
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+from . import geometry
+from ..model.params import Params
+from .checks import validate
+from .errors import ConfigError
+from .layers import _Layer, _add_to_layer, _layer_from_dict, _override_shortcut, _split_key, parse_override
+from .registry import set_params
+from .runconfig import DEFAULT_KIND, RESERVED_TABLES, RunConfig, _mode_of
+
+__all__ = ["load_config", "config_from_dict", "find_file", "GeometryWarning"]
+
+
+def _deep_set(d: dict, path: list[str], value: Any) -> None:
+    cur = d
+    for p in path[:-1]:
+        nxt = cur.get(p)
+        if not isinstance(nxt, dict):
+            nxt = {}
+            cur[p] = nxt
+        cur = nxt
+    cur[path[-1]] = value
+
+
+def _deep_merge(base: dict, new: Mapping) -> dict:
+    for k, v in new.items():
+        if isinstance(v, Mapping) and isinstance(base.get(k), dict):
+            _deep_merge(base[k], v)
+        else:
+            base[k] = _deep_copy(v)
+    return base
+
+
+def _deep_copy(v: Any) -> Any:
+    if isinstance(v, Mapping):
+        return {k: _deep_copy(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_deep_copy(x) for x in v]
+    return v
+
+
+def find_file(raw: str | os.PathLike, base_dir: str | os.PathLike | None) -> Path:
+    """A file named in a config: as given when it is absolute or exists relative to the
+    working directory, else relative to ``base_dir`` (the config file's folder) when it
+    exists there, else as given (so the error names what the user wrote)."""
+    p = Path(raw)
+    if p.is_absolute() or p.exists() or base_dir is None:
+        return p
+    cand = Path(base_dir) / p
+    return cand.resolve() if cand.exists() else p
+
+
+def _resolve_rao_file(params: Params, base_dir: Path | None) -> Params:
+    rao = params.waves.rao_file
+    if rao:
+        found = find_file(rao, base_dir)
+        if found != Path(rao):
+            return set_params(params, {"waves.rao_file": str(found)}, check=False)
+    return params
+
+
+def config_from_dict(d: Mapping, name: str = "config", overrides: Iterable[str] = (), *,
+                     base_dir: str | os.PathLike | None = None, path: str | os.PathLike | None = None,
+                     check: bool = True) -> RunConfig:
+    """Resolve a config dict (as parsed from TOML) plus ``KEY=VALUE`` overrides.
+
+    ``name`` is the default run name (``[run] name`` wins). A relative ``waves.rao_file`` is
+    looked up relative to ``base_dir`` when it does not exist relative to the working
+    directory. With ``check`` (default) the result is :func:`validate`-d.
+    """
+    if isinstance(overrides, str):
+        overrides = [overrides]
+    layers = [_layer_from_dict(d)]
+    raw = _deep_copy(dict(d))
+    tables = {path_[0] for path_, _ in layers[0].reserved}
+    for ov in overrides:
+        key, value, vtext = parse_override(ov)
+        path_ = _override_shortcut(_split_key(key), value, tables)
+        tables.add(path_[0])
+        if isinstance(value, Mapping) and path_[0] not in RESERVED_TABLES:  # --set 'well={tau_0=6}'
+            nested: dict = {}
+            _deep_set(nested, path_, value)
+            layer, used = _layer_from_dict(nested), value
+        else:
+            layer = _Layer()
+            used = _add_to_layer(layer, path_, value, raw_text=vtext)
+        layers.append(layer)
+        _deep_set(raw, path_, _deep_copy(used))
+
+    param_values: dict[str, Any] = {}
+    geo: dict[str, tuple[Any, float]] = {}
+    run: dict[str, Any] = {"name": name, "kind": DEFAULT_KIND, "seed": 0, "title": None, "description": None}
+    reserved: dict[str, Any] = {}
+    for i, layer in enumerate(layers):
+        param_values.update({k: v for k, (_, _, v) in layer.params.items()})
+        geo.update({k: (shown, v) for k, (_, shown, v) in layer.geometry.items()})
+        run.update({k: v for k, (_, _, v) in layer.run.items()})
+        for path_, value in layer.reserved:
+            if len(path_) == 1 and i == 0:  # the file's [sweep] table (merged with quoted "sweep.x" keys)
+                reserved[path_[0]] = _deep_merge(reserved.get(path_[0]) or {}, value)
+            else:  # an override (or a quoted dotted key) replaces what it names
+                _deep_set(reserved, path_, _deep_copy(value))
+
+    if geo:
+        param_values.update(_derive_geometry(geo, param_values).values)
+    params = set_params(Params(), param_values, check=False)
+    params = _resolve_rao_file(params, Path(base_dir) if base_dir is not None else None)
+    cfg = RunConfig(params=params, name=run["name"], kind=run["kind"], seed=run["seed"], title=run["title"],
+                    description=run["description"], mode=_mode_of(params), raw=raw,
+                    sweep=reserved.get("sweep"), tune=reserved.get("tune"),
+                    operability=reserved.get("operability"),
+                    path=Path(path) if path is not None else None)
+    if check:
+        validate(cfg)
+    return cfg
+
+
+class GeometryWarning(UserWarning):
+    """A drilling-terms input the model cannot represent exactly (:mod:`jaxtrip.config.geometry`:
+    a nominal pipe weight or a collar bore that differs from the model's steel mass)."""
+
+
+def _derive_geometry(geo: Mapping[str, tuple[Any, float]], param_values: Mapping[str, Any], *,
+                     warn: bool = True) -> geometry.Derivation:
+    """:func:`jaxtrip.config.geometry.derive` with its errors as ``ConfigError`` and its warnings
+    issued as :class:`GeometryWarning` (``warn``)."""
+    try:
+        d = geometry.derive(geo, param_values, Params().well)
+    except geometry.GeometryError as e:
+        raise ConfigError(e.key, e.value, e.message) from None
+    if warn:
+        for w in d.warnings:
+            warnings.warn(w, GeometryWarning, stacklevel=3)
+    return d
+
+
+def load_config(path: str | os.PathLike, overrides: Iterable[str] = (), *, check: bool = True) -> RunConfig:
+    """Read a TOML run config, apply ``KEY=VALUE`` overrides, validate; the run name defaults
+    to the file stem."""
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except FileNotFoundError:
+        raise ConfigError(None, str(p), f"config file not found: {p}") from None
+    except IsADirectoryError:
+        raise ConfigError(None, str(p), f"config path is a directory, not a TOML file: {p}") from None
+    except OSError as e:
+        raise ConfigError(None, str(p), f"cannot read config file {p}: {e.strerror or e}") from None
+    try:
+        d = tomllib.loads(data.decode("utf-8"))
+    except UnicodeDecodeError as e:
+        raise ConfigError(None, str(p), f"cannot read {p}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(None, str(p), f"cannot parse {p}: {e}") from None
+    return config_from_dict(d, name=p.stem, overrides=overrides, base_dir=p.parent, path=p, check=check)

@@ -1,0 +1,110 @@
+"""The resolved run configuration (:class:`RunConfig`) and its ``[run]`` options: what
+``jaxtrip simulate`` can run (:data:`KINDS`), the option names (:data:`RUN_KEYS`) and their
+checks (``_check_run_option``), and the reserved tables stored raw for other modules
+(:data:`RESERVED_TABLES`).
+"""
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import json
+import numbers
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..model.params import MODES, Params
+from .errors import ConfigError
+from .values import _type_name
+
+__all__ = ["RunConfig", "KINDS", "DEFAULT_KIND", "RUN_KEYS", "RESERVED_TABLES"]
+
+
+#: What ``jaxtrip simulate`` can run (``[run] kind``).
+KINDS: tuple[str, ...] = ("hoist", "string_well", "coupled", "trip")
+#: Default ``[run] kind``.
+DEFAULT_KIND = "trip"
+#: Keys of the ``[run]`` table.
+RUN_KEYS: tuple[str, ...] = ("name", "kind", "seed", "title", "description")
+#: Tables accepted and stored raw, validated by other modules.
+RESERVED_TABLES: tuple[str, ...] = ("sweep", "tune", "operability")
+
+
+@dataclasses.dataclass(frozen=True)
+class RunConfig:
+    """A resolved, validated run configuration (a plain frozen dataclass, not a pytree).
+
+    ``mode`` is the name of the :data:`~jaxtrip.model.params.MODES` entry whose (active, cmc_free)
+    flags the resolved ``params`` carry (so it also reflects ``--set control.active=...``), or
+    ``None`` when the flags match no mode (fractional or batched). ``raw`` is the merged input
+    (file, then each override set at its dotted path) as given, aliases unexpanded. ``sweep``,
+    ``tune`` and ``operability`` are the raw reserved tables (or ``None`` when absent).
+    ``path`` is the config file, if any.
+    """
+
+    params: Params = dataclasses.field(default_factory=Params)
+    name: str = "config"
+    kind: str = DEFAULT_KIND
+    seed: int = 0
+    title: str | None = None
+    description: str | None = None
+    mode: str | None = None
+    raw: dict = dataclasses.field(default_factory=dict)
+    sweep: dict | None = None
+    tune: dict | None = None
+    operability: dict | None = None
+    path: Path | None = None
+
+    def replace(self, **changes: Any) -> "RunConfig":
+        """``dataclasses.replace``; ``mode`` is re-derived when ``params`` changes."""
+        if "params" in changes and "mode" not in changes:
+            changes["mode"] = _mode_of(changes["params"])
+        return dataclasses.replace(self, **changes)
+
+
+def _mode_of(params: Params) -> str | None:
+    try:
+        flags = (float(params.control.active), float(params.control.cmc_free))
+    except (TypeError, ValueError):
+        return None
+    for name, fl in MODES.items():
+        if (float(fl[0]), float(fl[1])) == flags:
+            return name
+    return None
+
+
+_BAD_NAME = re.compile(r"[/\\\x00-\x1f]")
+
+
+def _check_run_option(opt: str, value: Any) -> Any:
+    key = f"run.{opt}"
+    if opt == "kind":
+        if not isinstance(value, str):
+            raise ConfigError(key, value, f"expected a string, got {_type_name(value)}")
+        if value not in KINDS:
+            close = difflib.get_close_matches(value, list(KINDS), n=1, cutoff=0.6)
+            hint = f"; did you mean {json.dumps(close[0])}?" if close else ""
+            raise ConfigError(key, value, "unknown kind; expected one of "
+                              + ", ".join(json.dumps(k) for k in KINDS) + hint)
+        return value
+    if opt == "seed":
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
+            raise ConfigError(key, value, f"expected an integer >= 0, got {_type_name(value)}")
+        if value < 0:
+            raise ConfigError(key, value, "must be an integer >= 0")
+        if value >= 2**63:
+            raise ConfigError(key, value, "must be below 2**63")
+        return int(value)
+    if opt == "name":
+        if not isinstance(value, str):
+            raise ConfigError(key, value, f"expected a string, got {_type_name(value)}")
+        if not value.strip() or value in (".", "..") or _BAD_NAME.search(value):
+            raise ConfigError(key, value, "must be a non-empty name without '/', '\\' or control "
+                              "characters (it names the results folder)")
+        return value
+    # title, description
+    if not isinstance(value, str):
+        raise ConfigError(key, value, f"expected a string, got {_type_name(value)}")
+    return value

@@ -1,0 +1,84 @@
+"""Overlay the traces of several simulate runs (``jaxtrip compare RUN_DIR RUN_DIR ...``).
+
+Each run folder is one ``jaxtrip simulate`` output (``trace.csv`` and ``manifest.json``; sweep
+folders hold no trace). One labelled figure, four panels sharing the time axis: bottom-hole
+pressure relative to static [bar], tripping velocity [m/s], drive power [kW] and hook load
+[kN]. A run is labelled by its folder name plus what its manifest says (mode, Hs, Tp, seed);
+``--label`` overrides. Panels a trace lacks (e.g. a ``string_well`` run has no drive power)
+are drawn from the runs that have them.
+"""
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from ..config import ConfigError
+
+__all__ = ["PANELS", "compare_runs"]
+
+#: (trace column, panel title, y label) of each panel, top to bottom.
+PANELS = (
+    ("p_bh_rel_bar", "bottom-hole pressure relative to static", "p_bh - p_static [bar]"),
+    ("v_trip_m_s", "tripping velocity", "velocity [m/s]"),
+    ("power_kW", "drawworks motor power", "power [kW]"),
+    ("hook_load_kN", "hook load", "hook load [kN]"),
+)
+
+
+def _label(run: Path) -> str:
+    man = run / "manifest.json"
+    bits = [run.name]
+    if man.is_file():
+        m = json.loads(man.read_text())
+        bits += [str(m["mode"])] if m.get("mode") else []
+        cfg = run / "config.resolved.toml"
+        if cfg.is_file():
+            import tomllib
+
+            d = tomllib.loads(cfg.read_text())
+            waves = d.get("waves", {})
+            if "Hs" in waves:
+                bits.append(f"Hs {waves['Hs']:g} m")
+            if "Tp" in waves:
+                bits.append(f"Tp {waves['Tp']:g} s")
+        if m.get("seed") is not None:
+            bits.append(f"seed {m['seed']}")
+    return ", ".join(bits)
+
+
+def compare_runs(runs: Sequence[str | Path], out: str | Path, *, labels: Sequence[str] | None = None,
+                 title: str | None = None) -> Path:
+    """Draw the traces of ``runs`` (simulate output folders) into one PNG at ``out``; returns
+    its path. Raises a one-line :class:`~jaxtrip.config.ConfigError` for a folder without a
+    trace, a trace without any of the panels' columns, or a label count that does not match."""
+    from ..io import read_trace_csv
+    from ..report.plotting import plot_panels
+
+    runs = [Path(r) for r in runs]
+    if labels is not None and len(labels) != len(runs):
+        raise ConfigError("--label", list(labels), f"give one label per run ({len(runs)} runs)")
+    traces = []
+    for r in runs:
+        tr = r / "trace.csv"
+        if not tr.is_file():
+            raise ConfigError("RUN_DIR", str(r), "holds no trace.csv (compare takes `jaxtrip simulate` output "
+                              "folders; sweep folders have no trace)")
+        traces.append(read_trace_csv(tr))
+    names = list(labels) if labels is not None else [_label(r) for r in runs]
+    panels: list[dict[str, Any]] = []
+    for col, ptitle, ylabel in PANELS:
+        legend = not panels                                  # the legend on the top panel only
+        series = [(n if legend else f"_{n}", tr[col], {"t": tr["t_s"], "lw": 0.9, "color": f"C{i}"})
+                  for i, (n, tr) in enumerate(zip(names, traces)) if col in tr]
+        if series:
+            panels.append({"title": ptitle, "ylabel": ylabel, "series": series})
+    if not panels:
+        raise ConfigError("RUN_DIR", str(runs[0]), "its trace has none of the columns compared: "
+                          + ", ".join(c for c, _, _ in PANELS))
+    t0 = min(float(tr["t_s"][0]) for tr in traces)
+    t1 = max(float(tr["t_s"][-1]) for tr in traces)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    return plot_panels(out, [t0, t1], panels, title=title or f"Comparison of {len(runs)} runs")

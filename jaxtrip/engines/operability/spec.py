@@ -1,0 +1,213 @@
+"""The validated ``[operability]`` table: :class:`OperabilitySpec` and
+:func:`parse_operability` (every check before any compute; the scatter file is read here)."""
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import itertools
+import math
+from pathlib import Path
+from typing import Any
+
+from ...config import find_file
+from .bounds import clopper_pearson_upper, n_needed
+from .keys import CRITERIA, OPERABILITY_KEYS, _err, _int, _num, _num_list
+from .scatter import DEFAULT_SCATTER, Scatter, load_scatter
+from .window import pressure_window
+
+
+@dataclasses.dataclass(frozen=True)
+class OperabilitySpec:
+    """The validated ``[operability]`` table (see :data:`OPERABILITY_KEYS`)."""
+
+    modes: tuple[str, ...]
+    Hs: tuple[float, ...]
+    Tp: tuple[float, ...]
+    speeds: tuple[float, ...]
+    seeds: tuple[int, ...]
+    epsilon: float
+    confidence: float
+    criterion: str
+    dp_below_bar: float
+    dp_above_bar: float
+    window: dict                  # how the window was given and derived (for the report)
+    trip_stands: int
+    trip_stands_default: bool
+    n_stands: int
+    t_connection: float
+    scatter: Scatter
+    tz_gamma: float
+    thresholds: tuple[float, ...]
+    baseline: str
+    sweep_options: dict
+    n_needed: int
+    warnings: tuple[str, ...]
+
+    @property
+    def n(self) -> int:
+        return len(self.seeds)
+
+    @property
+    def n_scenarios(self) -> int:
+        return len(self.modes) * len(self.Hs) * len(self.Tp) * len(self.speeds) * len(self.seeds)
+
+
+
+def _grid_axis(key: str, v: Any, param: str) -> tuple[float, ...]:
+    from ...config import ConfigError, check_param
+
+    vals = _num_list(key, v)
+    for x in vals:
+        try:
+            check_param(param, x)
+        except ConfigError as e:
+            raise _err(key, x, e.message + f" ({param})") from None
+    if len(set(vals)) != len(vals):
+        raise _err(key, v, "values must be distinct")
+    return tuple(sorted(vals))
+
+
+def speed_tag(v: float) -> str:
+    """Folder tag of a speed: ``0.25 -> "0.25"``, ``1.0 -> "1"``."""
+    return f"{float(v):.6g}"
+
+
+def parse_operability(cfg) -> OperabilitySpec:
+    """Validate ``cfg.operability`` (the raw [operability] table) against ``cfg``, before any
+    compute (the scatter file is read here); raises ``ConfigError`` naming the key."""
+    from ...config import ConfigError, UnknownKeyError, check_param, seed_list
+    from ...model.params import MODES
+    from ...model.reference import check_reference
+
+    if cfg.operability is None:
+        raise ConfigError("operability", None, "an operability config needs an [operability] table (modes, Hs, Tp, "
+                          "speeds, seeds, the pressure window, ...): see `jaxtrip operability --help`")
+    if cfg.sweep is not None:
+        raise ConfigError("sweep", cfg.sweep, "an operability config takes its axes from [operability]; "
+                          "remove the [sweep] table")
+    if cfg.kind != "trip":
+        raise ConfigError("run.kind", cfg.kind, 'jaxtrip operability runs closed-loop trips (kind = "trip")')
+    raw = dict(cfg.operability)
+    for k, val in raw.items():
+        if k not in OPERABILITY_KEYS:
+            close = difflib.get_close_matches(k, list(OPERABILITY_KEYS), n=1, cutoff=0.6)
+            hint = (f"did you mean 'operability.{close[0]}'?" if close
+                    else "valid keys: " + ", ".join(OPERABILITY_KEYS))
+            raise UnknownKeyError(f"operability.{k}", val, hint)
+    opt = {k: raw.get(k, d) for k, (d, _) in OPERABILITY_KEYS.items()}
+    p = cfg.params
+
+    modes_in = opt["modes"] if isinstance(opt["modes"], (list, tuple)) else [opt["modes"]]
+    if not modes_in:
+        raise _err("modes", opt["modes"], "empty list: give at least one mode")
+    for m in modes_in:
+        if not isinstance(m, str) or m not in MODES:
+            raise _err("modes", m, "unknown mode; expected one of " + ", ".join(MODES))
+    if len(set(modes_in)) != len(modes_in):
+        raise _err("modes", opt["modes"], "a mode is listed twice")
+    modes = tuple(modes_in)
+
+    Hs = _grid_axis("Hs", opt["Hs"], "waves.Hs")
+    Tp = _grid_axis("Tp", opt["Tp"], "waves.Tp")
+
+    speeds_raw = opt["speeds"]
+    speeds = _num_list("speeds", speeds_raw)
+    for v in speeds:
+        if v <= 0:
+            raise _err("speeds", v, "every candidate speed must be > 0 m/s (v = 0 is a position hold, not a trip)")
+    if any(b <= a for a, b in itertools.pairwise(speeds)):
+        raise _err("speeds", speeds_raw, "must be strictly increasing (slowest first)")
+    tags = [speed_tag(v) for v in speeds]
+    if len(set(tags)) != len(tags):
+        raise _err("speeds", speeds_raw, "speeds too close to tell apart (6 significant digits)")
+    for v in speeds:
+        try:
+            check_param("trip.v_peak", v)
+            check_reference(dataclasses.replace(p.trip, v_peak=v))
+        except ConfigError as e:
+            raise _err("speeds", v, e.message) from None
+        except ValueError as e:
+            raise _err("speeds", v, f"does not fit the stand: {e}") from None
+
+    seeds = seed_list("operability.seeds", opt["seeds"], int(cfg.seed))
+    eps_v = opt["epsilon"]
+    epsilon = _num("epsilon", eps_v)
+    if not 0.0 < epsilon < 1.0:
+        raise _err("epsilon", eps_v, "must lie strictly between 0 and 1 (a probability per trip, e.g. 0.01)")
+    conf_v = opt["confidence"]
+    confidence = _num("confidence", conf_v)
+    if not 0.0 < confidence < 1.0:
+        raise _err("confidence", conf_v, "must lie strictly between 0 and 1 (e.g. 0.95)")
+    criterion = opt["criterion"]
+    if criterion not in CRITERIA:
+        raise _err("criterion", criterion, "must be one of " + ", ".join(f'"{c}"' for c in CRITERIA))
+
+    dp_below, dp_above, window = pressure_window(opt, p)
+
+    n_stands = int(p.trip.n_stands)
+    t_conn = float(p.trip.t_connection)
+    if opt["trip_stands"] is None:
+        trip_stands = max(1, math.ceil(float(p.well.L_d) / float(p.trip.stand_length) - 1e-9))
+        ts_default = True
+    else:
+        trip_stands = _int("trip_stands", opt["trip_stands"], 1)
+        ts_default = False
+
+    tz_gamma = _num("tz_gamma", opt["tz_gamma"])
+    if not 1.0 <= tz_gamma <= 7.0:
+        raise _err("tz_gamma", opt["tz_gamma"], "must lie within [1, 7] (the range of DNV-RP-C205 3.5.5)")
+    sc = opt["scatter"]
+    if not isinstance(sc, str) or not sc.strip():
+        raise _err("scatter", sc, 'expected "default" or the path of a scatter-diagram CSV')
+    if sc.strip() == "default":
+        if not DEFAULT_SCATTER.is_file():
+            raise _err("scatter", sc, f"the shipped scatter diagram {DEFAULT_SCATTER} is missing; give a CSV path")
+        scatter = load_scatter(DEFAULT_SCATTER, tz_gamma)
+        scatter = dataclasses.replace(scatter, path="default (" + DEFAULT_SCATTER.name + ")")
+    else:
+        path = find_file(sc, Path(cfg.path).parent if cfg.path is not None else None)
+        try:
+            scatter = load_scatter(path, tz_gamma)
+        except ConfigError as e:
+            raise _err("scatter", sc, e.message) from None
+
+    if opt["speed_thresholds"] is None:
+        thresholds = tuple(speeds)
+    else:
+        th = _num_list("speed_thresholds", opt["speed_thresholds"])
+        for v in th:
+            if v <= 0:
+                raise _err("speed_thresholds", v, "every threshold must be > 0 m/s (v_safe > 0 is reported as "
+                           "'operable' anyway)")
+        thresholds = tuple(sorted(set(th)))
+
+    if opt["baseline"] is None:
+        baseline = "constant" if "constant" in modes else modes[0]
+    else:
+        baseline = opt["baseline"]
+        if baseline not in modes:
+            raise _err("baseline", baseline, "must be one of operability.modes = " + ", ".join(modes))
+
+    sweep_options: dict[str, Any] = {}
+    for k in ("lanes", "chunk_size"):
+        if opt[k] is not None:
+            sweep_options[k] = _int(k, opt[k], 1)
+    if opt["duration_margin"] is not None:
+        dm = _num("duration_margin", opt["duration_margin"])
+        if dm < 0:
+            raise _err("duration_margin", dm, "must be >= 0 s")
+        sweep_options["duration_margin"] = dm
+
+    nn = n_needed(epsilon, confidence)
+    warns = []
+    if criterion == "upper_bound" and len(seeds) < nn:
+        warns.append(f"operability.seeds = {len(seeds)} is below the {nn} realisations the Clopper-Pearson bound "
+                     f"needs to reach epsilon = {epsilon:g} at {confidence:g} confidence (even with 0 exceedances "
+                     f"the bound is {clopper_pearson_upper(0, len(seeds), confidence):.4g}): no speed can pass, "
+                     f"every v_safe will be 0. Raise seeds to >= {nn} or use criterion = \"estimate\"")
+    return OperabilitySpec(
+        modes=modes, Hs=Hs, Tp=Tp, speeds=tuple(speeds), seeds=seeds, epsilon=epsilon, confidence=confidence,
+        criterion=criterion, dp_below_bar=dp_below, dp_above_bar=dp_above, window=window,
+        trip_stands=trip_stands, trip_stands_default=ts_default, n_stands=n_stands, t_connection=t_conn,
+        scatter=scatter, tz_gamma=tz_gamma, thresholds=thresholds, baseline=baseline,
+        sweep_options=sweep_options, n_needed=nn, warnings=tuple(warns))

@@ -1,0 +1,25 @@
+"""The columns of a sweep's outputs: the leading and metric columns of ``summary.csv``, the
+axis labels of the figures, and the raw metrics of :func:`jaxtrip.model.trip.simulate_trip` the
+compiled function returns (their order is part of the fingerprint). The units of the summary
+columns live in the report layer (:data:`jaxtrip.report.tables.UNITS`)."""
+from __future__ import annotations
+
+
+#: Metric columns of summary.csv (chi_* and rms_hold_bar added for position-hold sweeps).
+METRIC_COLUMNS = ("dp_bh_bar", "rms_persist_bar", "p_min_rel_bar", "p_max_rel_bar", "p_abs_min_bar", "peak_power_kW",
+                  "saturated_frac", "bit_travel_m", "trip_time_s", "t1_s", "t2_s")
+#: The leading columns of summary.csv.
+SUMMARY_COLUMNS = ("scenario", "mode", "v_peak", "a_peak", "Hs", "Tp", "seed", "zeta", "omega_b")
+
+
+_LABELS = {"dp_bh_bar": "bottom-hole pressure variation dp [bar]",
+           "rms_persist_bar": "rms persistence [bar]", "p_min_rel_bar": "min p_bh - p_static [bar]",
+           "p_max_rel_bar": "max p_bh - p_static [bar]", "peak_power_kW": "peak motor power [kW]",
+           "p_abs_min_bar": "lowest absolute pressure in the mud [bar]",
+           "saturated_frac": "saturated fraction [-]", "bit_travel_m": "bit travel [m]",
+           "trip_time_s": "trip time [s]", "rms_hold_bar": "rms of p_bh about its mean [bar]",
+           "Hs": "significant wave height Hs [m]", "a_peak": "peak tripping acceleration a_peak [m/s^2]",
+           "v_peak": "peak tripping velocity v_peak [m/s]"}
+# raw metrics of simulate_trip taken into the summary, in this order
+_RAW = ("dp_bh", "rms_persist", "p_min_rel", "p_max_rel", "peak_power", "saturated_frac", "bit_travel",
+        "trip_time", "t1", "t2", "p_static", "diverged", "p_slips_min_rel", "p_slips_max_rel", "p_abs_min")

@@ -1,0 +1,196 @@
+"""What a sweep costs without running it (the dry run): compute and compile time from a
+measured or committed rate, memory of the results table, the chunk files and the process;
+:func:`probe` measures this machine on one chunk."""
+from __future__ import annotations
+
+import io as _io
+import json
+import math
+import os
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ...config import set_params
+from ...io import peak_rss_mb
+from ...model.params import Params
+from .columns import METRIC_COLUMNS
+from .compiled import _compiled, _output_names, _run_chunk
+from .spec import _param_groups
+
+if TYPE_CHECKING:
+    from .plan import SweepPlan
+
+
+#: Throughput the estimate assumes without a better measurement: 10,387 simulated seconds per
+#: wall second = 1.45e6 scenario-steps per second, measured for the reference scenario (32
+#: cells, dt = 1/140 s, float32) on the 2-core CPU of results/benchmarks.md (2026-12-13, batch
+#: 1024, 2 devices x 128 lanes, compile excluded).
+BENCH_STEPS_PER_S = 10_387 * 140.0
+BENCH_SOURCE = "results/benchmarks.md, 2-core CPU, 2026-12-13"
+#: Cost of one scenario-step, affine in the cell count: fixed + per cell [ns] (results/
+#: benchmarks.md: 501, 776 and 1,197 ns at 16, 32 and 64 cells on 2 cores); the estimate
+#: scales the rate by it relative to 32 cells.
+STEP_COST_NS = (230.0, 17.0)
+#: float64 runs at 6,069 / 10,387 of the float32 throughput (results/benchmarks.md).
+FLOAT64_COST = 10_387 / 6_069
+#: Compile time per group without a measurement: 12.9-21.0 s per operability group
+#: (results/benchmarks.md, two devices compiled in parallel threads); the upper end.
+COMPILE_S = 21.0
+#: Process memory of a sweep without a measurement: peak RSS 1.9 GB after the first
+#: operability sweep (one compiled group, 2 devices x 128 lanes, 32 cells, its chunks and
+#: summary of 7,200 scenarios), about 0.13 GB more per further compiled group (2.4 GB after
+#: five; results/benchmarks.md).
+PROCESS_MB = 1900.0
+GROUP_MB = 130.0
+#: The plant pre-roll every scenario integrates before its recorded run (jaxtrip.model.trip).
+PLANT_PREROLL_S = 10.0
+
+
+def _work(params: Params, n: int, twin: bool, duration: float | None = None) -> float:
+    """Reference scenario-steps of ``n`` scenarios with ``params`` (the unit of the rates): plant
+    steps of the recorded run and the pre-roll, twice with the twin, scaled by the cost of a
+    step at this cell count and dtype relative to the reference's 32 cells in float32."""
+    sim = params.sim
+    dur = float(sim.duration) if duration is None else float(duration)
+    steps = math.ceil((dur + PLANT_PREROLL_S) / float(sim.dt) - 1e-9)
+    a, b = STEP_COST_NS
+    cost = (a + b * int(sim.n_cells)) / (a + b * 32) * (FLOAT64_COST if sim.dtype == "float64" else 1.0)
+    return n * (2 if twin else 1) * steps * cost
+
+
+def _manifest_rate(out: Path) -> dict | None:
+    """The rate an earlier run in ``out`` measured (its manifest.json and config.resolved.toml):
+    reference scenario-steps per compute second and compile seconds per group; None when
+    there is no such run (or it computed nothing)."""
+    import tomllib
+
+    from ...config import config_from_dict
+
+    try:
+        man = json.loads((out / "manifest.json").read_text())
+        resolved = tomllib.loads((out / "config.resolved.toml").read_text())
+    except (OSError, ValueError):
+        return None
+    try:
+        n_done, secs = int(man["scenarios_computed_here"]), float(man["compute_time_s"])
+        n_all, groups, twin = int(man["n_scenarios"]), list(man["groups"]), bool(man["twin"])
+        base = config_from_dict({k: v for k, v in resolved.items() if k in _param_groups()}, check=False).params
+    except (KeyError, TypeError, ValueError):   # an older or foreign manifest (ConfigError is a ValueError)
+        return None
+    if n_done <= 0 or secs <= 0 or n_all <= 0 or not groups:
+        return None
+    work = 0.0
+    for g in groups:
+        p = set_params(base, dict(g.get("statics") or {}), check=False)
+        work += _work(p, int(g["n"]), twin, float(g["duration_s"]))
+    rate = work * (n_done / n_all) / secs
+    return {"steps_per_s": rate, "compile_s": float(man.get("compile_time_s") or 0.0) / len(groups) or None,
+            "peak_rss_MB": man.get("peak_rss_MB"),
+            "source": f"the earlier run in {out}/ ({man.get('timestamp', 'undated')}, {n_done} scenarios computed)"}
+
+
+def probe(plan: SweepPlan) -> dict:
+    """Compile the first chunk's group and compute that chunk (kept nowhere), to measure this
+    machine: reference scenario-steps per second, compile seconds, peak RSS, and XLA's buffer
+    sizes of one compiled call (``memory_analysis``: the lanes' working memory)."""
+    import jax
+
+    devices = tuple(jax.local_devices())
+    gi, rows = plan.chunks[0]
+    grp = plan.groups[gi]
+    exes, _, _, _, compile_s = _compiled(grp.params, plan.twin, plan.chi_gammas, plan.lanes, devices)
+    t0 = time.perf_counter()
+    _run_chunk(plan, gi, rows, devices)
+    secs = time.perf_counter() - t0
+    call_mb = None
+    try:
+        ma = exes[0].memory_analysis()
+        call_mb = (ma.temp_size_in_bytes + ma.argument_size_in_bytes + ma.output_size_in_bytes
+                   + ma.generated_code_size_in_bytes) / 2 ** 20
+    except (AttributeError, NotImplementedError, RuntimeError):   # not every backend reports it
+        call_mb = None
+    return {"steps_per_s": _work(grp.params, len(rows), plan.twin) / secs, "compile_s": compile_s or None,
+            "peak_rss_MB": peak_rss_mb(), "call_MB": call_mb, "devices": len(devices),
+            "source": f"--probe: chunk 0 ({len(rows)} scenarios) in {secs:.2f} s on {len(devices)} x "
+                      f"{devices[0].platform}"}
+
+
+def _chunk_files_bytes(n_files: int, n_scenarios: int, names: Sequence[str]) -> int:
+    """Bytes of ``n_files`` chunk files holding ``n_scenarios`` in all, as :func:`_write_chunk`
+    writes them: a file of r rows is ``s1 + (r - 1) * per_row`` bytes (s1 and per_row measured by
+    writing a 1- and a 2-row chunk to memory)."""
+    def size(r: int) -> int:
+        buf = _io.BytesIO()
+        np.savez(buf, chunk=np.int64(0), ids=np.zeros(r, np.int64), values=np.zeros((r, len(names))),
+                 names=np.array(list(names)), fingerprint=np.array("0" * 64))
+        return len(buf.getvalue())
+    s1 = size(1)
+    per_row = size(2) - s1
+    return n_files * (s1 - per_row) + n_scenarios * per_row
+
+
+def estimate(plan: SweepPlan, out: str | os.PathLike | None = None, probed: dict | None = None) -> dict:
+    """What running ``plan`` costs, without running it: compute and compile time from a
+    measured rate (``probed`` by :func:`probe`, else the earlier run in ``out``, else
+    :data:`BENCH_STEPS_PER_S`), and memory: the results table on the host at the end (the
+    chunk values, the grid and the summary frame, and its CSV text), the chunk files on disk,
+    and the process with its compiled programs and lanes (measured by the probe or the
+    earlier run, else :data:`PROCESS_MB` + :data:`GROUP_MB` per further group)."""
+    src = probed or (_manifest_rate(Path(out)) if out is not None else None)
+    if src is None:
+        src = {"steps_per_s": BENCH_STEPS_PER_S, "compile_s": None, "peak_rss_MB": None, "source": BENCH_SOURCE}
+    work = sum(_work(g.params, g.n, plan.twin) for g in plan.groups)
+    compile_s = (src.get("compile_s") or COMPILE_S) * len(plan.groups)
+    names = _output_names(plan.chi_gammas)
+    n = plan.n_scenarios
+    n_grid = len(plan.index.columns)
+    n_metrics = len(METRIC_COLUMNS) + 4 + (1 + len(plan.chi_gammas) if plan.chi_gammas else 0)
+    # float64 chunk values held twice (per chunk, then assembled), the grid and its copy in the
+    # summary, the metric columns and status, the CSV text (~20 characters a full-precision value)
+    # and the parquet buffer (8 bytes a value): 1,250 bytes a scenario of a 4-cell sweep, whose
+    # measured peak (tracemalloc, 2e5 scenarios, without parquet) was 1,130
+    n_values = n_grid + n_metrics + 3
+    table_b = n * (2 * 8 * len(names) + 2 * 8 * n_grid + 8 * n_metrics + 16 + 20 * n_values + 8 * n_values)
+    files_b = _chunk_files_bytes(len(plan.chunks), n, names)
+    if probed and probed.get("peak_rss_MB"):
+        proc_mb = float(probed["peak_rss_MB"]) + GROUP_MB * (len(plan.groups) - 1)
+        proc_src = "measured by the probe" + (f"; one compiled call's XLA buffers {probed['call_MB']:.0f} MB per device"
+                                                if probed.get("call_MB") else "")
+    elif src.get("peak_rss_MB"):
+        proc_mb = float(src["peak_rss_MB"])
+        proc_src = "peak RSS of the earlier run"
+    else:
+        proc_mb = PROCESS_MB + GROUP_MB * (len(plan.groups) - 1)
+        proc_src = "measured with 2 devices x 128 lanes, 32 cells: results/benchmarks.md"
+    return {"compute_s": work / src["steps_per_s"], "compile_s": compile_s, "steps_per_s": src["steps_per_s"],
+            "source": src["source"], "table_MB": table_b / 2 ** 20, "chunk_files_MB": files_b / 2 ** 20,
+            "n_chunk_files": len(plan.chunks), "process_MB": proc_mb, "process_source": proc_src}
+
+
+def _duration_text(s: float) -> str:
+    for unit, size in (("years", 365.25 * 86400), ("days", 86400), ("h", 3600), ("min", 60)):
+        if s >= 2 * size:
+            return f"{s / size:.3g} {unit}"
+    return f"{s:.0f} s"
+
+
+def _size_text(mb: float) -> str:
+    if mb >= 1024:
+        return f"{mb / 1024:.3g} GB"
+    return f"{mb:.3g} MB" if mb >= 1 else f"{mb * 1024:.3g} kB"
+
+
+def describe_estimate(est: Mapping[str, Any], n_groups: int) -> str:
+    """The lines a dry run prints for :func:`estimate`."""
+    return "\n".join([
+        f"  estimate: {_duration_text(est['compute_s'] + est['compile_s'])} ({_duration_text(est['compute_s'])} computing"
+        f" + {_duration_text(est['compile_s'])} compiling {n_groups} group(s)) at {est['steps_per_s']:.3g} "
+        f"scenario-steps/s of the reference trip (source: {est['source']}"
+        + ("" if est["source"].startswith("--probe") else "; --probe measures this machine") + ")",
+        f"  memory: results table ~{_size_text(est['table_MB'])} of host memory at the end, chunk files "
+        f"~{_size_text(est['chunk_files_MB'])} on disk ({est['n_chunk_files']} files), process with the compiled "
+        f"program(s) and their lanes ~{_size_text(est['process_MB'])} ({est['process_source']})"])

@@ -1,0 +1,136 @@
+"""The PNG figures of a sweep's report kinds (thesis Figs. 8.1, 8.3, 8.4, 8.6)."""
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ...report.plotting import save_png
+from ...stats import cell_stats
+from .columns import _LABELS
+from .summary import _free_axes, quadratic_fits
+
+
+def _figure(n_panels: int, width_per: float = 4.2, height: float = 3.6, title: str | None = None):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(max(width_per * n_panels, 5.0), height + (0.4 if title else 0.0)), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, n_panels, sharey=True, squeeze=False)[0]
+    if title:
+        fig.suptitle(title)
+    return fig, axes
+
+
+def _line_groups(df, x: str, panel: str | None):
+    """(label, sub-frame) per line: mode plus any other varying axis except x, panel and seed."""
+    fixed = [c for c in (x, panel) if c]
+    by = ["mode"] + [c for c in _free_axes(df, fixed + ["mode"])]
+    for key, sub in df.groupby(by, sort=True, dropna=False):
+        key = key if isinstance(key, tuple) else (key,)
+        label = ", ".join(str(v) if n == "mode" else f"{n} = {v}" for n, v in zip(by, key))
+        yield label, sub
+
+
+def _mean_ci(sub, x: str, metric: str):
+    xs, m, lo, hi = [], [], [], []
+    for xv, s in sub.groupby(x, sort=True):
+        st = cell_stats(s[metric])
+        xs.append(float(xv))
+        m.append(st["mean"])
+        c = st["ci95"] if math.isfinite(st["ci95"]) else 0.0
+        lo.append(st["mean"] - c)
+        hi.append(st["mean"] + c)
+    return np.array(xs), np.array(m), np.array(lo), np.array(hi)
+
+
+def fig_vs_hs(df, path: Path, metric: str = "dp_bh_bar", title: str | None = None) -> Path:
+    """One panel per v_peak: ``metric`` (mean over seeds, 95 % CI band) vs Hs, a line per mode
+    (thesis Fig. 8.3 for dp, Fig. 8.6 for the rms persistence)."""
+    vps = sorted(df["v_peak"].unique())
+    fig, axes = _figure(len(vps), title=title)
+    for ax, vp in zip(axes, vps):
+        sub = df[df["v_peak"] == vp]
+        for label, s in _line_groups(sub, "Hs", "v_peak"):
+            xs, m, lo, hi = _mean_ci(s, "Hs", metric)
+            (ln,) = ax.plot(xs, m, "o-", label=label, ms=4)
+            if s["seed"].nunique() > 1:
+                ax.fill_between(xs, lo, hi, color=ln.get_color(), alpha=0.2, lw=0)
+        ax.set_title(f"v_peak = {vp:g} m/s", fontsize="medium")
+        ax.set_xlabel(_LABELS["Hs"])
+        ax.grid(True, alpha=0.35)
+    axes[0].set_ylabel(_LABELS.get(metric, metric))
+    axes[0].legend(fontsize="small", title="mean ± 95% CI" if df["seed"].nunique() > 1 else None,
+                   title_fontsize="small")
+    return save_png(fig, path)
+
+
+def fig_acceleration(df, fits: list[dict], path: Path, title: str | None = None) -> Path:
+    """Thesis Fig. 8.4: dp vs peak acceleration, every seed, the mean and the quadratic fit."""
+    fig, axes = _figure(1, width_per=6.0, height=4.2, title=title)
+    ax = axes[0]
+    for (label, s), fit in zip(_line_groups(df, "a_peak", None), fits):
+        xs, m, lo, hi = _mean_ci(s, "a_peak", "dp_bh_bar")
+        (ln,) = ax.plot(s["a_peak"], s["dp_bh_bar"], ".", alpha=0.35, ms=4)
+        ax.plot(xs, m, "o", color=ln.get_color(), label=f"{label} (mean)", ms=5)
+        if math.isfinite(fit.get("c2", float("nan"))):
+            xx = np.linspace(float(np.min(xs)), float(np.max(xs)), 200)
+            ax.plot(xx, fit["c0"] + fit["c1"] * xx + fit["c2"] * xx * xx, "-", color=ln.get_color(),
+                    label=f"fit {fit['c0']:.3g} {fit['c1']:+.3g} a {fit['c2']:+.3g} a² (R² {fit['r2']:.3f})")
+    ax.set_xlabel(_LABELS["a_peak"])
+    ax.set_ylabel(_LABELS["dp_bh_bar"])
+    ax.grid(True, alpha=0.35)
+    ax.legend(fontsize="small")
+    return save_png(fig, path)
+
+
+def fig_chi(df, path: Path, title: str | None = None) -> Path:
+    """Thesis Fig. 8.1: chi(gamma) vs gamma, a curve per Hs (and mode), with the Gaussian value."""
+    chi_cols = sorted([c for c in df.columns if c.startswith("chi_")], key=lambda c: float(c[4:]))
+    gam = np.array([float(c[4:]) for c in chi_cols])
+    modes = sorted(df["mode"].unique())
+    fig, axes = _figure(len(modes), width_per=4.8, height=3.8, title=title)
+    for ax, mode in zip(axes, modes):
+        sub = df[df["mode"] == mode]
+        by = [c for c in _free_axes(sub, ["mode"])] or ["Hs"]
+        for key, s in sub.groupby(by, sort=True):
+            key = key if isinstance(key, tuple) else (key,)
+            st = [cell_stats(s[c]) for c in chi_cols]
+            m = np.array([x["mean"] for x in st])
+            ci = np.array([x["ci95"] if math.isfinite(x["ci95"]) else 0.0 for x in st])
+            label = ", ".join(f"{n} = {v:g}{' m' if n == 'Hs' else ''}" for n, v in zip(by, key))
+            ax.errorbar(gam, m, yerr=ci if s["seed"].nunique() > 1 else None, fmt="o-", ms=4, capsize=2,
+                        label=label)
+        gg = np.linspace(min(gam.min(), 0.5), max(gam.max(), 2.0), 100)
+        ax.plot(gg, [math.erfc(g / math.sqrt(2.0)) for g in gg], "k--", lw=1, label="Gaussian erfc(γ/√2)")
+        ax.set_title(f"mode {mode}", fontsize="medium")
+        ax.set_xlabel("threshold γ [-] (multiples of the rms)")
+        ax.grid(True, alpha=0.35)
+        ax.legend(fontsize="small")
+    axes[0].set_ylabel("χ(γ): fraction of time |p - mean| > γ rms [-]")
+    return save_png(fig, path)
+
+
+def write_figures(df, out: Path, kinds: Sequence[str], tables: Mapping[str, Any] | None = None,
+                  title: str | None = None) -> list[Path]:
+    """The PNG figures of the report ``kinds``; returns their paths."""
+    paths = []
+    ok = df
+    if "table_8_2" in kinds:
+        paths.append(fig_vs_hs(ok, out / "fig_8_3_dp_vs_Hs.png", "dp_bh_bar",
+                               title or "Bottom-hole pressure variation vs significant wave height"))
+    if "persistence" in kinds and np.isfinite(df["rms_persist_bar"]).any():
+        paths.append(fig_vs_hs(ok, out / "fig_8_6_rms_persistence.png", "rms_persist_bar",
+                               title or "rms persistence of the wave-induced pressure vs Hs"))
+    if "acceleration" in kinds:
+        fits = (tables or {}).get("acceleration_fit")
+        fits = fits.to_dict("records") if fits is not None else quadratic_fits(df)
+        paths.append(fig_acceleration(ok, fits, out / "fig_8_4_dp_vs_acceleration.png",
+                                      title or "dp vs peak tripping acceleration"))
+    if "position_control" in kinds and any(c.startswith("chi_") for c in df.columns):
+        paths.append(fig_chi(ok, out / "fig_8_1_chi_vs_gamma.png", title or "Position control: χ(γ)"))
+    return paths

@@ -1,0 +1,194 @@
+"""The summary of a sweep: one row per scenario (:func:`_summary_frame`: the grid, the metrics
+in output units, status and flags), and its tables over the seeds (:func:`summarise`: cell
+statistics, the report pivots, the quadratic fits of the acceleration report)."""
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ...stats import cell_stats, quadratic_fit
+from .columns import METRIC_COLUMNS
+from .spec import _KIND_ALIASES, _derive_kinds
+
+if TYPE_CHECKING:
+    from .plan import SweepPlan
+
+
+def _summary_frame(plan: SweepPlan, values: np.ndarray, names: list[str]):
+    """One row per scenario: the plan's grid, the metrics in output units, ``status`` and
+    ``flags`` (:mod:`jaxtrip.report.flags`; NaN metrics for a diverged row, NaN window metrics for a
+    row whose run did not cover its window)."""
+    import pandas as pd
+
+    from ...report.flags import status_and_flags
+    from ...config.plausible import implausible_rows, plausible_range
+
+    v = {n: values[:, i] for i, n in enumerate(names)}
+    df = plan.grid.copy()
+    df.index = pd.RangeIndex(len(df))
+    df.insert(0, "scenario", np.arange(len(df)))
+    cols = {
+        "dp_bh_bar": v["dp_bh"] / 1e5, "rms_persist_bar": v["rms_persist"] / 1e5,
+        "p_min_rel_bar": v["p_min_rel"] / 1e5, "p_max_rel_bar": v["p_max_rel"] / 1e5,
+        "p_abs_min_bar": v["p_abs_min"] / 1e5, "peak_power_kW": v["peak_power"] / 1e3, "saturated_frac": v["saturated_frac"],
+        "bit_travel_m": v["bit_travel"], "trip_time_s": v["trip_time"], "t1_s": v["t1"], "t2_s": v["t2"],
+    }
+    if any(float(np.max(np.asarray(g.params.trip.t_connection))) > 0 for g in plan.groups) \
+            or "trip.t_connection" in df.columns:
+        # time in slips between stands (multi-stand trips): NaN for scenarios without slips
+        cols["p_slips_min_rel_bar"] = v["p_slips_min_rel"] / 1e5
+        cols["p_slips_max_rel_bar"] = v["p_slips_max_rel"] / 1e5
+    chi_cols = []
+    if plan.chi_gammas:
+        cols["rms_hold_bar"] = v["rms_hold"] / 1e5
+        for g in plan.chi_gammas:
+            cols[f"chi_{g}"] = v[f"chi_{g}"]
+            chi_cols.append(f"chi_{g}")
+    metrics = pd.DataFrame(cols, index=df.index)
+    hold = np.asarray(df["v_peak"] <= 0)
+    duration = np.zeros(len(df))
+    p_vap = np.zeros(len(df))
+    implausible = np.zeros(len(df), bool)
+    for g in plan.groups:
+        duration[g.rows] = g.duration
+        p_vap[g.rows] = float(np.max(np.asarray(g.params.well.p_vap, float)))
+        swept = {a.key: np.asarray(df[a.column].to_numpy()[g.rows], float) for a in plan.axes
+                 if a.key is not None and plausible_range(a.key) is not None}
+        implausible[g.rows] = implausible_rows(g.params, swept, len(g.rows))
+    if "well.p_vap" in {a.key for a in plan.axes}:
+        p_vap = np.asarray(df[[a.column for a in plan.axes if a.key == "well.p_vap"][0]], float)
+    # the window [t1, t2] inside the simulated run (simulate_trip's window_complete); the
+    # sweep plan sizes every group to cover it, so this holds unless a group was cut short
+    complete = hold | ~(v["t2"] > duration + 1e-6)
+    window_cols = ["dp_bh_bar", "rms_persist_bar"]
+    must = [c for c in metrics.columns if c not in window_cols + ["p_slips_min_rel_bar", "p_slips_max_rel_bar"]]
+    finite = np.isfinite(metrics[must].to_numpy()).all(axis=1)
+    finite &= ~complete | np.isfinite(metrics["dp_bh_bar"].to_numpy())
+    if plan.twin:
+        finite &= hold | ~complete | np.isfinite(metrics["rms_persist_bar"].to_numpy())
+    diverged = (v["diverged"] != 0) | ~finite | ~np.isfinite(v["diverged"])
+    metrics.loc[diverged, :] = np.nan
+    metrics.loc[~complete, window_cols] = np.nan
+    df = pd.concat([df, metrics], axis=1)
+    df["p_static_bar"] = v["p_static"] / 1e5
+    df["duration_s"] = duration
+    status, flags = status_and_flags(diverged=diverged, window_complete=complete, p_abs_min=v["p_abs_min"],
+                                     p_vap=p_vap, saturated_frac=v["saturated_frac"], implausible=implausible)
+    df["status"] = status
+    df["flags"] = flags
+    return df
+
+
+def _metric_cols(df) -> list[str]:
+    cols = [c for c in METRIC_COLUMNS if c in df.columns and c not in ("t1_s", "t2_s")]
+    cols += [c for c in df.columns if c in ("rms_hold_bar", "p_slips_min_rel_bar", "p_slips_max_rel_bar")
+             or c.startswith("chi_")]
+    return cols
+
+
+def _cell_axes(df) -> list[str]:
+    """Columns that define a cell: the scenario axes that vary, seeds aside."""
+    skip = set(_metric_cols(df)) | {"scenario", "seed", "status", "flags", "t1_s", "t2_s", "p_static_bar",
+                                    "duration_s"}
+    return [c for c in df.columns if c not in skip and df[c].nunique(dropna=False) > 1]
+
+
+def _free_axes(df, fixed: Sequence[str]) -> list[str]:
+    """Varying cell axes besides ``fixed`` that ``fixed`` does not determine (an axis zipped
+    with one in ``fixed``, e.g. trip.stand_length zipped with v_peak, is determined)."""
+    fixed = [c for c in fixed if c in df.columns]
+    out = []
+    for c in _cell_axes(df):
+        if c in fixed:
+            continue
+        if fixed and int(df.groupby(fixed, dropna=False)[c].nunique(dropna=False).max()) <= 1:
+            continue
+        out.append(c)
+    return out
+
+
+def _group(df, by: list[str]):
+    return df.groupby(by, sort=True, dropna=False) if by else [((), df)]
+
+
+def summarise(df, kinds: Sequence[str] | None = None) -> dict[str, Any]:
+    """Tables of a summary DataFrame (as returned by :func:`run_sweep` or read from summary.csv).
+
+    Returns a dict of DataFrames: ``"cells"``, one row per cell (the varying axes, seeds
+    aside) and per metric with the columns n, n_diverged, mean, std, ci95, p95, min, max over
+    the seeds; and, for each report kind in ``kinds`` (default: derived from the axes), its
+    pivot: ``"table_8_2"`` (rows Hs, columns v_peak x mode, mean dp in bar), ``"table_8_2_ci"``
+    (the 95 % CI half-widths), ``"persistence"`` / ``"persistence_ci"`` (rms persistence),
+    ``"position_control"`` (mean chi(gamma), rms and dp per mode and Hs), ``"acceleration"``
+    (mean dp per a_peak) and ``"acceleration_fit"`` (quadratic fits)."""
+    import pandas as pd
+
+    from ...report.flags import has_numbers
+
+    if kinds is None:
+        kinds = _derive_kinds(df, bool(np.isfinite(df.get("rms_persist_bar", pd.Series([np.nan]))).any()))
+    kinds = [_KIND_ALIASES.get(k, k) for k in kinds]
+    axes = _cell_axes(df)
+    metrics = _metric_cols(df)
+    rows = []
+    for key, sub in _group(df, axes):
+        key = key if isinstance(key, tuple) else (key,)
+        for m in metrics:
+            st = cell_stats(sub[m])
+            rows.append({**dict(zip(axes, key)), "metric": m, "n_diverged": int((sub["status"] == "diverged").sum()),
+                         **st})
+    cells = pd.DataFrame(rows)
+    out: dict[str, Any] = {"cells": cells}
+    if "table_8_2" in kinds:
+        out["table_8_2"], out["table_8_2_ci"] = _pivot(df, "dp_bh_bar", ["Hs"], ["v_peak", "mode"])
+    if "persistence" in kinds:
+        out["persistence"], out["persistence_ci"] = _pivot(df, "rms_persist_bar", ["Hs"], ["v_peak", "mode"])
+    if "position_control" in kinds:
+        chi_cols = sorted([c for c in df.columns if c.startswith("chi_")], key=lambda c: float(c[4:]))
+        by = [c for c in ("mode", "Hs") if c in df.columns]
+        by += _free_axes(df, by)
+        recs = []
+        for key, sub in _group(df, by):
+            key = key if isinstance(key, tuple) else (key,)
+            r = dict(zip(by, key))
+            for c in chi_cols + ["rms_hold_bar", "dp_bh_bar"]:
+                if c in sub:
+                    r[c] = cell_stats(sub[c])["mean"]
+            r["n"] = int(has_numbers(sub["status"]).sum())
+            recs.append(r)
+        out["position_control"] = pd.DataFrame(recs)
+    if "acceleration" in kinds:
+        out["acceleration"], out["acceleration_ci"] = _pivot(df, "dp_bh_bar", ["a_peak"], ["mode"])
+        out["acceleration_fit"] = pd.DataFrame(quadratic_fits(df))
+    return out
+
+
+def _pivot(df, metric: str, rows: list[str], cols: list[str]):
+    """(mean, ci95) pivot tables of ``metric``: ``rows`` (plus any other varying axis) x ``cols``."""
+    import pandas as pd
+
+    rows = rows + _free_axes(df, rows + cols)
+    cols = [c for c in cols if c in df.columns]
+    recs = []
+    for key, sub in _group(df, rows + cols):
+        key = key if isinstance(key, tuple) else (key,)
+        st = cell_stats(sub[metric])
+        recs.append({**dict(zip(rows + cols, key)), "mean": st["mean"], "ci95": st["ci95"]})
+    long = pd.DataFrame(recs)
+    mean = long.pivot_table(index=rows, columns=cols, values="mean", dropna=False, aggfunc="first")
+    ci = long.pivot_table(index=rows, columns=cols, values="ci95", dropna=False, aggfunc="first")
+    return mean, ci
+
+
+def quadratic_fits(df) -> list[dict]:
+    """Fig. 8.4: ``dp_bh_bar = c0 + c1 a_peak + c2 a_peak^2`` fitted over every seed, per
+    combination of the other varying axes (mode, ...)."""
+    by = [c for c in _free_axes(df, ["a_peak"])]
+    fits = []
+    for key, sub in _group(df, by):
+        key = key if isinstance(key, tuple) else (key,)
+        fits.append({**{k: (v.item() if hasattr(v, "item") else v) for k, v in zip(by, key)},
+                     **quadratic_fit(sub["a_peak"], sub["dp_bh_bar"])})
+    return fits

@@ -1,0 +1,111 @@
+"""Issue 13 [Architecture]: the layers import one way only (model <- config <- stats/report <-
+engines <- cli, the Python face on top), there is no import circle, and no module is over 600
+lines. Read from the source with ``ast`` (nothing is imported), so it also sees imports made
+inside functions; imports under ``if TYPE_CHECKING:`` (annotations only) are not counted."""
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+PKG = Path(__file__).resolve().parents[1] / "jaxtrip"
+
+#: Layer of a module by its path under jaxtrip/ (lower layers never import higher ones).
+LAYERS = {"model": 0, "config": 1, "stats": 2, "report": 2, "io": 2, "cache": 2, "engines": 3, "cli": 4,
+          "api": 5, "__init__": 5}
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for p in PKG.rglob("*.py"):
+        parts = p.relative_to(PKG.parent).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        out[name] = p
+    return out
+
+
+def _layer(module: str) -> int:
+    parts = module.split(".")
+    if len(parts) == 1:
+        return LAYERS["__init__"]
+    return LAYERS[parts[1]]
+
+
+def _imports(module: str, path: Path, known: set[str]) -> set[str]:
+    tree = ast.parse(path.read_text())
+    pkg = module if path.name == "__init__.py" else module.rsplit(".", 1)[0]
+    typing_only = {id(n) for node in ast.walk(tree)
+                   if isinstance(node, ast.If) and getattr(node.test, "id", getattr(node.test, "attr", "")) == "TYPE_CHECKING"
+                   for n in ast.walk(node)}                # annotations only: never imported at run time
+    found = set()
+    for node in ast.walk(tree):
+        if id(node) in typing_only:
+            continue
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = pkg.split(".")
+                base = base[:len(base) - (node.level - 1)]
+                stem = ".".join(base + ([node.module] if node.module else []))
+            else:
+                stem = node.module or ""
+            names = [stem] + [f"{stem}.{a.name}" for a in node.names]
+        else:
+            continue
+        for n in names:
+            while n and n not in known:
+                n = n.rpartition(".")[0]
+            if n and n != module:
+                found.add(n)
+    return found
+
+
+def test_imports_go_one_way_down_the_layers():
+    mods = _modules()
+    known = set(mods)
+    bad = []
+    for m, p in mods.items():
+        for dep in _imports(m, p, known):
+            if dep != "jaxtrip" and _layer(dep) > _layer(m):
+                bad.append(f"{m} (layer {_layer(m)}) imports {dep} (layer {_layer(dep)})")
+    assert not bad, "\n".join(sorted(bad))
+
+
+def test_no_import_circle():
+    mods = _modules()
+    known = set(mods)
+    graph = {m: {d for d in _imports(m, p, known) if d != "jaxtrip"} for m, p in mods.items()}
+    # a package's __init__ re-exporting its own submodules is not a circle of two jobs
+    for m in graph:
+        graph[m] = {d for d in graph[m] if not d.startswith(m + ".")}
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(m: str) -> None:
+        state[m] = 1
+        stack.append(m)
+        for d in sorted(graph.get(m, ())):
+            if state.get(d) == 1:
+                raise AssertionError("import circle: " + " -> ".join(stack[stack.index(d):] + [d]))
+            if d not in state:
+                visit(d)
+        stack.pop()
+        state[m] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m)
+
+
+def test_no_module_over_600_lines():
+    long = {str(p.relative_to(PKG.parent)): n for p in PKG.rglob("*.py")
+            if (n := len(p.read_text().splitlines())) > 600}
+    assert not long, long
+
+
+def test_the_model_knows_nothing_above_it():
+    mods = _modules()
+    known = set(mods)
+    for m, p in mods.items():
+        if m.startswith("jaxtrip.model"):
+            assert all(d.startswith("jaxtrip.model") for d in _imports(m, p, known) if d != "jaxtrip"), m
