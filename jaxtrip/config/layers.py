@@ -52,7 +52,7 @@ def _same(a: Any, b: Any) -> bool:
         return (type(a) is type(b) and a == b) or (
             isinstance(a, numbers.Real) and isinstance(b, numbers.Real)
             and not isinstance(a, bool) and not isinstance(b, bool) and float(a) == float(b))
-    except Exception:  # noqa: BLE001
+    except (TypeError, ValueError):  # values that cannot be compared are not the same
         return False
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import io as _io
 import json
 import os
+import zipfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -44,7 +45,7 @@ def _read_chunk(path: Path, rows: np.ndarray, names: list[str], fp: str) -> np.n
         if vals.shape != (len(rows), len(names)):
             return None
         return vals
-    except Exception:  # noqa: BLE001 - missing, truncated or foreign file: recompute
+    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile):  # missing, truncated or foreign: recompute
         return None
 
 
@@ -85,8 +86,6 @@ def _chunk_header(path: Path) -> tuple[str, list[str], tuple] | None:
     """(fingerprint, output names, shape of the values) of a chunk file, read from its small
     members and the npy header of ``values`` only (a dry run counts finished chunks without
     loading them); None when the file is unreadable or not a chunk file."""
-    import zipfile
-
     fmt = np.lib.format
     try:
         with zipfile.ZipFile(path) as z:

@@ -344,7 +344,7 @@ def _default_lanes(n_scenarios: int) -> int:
 
         if jax.default_backend() != "cpu":
             return 256
-    except Exception:  # noqa: BLE001
+    except RuntimeError:  # no backend can start here: size for the CPU
         pass
     quarter = max(1, math.ceil(n_scenarios / 4))
     return int(min(128, max(8, 2 ** math.ceil(math.log2(quarter)))))
