@@ -332,21 +332,18 @@ def test_modes_batch_under_vmap(noisy):
     assert abs(mb["dp_bh"][0] - mb["dp_bh"][1]) > 0.1 * abs(mb["dp_bh"][1])
 
 
-@pytest.mark.xfail(strict=False, reason="issue 12, open: the active loop amplifies last-bit differences between "
-                   "the closed-over and argument paths (0.15 % measured on 2026-12-16 before, 0.81 % after the "
-                   "precision casts of this round; the target is 0.1 %)")
 def test_closed_over_params_give_the_same_answer_as_arguments():
-    """``jit(lambda: simulate_trip(p, key))()`` (params closed over, so XLA could constant-fold
-    them) and ``jit(simulate_trip)(p, key)`` agree on delta p: the inputs pass an optimisation
-    barrier, since the closed loop's discrete elements amplify last-bit differences of folded
-    transcendentals (0.5 % of delta p without it)."""
+    """``jit(lambda: simulate_trip(p, key))()`` (params closed over, so XLA constant-folds what
+    they feed) and ``jit(simulate_trip)(p, key)`` agree on delta p within 0.1 % (the issue's
+    target). They compile to different code, so they differ in the last bits from the first
+    step; what used to amplify that to 0.8 % was the bit nozzle's root written as
+    (sqrt(1 + 4 a w) - 1) / (2 a), which cancels in float32 and quantised the flow through the
+    float to 2e-4 of itself: each quantum step rang the below-bit volume."""
     p = Params()                                   # the user's case: default well and grid
     p = rep(p, sim=rep(p.sim, duration=40.0), waves=rep(p.waves, Hs=6.0, Tp=12.0))
     key = jax.random.PRNGKey(1)
     m_arg = _np(jax.jit(lambda q, k: simulate_trip(q, k)[0])(p, key))
     m_closed = _np(jax.jit(lambda: simulate_trip(p, key)[0])())
     assert m_arg["dp_bh"] > 1e4
-    # measured 0.15 % (the issue asks for 0.1 %; 0.5 % before the barrier): the rest comes
-    # from the active loop (heave filter and controller): constant hoisting agrees to 0.03 %
-    assert m_closed["dp_bh"] == pytest.approx(m_arg["dp_bh"], rel=3e-3)
+    assert m_closed["dp_bh"] == pytest.approx(m_arg["dp_bh"], rel=1e-3)
     assert m_closed["p_min_rel"] == pytest.approx(m_arg["p_min_rel"], rel=1e-3)

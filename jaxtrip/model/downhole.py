@@ -534,8 +534,11 @@ def downhole_step(state: DownholeState, v_top, grid: DownholeGrid, dt: float):
     w_new = w_star - c_mud_i * tau_i + vp_star - vp_new
     # bit nozzle loss (implicit quadratic) and float valve: only downward (negative) flow
     a_o = dt * grid.orifice_k / (grid.rho_i * ell[-1])
+    # root of a_o w|w| + w = wb, written 2 wb / (1 + sqrt(1 + 4 a_o |wb|)): the textbook
+    # (sqrt(1 + 4 a_o |wb|) - 1) / (2 a_o) cancels in float32 (4 a_o |wb| ~ 1e-3 here) and
+    # quantised the bit flow to 2e-4 of itself, which rang the below-bit volume
     wb = w_new[-1]
-    wb = jnp.minimum(jnp.sign(wb) * (jnp.sqrt(1.0 + 4.0 * a_o * jnp.abs(wb)) - 1.0) / (2.0 * a_o), 0.0)
+    wb = jnp.minimum(2.0 * wb / (1.0 + jnp.sqrt(1.0 + 4.0 * a_o * jnp.abs(wb))), 0.0)
     w_new = _set_last(w_new, wb)
     # top face: a closed top passes upward flow only to refill its cavity
     w0 = w_new[0]

@@ -201,20 +201,13 @@ def _lse_update(m, s, x, mask, name):
 
 
 def _runtime_inputs(params: Params, key, dtype):
-    """The scenario's numeric inputs in the run's precision ``dtype`` (so a float32 run stays
-    float32 under ``JAX_ENABLE_X64``), behind an optimisation barrier, so that XLA never
-    constant-folds them (params closed over by ``jit``) and every path computes the same
-    float32 numbers. The closed loop has discrete elements (the heave filter's spectral peak
-    bin (6.8), stick/slip faces, the float valve) that turn the last-bit differences between
-    folded and compiled transcendentals into ~0.5 % of delta p otherwise."""
+    """The scenario's numeric inputs in the run's precision ``dtype``, so a float32 run stays
+    float32 under ``JAX_ENABLE_X64``. (No optimisation barrier: XLA's CPU pipeline expands it
+    before constant folding, so it did not stop params closed over by ``jit`` being folded.
+    Both paths agree to 1e-5 on delta p because the model has no float32 cancellation left
+    that amplifies their last-bit differences; ``tests/test_trip.py`` checks it.)"""
     leaves, treedef = jax.tree_util.tree_flatten(params)
-    leaves = jax.lax.optimization_barrier([jnp.asarray(x, dtype) for x in leaves])
-    if jax.dtypes.issubdtype(key.dtype, jax.dtypes.prng_key):
-        key = jax.random.wrap_key_data(jax.lax.optimization_barrier(jax.random.key_data(key)),
-                                       impl=jax.random.key_impl(key))
-    else:
-        key = jax.lax.optimization_barrier(key)
-    return jax.tree_util.tree_unflatten(treedef, leaves), key
+    return jax.tree_util.tree_unflatten(treedef, [jnp.asarray(x, dtype) for x in leaves]), key
 
 
 def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0, twin: bool = False,
