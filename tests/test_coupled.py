@@ -11,7 +11,8 @@ import pytest
 from jaxtrip.model import downhole as dh
 from jaxtrip.config import load_config
 from jaxtrip.model.params import Params
-from jaxtrip.model.trip import simulate_coupled_open_loop, static_plant
+from jaxtrip.model.open_loop import simulate_coupled_open_loop
+from jaxtrip.model.plant import static_plant
 
 ROOT = Path(__file__).resolve().parents[1]
 

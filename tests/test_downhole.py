@@ -12,7 +12,7 @@ import pytest
 
 from jaxtrip.model import downhole as dh
 from jaxtrip.model.params import Params, WellParams
-from jaxtrip.model.trip import simulate_string_well
+from jaxtrip.model.open_loop import simulate_string_well
 from exact_annulus import concentric_moving_wall, steady_swab_concentric
 
 DT = 5e-3

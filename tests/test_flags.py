@@ -159,7 +159,7 @@ def test_a_50_m_per_m_rao_warns(tmp_path, capsys):
 # float64 end to end, and the traced window check
 
 def test_sqrt0_is_exactly_zero_at_zero_with_a_finite_gradient():
-    from jaxtrip.model.trip import _sqrt0
+    from jaxtrip.model.trip_metrics import sqrt0 as _sqrt0
 
     assert float(_sqrt0(jnp.float32(0.0))) == 0.0 and float(_sqrt0(jnp.float32(4.0))) == 2.0
     assert float(jax.grad(_sqrt0)(0.0)) == 0.0

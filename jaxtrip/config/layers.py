@@ -12,7 +12,7 @@ import tomllib
 from collections.abc import Mapping
 from typing import Any
 
-from . import geometry
+from .geometry import GEOMETRY_KEYS, REFUSED_KEYS, GeometryError, check_value
 from ..model.params import MODES
 from .errors import ConfigError, UnknownKeyError, format_value
 from .registry import ALIASES, _FIELDS, _GROUPS, _kind, _suggest, check_param
@@ -137,10 +137,10 @@ def _add_to_layer(layer: _Layer, path: list[str], value: Any, *, raw_text: str |
             value = raw_text
         layer.set_param(key, key, check_param(key, value), value if isinstance(value, str) else None)
         return value
-    if len(path) == 2 and (key in geometry.GEOMETRY_KEYS or key in geometry.REFUSED_KEYS):
+    if len(path) == 2 and (key in GEOMETRY_KEYS or key in REFUSED_KEYS):
         try:
-            si = geometry.check_value(key, value)
-        except geometry.GeometryError as e:
+            si = check_value(key, value)
+        except GeometryError as e:
             raise ConfigError(e.key, e.value, e.message) from None
         layer._put(layer.geometry, key, key, si, value)
         return value

@@ -61,7 +61,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-from . import geometry
+from .geometry import Derivation, GeometryError, derive
 from ..model.params import Params
 from .checks import validate
 from .errors import ConfigError
@@ -182,12 +182,12 @@ class GeometryWarning(UserWarning):
 
 
 def _derive_geometry(geo: Mapping[str, tuple[Any, float]], param_values: Mapping[str, Any], *,
-                     warn: bool = True) -> geometry.Derivation:
+                     warn: bool = True) -> Derivation:
     """:func:`jaxtrip.config.geometry.derive` with its errors as ``ConfigError`` and its warnings
     issued as :class:`GeometryWarning` (``warn``)."""
     try:
-        d = geometry.derive(geo, param_values, Params().well)
-    except geometry.GeometryError as e:
+        d = derive(geo, param_values, Params().well)
+    except GeometryError as e:
         raise ConfigError(e.key, e.value, e.message) from None
     if warn:
         for w in d.warnings:

@@ -18,7 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from . import geometry, units
+from .geometry import FORM_OF, GEOMETRY_KEYS
+from .units import UnitError, parse_quantity, same_dimension, to_si
 from ..model.params import Params
 from .errors import ConfigError, UnknownKeyError
 from .runconfig import RESERVED_TABLES, RUN_KEYS
@@ -130,7 +131,7 @@ def _check_numeric_constraints(key: str, f: dataclasses.Field, value: Any, shown
 
 def _has_unit(text: str) -> bool:
     """A string that starts with a number and goes on with something (a unit)."""
-    q = units.parse_quantity(text)
+    q = parse_quantity(text)
     return q is not None and bool(q[1])
 
 
@@ -140,16 +141,16 @@ def _convert_unit(key: str, f: dataclasses.Field, text: str) -> float:
     length given to an area names the drilling-terms key it probably meant)."""
     si = f.metadata.get("unit", "")
     try:
-        return units.to_si(text, si)
-    except units.UnitError as e:
+        return to_si(text, si)
+    except UnitError as e:
         hint = ""
-        alt = geometry.FORM_OF.get(key)
-        q = units.parse_quantity(text)
+        alt = FORM_OF.get(key)
+        q = parse_quantity(text)
         if alt is not None and q is not None:
             try:
-                if units.same_dimension(q[1], geometry.GEOMETRY_KEYS[alt].unit):
+                if same_dimension(q[1], GEOMETRY_KEYS[alt].unit):
                     hint = f"; did you mean '{alt}' = {_toml_str(text)}?"
-            except units.UnitError:
+            except UnitError:
                 pass  # an unknown unit: the message says so
         raise ConfigError(key, text, str(e) + hint) from None
 
@@ -244,7 +245,7 @@ def params_to_dict(params: Params) -> dict[str, dict[str, Any]]:
 
 def _valid_keys() -> list[str]:
     return (list(_FIELDS) + list(ALIASES) + ["mode"] + [f"run.{k}" for k in RUN_KEYS]
-            + list(RESERVED_TABLES) + list(_GROUPS) + ["run"] + list(geometry.GEOMETRY_KEYS))
+            + list(RESERVED_TABLES) + list(_GROUPS) + ["run"] + list(GEOMETRY_KEYS))
 
 
 def _suggest(key: str) -> str:

@@ -135,7 +135,7 @@ def step_cost(dtype: str = "float32") -> dict:
 
     from ..model import downhole as dh
     from ..model import waves
-    from ..model.trip import _plant_step, static_plant
+    from ..model.plant import plant_step, static_plant
 
     p = _params(50.0, dtype)
     dt_ = jnp.float64 if dtype == "float64" else jnp.float32
@@ -146,7 +146,7 @@ def step_cost(dtype: str = "float32") -> dict:
 
     def one(plant, ph):
         ph, z, v, a = waves.advance(ph)
-        plant, _, _, _, _ = _plant_step(plant, jnp.asarray(300.0, dt_), (z, v, a), p, grid, F0, float(p.sim.dt),
+        plant, _, _, _, _ = plant_step(plant, jnp.asarray(300.0, dt_), (z, v, a), p, grid, F0, float(p.sim.dt),
                                     limit_power=True)
         return plant, ph
 

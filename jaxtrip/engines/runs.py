@@ -167,7 +167,7 @@ def _static_reference(p: Params):
 
 
 def _string_well_run(cfg: RunConfig):
-    from ..model.trip import simulate_string_well
+    from ..model.open_loop import simulate_string_well
     p = cfg.params
     rec = _np(jax.jit(lambda q: simulate_string_well(q))(p))
     figure = [
@@ -185,7 +185,7 @@ def _string_well_run(cfg: RunConfig):
 
 
 def _coupled_run(cfg: RunConfig):
-    from ..model.trip import simulate_coupled_open_loop
+    from ..model.open_loop import simulate_coupled_open_loop
     p = cfg.params
     rec = _np(jax.jit(lambda q: simulate_coupled_open_loop(q))(p))
     figure = [

@@ -1,0 +1,113 @@
+"""Online metrics of a trip run (ch. 8): accumulated step by step inside the scan, so a run
+keeps no pressure series unless a trace is asked for, and finished once at the end.
+
+The window is the constant-reference phase [t1, t2] of the first stand (8.3); the smooth
+statistics (a log-sum-exp soft range, the window's standard deviation, the saturation excess)
+are the tuner's differentiable objectives.
+"""
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+__all__ = ["sqrt0", "metrics_init", "accumulate", "finish_metrics", "hold_metrics"]
+
+
+def sqrt0(x):
+    """sqrt(max(x, 0)): exactly 0 at 0 (no 1e-15 floor), with a finite zero gradient there."""
+    pos = x > 0
+    return jnp.where(pos, jnp.sqrt(jnp.where(pos, x, 1.0)), 0.0)
+
+
+def metrics_init(dtype):
+    """The accumulators before the first step."""
+    big = jnp.asarray(1e30, dtype)
+    z = jnp.zeros((), dtype)
+    return dict(p_win_max=-big, p_win_min=big, p_min=big, p_max=-big, power_peak=z,
+                sat_steps=z, n_steps=z, bit_rise_end=z, diverged=jnp.zeros((), bool),
+                # smooth statistics over the window for gradient-based tuning
+                hi_max=-big, hi_sum=z, lo_max=-big, lo_sum=z, win_n=z, win_sum=z, win_sum2=z,
+                sat_excess2=z, slips_min=big, slips_max=-big, p_abs_min=big)
+
+
+def _lse_update(m, s, x, mask, name):
+    """Online log-sum-exp: running max ``m`` and sum ``s`` of exp(x - m) over masked samples."""
+    m_new = jnp.where(mask, jnp.maximum(m, x), m)
+    shift = jnp.where(mask, jnp.minimum(m - m_new, 0.0), 0.0)
+    s_new = jnp.where(mask, s * jnp.exp(shift) + jnp.exp(jnp.where(mask, x - m_new, 0.0)), s)
+    return {f"{name}_max": m_new, f"{name}_sum": s_new}
+
+
+def accumulate(acc, *, p_bh, p_static, power, u, u_cmd, u_max, slips, in_win, recorded, bit_rise,
+               p_abs_min, soft_tau: float):
+    """The accumulators after one plant step with bottom-hole pressure ``p_bh`` (Pa), drive
+    power ``power`` (W), applied voltage ``u`` against the command ``u_cmd``; ``in_win``: the
+    step is in the metric window; ``recorded``: t >= 0; ``p_abs_min``: the step's lowest
+    absolute pressure in the mud."""
+    sat = ~slips & (jnp.abs(u - u_cmd) > 1e-3 * (1.0 + jnp.abs(u_cmd)))   # drive limited the command
+    return dict(
+        p_win_max=jnp.where(in_win, jnp.maximum(acc["p_win_max"], p_bh), acc["p_win_max"]),
+        p_win_min=jnp.where(in_win, jnp.minimum(acc["p_win_min"], p_bh), acc["p_win_min"]),
+        p_max=jnp.where(recorded, jnp.maximum(acc["p_max"], p_bh), acc["p_max"]),
+        p_min=jnp.where(recorded, jnp.minimum(acc["p_min"], p_bh), acc["p_min"]),
+        power_peak=jnp.where(recorded, jnp.maximum(acc["power_peak"], jnp.abs(power)), acc["power_peak"]),
+        sat_steps=acc["sat_steps"] + jnp.where(recorded & sat, 1.0, 0.0),
+        n_steps=acc["n_steps"] + jnp.where(recorded, 1.0, 0.0),
+        bit_rise_end=bit_rise,
+        diverged=acc["diverged"] | ~jnp.isfinite(p_bh) | (jnp.abs(p_bh - p_static) > 1e8),
+        # online log-sum-exp of +-(p - p_static)/tau over the window (running-max form)
+        **_lse_update(acc["hi_max"], acc["hi_sum"], (p_bh - p_static) / soft_tau, in_win, "hi"),
+        **_lse_update(acc["lo_max"], acc["lo_sum"], -(p_bh - p_static) / soft_tau, in_win, "lo"),
+        win_n=acc["win_n"] + jnp.where(in_win, 1.0, 0.0),
+        win_sum=acc["win_sum"] + jnp.where(in_win, p_bh - p_static, 0.0),
+        win_sum2=acc["win_sum2"] + jnp.where(in_win, (p_bh - p_static) ** 2, 0.0),
+        sat_excess2=acc["sat_excess2"] + jnp.where(recorded & ~slips, ((u_cmd - u) / u_max) ** 2, 0.0),
+        slips_min=jnp.where(recorded & slips, jnp.minimum(acc["slips_min"], p_bh), acc["slips_min"]),
+        slips_max=jnp.where(recorded & slips, jnp.maximum(acc["slips_max"], p_bh), acc["slips_max"]),
+        p_abs_min=jnp.where(recorded, jnp.minimum(acc["p_abs_min"], p_abs_min), acc["p_abs_min"]),
+    )
+
+
+def finish_metrics(acc, *, p_static, t1, t2, trip_time, complete, rms_persist, diverged_twin,
+                   soft_tau: float):
+    """The run's metrics (SI) from the final accumulators (see
+    :func:`jaxtrip.model.trip.simulate_trip`); a window the run does not cover (``complete``
+    False) gives NaN for the window's metrics, never the partial window's number."""
+    n_rec = jnp.maximum(acc["n_steps"], 1.0)
+    metrics = dict(
+        dp_bh=acc["p_win_max"] - acc["p_win_min"], rms_persist=rms_persist,
+        p_min_rel=acc["p_min"] - p_static, p_max_rel=acc["p_max"] - p_static,
+        peak_power=acc["power_peak"], saturated_frac=acc["sat_steps"] / n_rec,
+        bit_travel=acc["bit_rise_end"], trip_time=trip_time, t1=t1, t2=t2,
+        diverged=acc["diverged"] | diverged_twin, p_static=p_static, p_abs_min=acc["p_abs_min"],
+    )
+    had_slips = acc["slips_max"] > -1e29
+    metrics["p_slips_min_rel"] = jnp.where(had_slips, acc["slips_min"] - p_static, jnp.nan)
+    metrics["p_slips_max_rel"] = jnp.where(had_slips, acc["slips_max"] - p_static, jnp.nan)
+    n_w = jnp.maximum(acc["win_n"], 1.0)
+    has_win = acc["win_n"] > 0
+    soft_hi = jnp.where(has_win, acc["hi_max"], 0.0) + jnp.log(jnp.where(has_win, acc["hi_sum"], 1.0))
+    soft_lo = jnp.where(has_win, acc["lo_max"], 0.0) + jnp.log(jnp.where(has_win, acc["lo_sum"], 1.0))
+    metrics["soft_dp"] = jnp.where(has_win, soft_tau * (soft_hi + soft_lo), 0.0)
+    mean_w = acc["win_sum"] / n_w
+    metrics["p_win_std"] = sqrt0(acc["win_sum2"] / n_w - mean_w ** 2)
+    metrics["sat_excess_rms"] = sqrt0(acc["sat_excess2"] / n_rec)
+    metrics["window_complete"] = complete
+    for k in ("dp_bh", "rms_persist", "soft_dp", "p_win_std"):
+        metrics[k] = jnp.where(complete, metrics[k], jnp.nan)
+    return metrics
+
+
+def hold_metrics(p_dec, t_dec, t0, p_static, chi_gammas, dtype):
+    """Position-hold measures (8.1): the rms of the pressure's oscillation about its mean over
+    t >= ``t0`` and chi(gamma), the fraction of samples beyond gamma times that rms, from the
+    decimated series ``p_dec`` at times ``t_dec``."""
+    p_rel = p_dec.reshape(-1) - p_static
+    w = (t_dec >= t0).astype(dtype)
+    nw = jnp.maximum(jnp.sum(w), 1.0)
+    mean = jnp.sum(w * p_rel) / nw
+    dev = p_rel - mean                                   # oscillation about the mean level
+    rms = jnp.sqrt(jnp.sum(w * dev * dev) / nw)
+    out = {"rms_hold": rms}
+    for gmm in chi_gammas:
+        out[f"chi_{gmm}"] = jnp.sum(w * (jnp.abs(dev) > gmm * rms)) / nw
+    return out
