@@ -407,18 +407,24 @@ def api13d_f(Re, n):
 
 # ----------------------------------------------------------------------------- swab
 def steady_swab_concentric(L_pipe, L_bha, r_w, r_o_pipe, r_o_bha, v_p, tau0, K, n,
-                           details=False):
+                           details=False, casing=None):
     """Steady laminar HB bottom-hole pressure change (Pa) of tripping a closed-end string.
 
     v_p up-positive (trip out > 0).  In each section the annulus carries
     Q = -pi r_o_section^2 v_p (all displaced mud flows through the annulus); the pressure
     change at the bottom is sum(dpdx_section * L_section), dpdx depth-positive, so a trip out
     (swab) gives a negative value.  With details=True returns (dp, {"pipe": res, "bha": res}).
+    ``casing = (L_cased, r_c)``: the top L_cased of the pipe section lies in a casing of inner
+    radius r_c (a third section, "cased", outer wall r_c instead of r_w; 0 < L_cased <= L_pipe).
     """
+    sections = [("pipe", L_pipe, r_o_pipe, r_w), ("bha", L_bha, r_o_bha, r_w)]
+    if casing is not None:
+        L_c, r_c = casing
+        sections = [("cased", L_c, r_o_pipe, r_c), ("pipe", L_pipe - L_c, r_o_pipe, r_w), sections[1]]
     res = {}
     dp = 0.0
-    for name, L, ro in (("pipe", L_pipe, r_o_pipe), ("bha", L_bha, r_o_bha)):
-        r = concentric_moving_wall(-math.pi * ro**2 * v_p, v_p, ro, r_w, tau0, K, n,
+    for name, L, ro, r_out in sections:
+        r = concentric_moving_wall(-math.pi * ro**2 * v_p, v_p, ro, r_out, tau0, K, n,
                                    n_profile=3)
         res[name] = r
         dp += r["dpdx"] * L

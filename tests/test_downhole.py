@@ -1,9 +1,10 @@
 """Drill string and well hydraulics against independent facts: hydrostatics, buoyed weight,
 wave speeds, the exact concentric moving-wall HB annulus, the inner-wall shear, volume
-balance, no liquid under tension, grid refinement."""
+balance, no liquid under tension, grid refinement, a casing above a shoe."""
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import jax
 import jax.numpy as jnp
@@ -264,6 +265,92 @@ def test_slow_flow_reversal_shows_the_yield_stress_jump():
     # a Newtonian mud of the same consistency would give almost nothing at this speed
     newtonian = _exact_swab(dataclasses.replace(p, well=dataclasses.replace(p.well, tau_0=0.0)), 0.01)
     assert abs(newtonian) < 0.5 * yield_dp
+
+
+# ------------------------------------------------------------------ casing above a shoe
+CASING_ID = 9.950 * 0.0254        # 10 3/4 in 45.5 lb/ft casing above the default 8 1/2 in hole
+SHOES = (700.0, 1234.0)           # neither on a cell centre of the 32-cell grid
+
+
+def _cased(p: Params, shoe: float, casing_id: float = CASING_ID) -> Params:
+    return dataclasses.replace(p, well=dataclasses.replace(p.well, casing=True, A_c=math.pi / 4 * casing_id ** 2,
+                                                           shoe_depth=shoe))
+
+
+def _exact_swab_cased(p: Params, v):
+    """The exact concentric solution summed over the three sections: the pipe in the casing
+    (surface to shoe), the pipe in the open hole (shoe to BHA top), the BHA in the open hole."""
+    w = p.well
+    r_w = np.sqrt(w.A_w / np.pi)
+    r_op = np.sqrt((w.A_d + w.lambda_d / w.rho_p) / np.pi)
+    r_ob = np.sqrt((w.A_d + w.m_bha / (w.rho_p * w.L_bha)) / np.pi)
+    return steady_swab_concentric(w.L_d - w.L_bha, w.L_bha, r_w, r_op, r_ob, v, w.tau_0, w.K_hb, w.n_hb,
+                                  casing=(w.shoe_depth, np.sqrt(w.A_c / np.pi)))
+
+
+@pytest.fixture(scope="module")
+def cased_trips():
+    """Steady 1 m/s trip out, closed-end string, a casing at two shoe depths: one vmapped call
+    (the shoe depth a traced leaf) and the same two scenarios run one by one. A 0.25 m/s^2
+    ramp (14 s, longer than the annulus quarter-wave period, 5.3 s) rings little: the swab is
+    steady from 20 s."""
+    base = _trip_params(1.0, 1600.0, 100.0)
+    base = dataclasses.replace(base, trip=dataclasses.replace(base.trip, a_peak=0.25),
+                               sim=dataclasses.replace(base.sim, duration=30.0))
+    ps = [_cased(base, shoe) for shoe in SHOES]
+    batched = jax.tree_util.tree_map(np.asarray, jax.jit(jax.vmap(simulate_string_well))(_stack(ps)))
+    run = jax.jit(simulate_string_well)
+    single = [jax.tree_util.tree_map(np.asarray, run(p)) for p in ps]
+    return ps, batched, single
+
+
+def _steady_late(rec, i):
+    t = rec["t_s"][i]
+    return float(np.mean(rec["p_bh_rel_bar"][i][(t > 20.0) & (t < 29.0)])) * 1e5
+
+
+def test_steady_swab_with_a_casing_matches_exact_three_sections(cased_trips):
+    ps, rec, _ = cased_trips
+    got = [_steady_late(rec, i) for i in range(len(SHOES))]
+    for p, g in zip(ps, got):
+        expected = _exact_swab_cased(p, 1.0)
+        assert g == pytest.approx(expected, rel=0.03), (p.well.shoe_depth, g / 1e5, expected / 1e5)
+        # the casing matters well beyond the tolerance: the open hole alone swabs > 15 % more
+        uncased = _exact_swab(p, 1.0)
+        assert uncased < 1.15 * expected < 0
+    assert got[0] < got[1] < 0                 # a deeper shoe: more of the wide annulus, less swab
+
+
+def test_traced_shoe_depth_under_vmap(cased_trips):
+    """Two shoe depths in one vmapped call give what two separate calls give (to float32
+    rounding: the bottom-hole pressure is about 170 bar, whose float32 spacing is 2 Pa)."""
+    _, batched, single = cased_trips
+    for i, rec in enumerate(single):
+        for key, atol in (("p_bh_rel_bar", 1e-4), ("p_abs_min_bar", 1e-4), ("hook_load_kN", 1e-3),
+                          ("v_bit_m_s", 1e-5)):
+            np.testing.assert_allclose(batched[key][i], rec[key], rtol=1e-5, atol=atol, err_msg=key)
+    assert abs(_steady_late(batched, 0) - _steady_late(batched, 1)) > 5e4   # the shoe is not ignored
+
+
+@pytest.mark.parametrize("shoe", [700.0, 1490.0])   # 1490 m: in the upper half of the BHA shoulder cell
+def test_casing_leaves_hydrostatics_unchanged_and_cell_volumes_exact(shoe):
+    """A casing changes no static pressure or load (hydrostatics does not see the annulus
+    area); the annulus volume is the sum of the three sections' exact volumes; standing still
+    with a casing, nothing moves."""
+    well = dataclasses.replace(WellParams(), bore_top="closed_linear")
+    cased = _cased(Params(well=well), shoe).well
+    g0, grid = dh.make_grid(well, 32), dh.make_grid(cased, 32)
+    s0, s = dh.static_state(g0), dh.static_state(grid)
+    assert float(dh.bottom_hole_pressure(s, grid)) == pytest.approx(float(dh.bottom_hole_pressure(s0, g0)), rel=1e-7)
+    assert float(dh.hook_load(s, grid)) == pytest.approx(float(dh.hook_load(s0, g0)), rel=1e-6)
+    A_o = well.A_d + well.lambda_d / well.rho_p
+    A_bit = well.A_d + well.m_bha / (well.rho_p * well.L_bha)
+    x_bha = well.L_d - well.L_bha
+    volume = (cased.A_c - A_o) * shoe + (well.A_w - A_o) * (x_bha - shoe) + (well.A_w - A_bit) * well.L_bha
+    assert float(jnp.sum(grid.V_a_cell)) == pytest.approx(volume, rel=2e-6)
+    _, (p_bh, qmax) = jax.jit(lambda: _run(grid, lambda t: 0.0, 1000, record=lambda st, i: (
+        dh.bottom_hole_pressure(st, grid), jnp.max(jnp.abs(st.q_a)))))()
+    assert float(jnp.max(jnp.abs(p_bh - p_bh[0]))) < 50.0 and float(jnp.max(qmax)) < 1e-6
 
 
 # ------------------------------------------------------------------ no tension, volume balance

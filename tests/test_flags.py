@@ -123,7 +123,8 @@ def test_every_numeric_parameter_has_a_plausible_range_holding_its_default():
         grp = g.default_factory()
         for f in dataclasses.fields(grp):
             v = getattr(grp, f.name)
-            if isinstance(v, str) or f.metadata.get("bounds") is not None and f.metadata.get("plausible") is None:
+            if isinstance(v, (str, bool)) or (f.metadata.get("bounds") is not None
+                                              and f.metadata.get("plausible") is None):
                 continue
             rng = f.metadata.get("plausible")
             assert rng is not None, f"{g.name}.{f.name} has no plausible range"

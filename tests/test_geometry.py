@@ -137,10 +137,96 @@ def test_bad_geometry_values(well, expected):
     assert err(well)[0] == expected
 
 
-@pytest.mark.parametrize("key", ["casing_id", "shoe_depth"])
-def test_casing_refused(key):
-    msg, _ = err({key: "10 in" if key == "casing_id" else "1000 m"})
-    assert msg.startswith(f"'well.{key}' = ") and "the model has one annulus section today" in msg
+def test_casing_keys_accepted_with_units():
+    cfg = load({"casing_id": "8.681 in", "shoe_depth": "3000 ft"})
+    w = cfg.params.well
+    assert w.casing is True
+    assert w.A_c == pytest.approx(area(8.681 * IN), rel=1e-14)
+    assert w.shoe_depth == pytest.approx(3000 * 0.3048, rel=1e-14)
+    assert w.A_annulus_cased == pytest.approx(area(8.681 * IN) - w.A_outer, rel=1e-14)
+    assert Params().well.casing is False                           # off by default
+    text = C.resolved_toml(cfg)
+    assert 'casing = true  # from well.casing_id = "8.681 in"' in text
+    assert 'A_c = 0.03818535452169992  # A_c [m^2] from well.casing_id = "8.681 in"' in text
+    assert C.config_from_dict(tomllib.loads(text)).params == cfg.params
+    # the parameter form: the switch, the area and the shoe
+    w2 = load({"casing": True, "A_c": area(8.681 * IN), "shoe_depth": "3000 ft"}).params.well
+    assert (w2.casing, w2.A_c, w2.shoe_depth) == (True, w.A_c, w.shoe_depth)
+
+
+@pytest.mark.parametrize("well, expected", [
+    ({"casing_id": "8.681 in"}, "'well.casing_id' = \"8.681 in\": needs well.shoe_depth too (the casing runs from the "
+                                "surface down to its shoe, m along the string)"),
+    ({"casing": True}, "'well.casing' = true: needs well.shoe_depth too (the casing runs from the surface down to its "
+                       "shoe, m along the string)"),
+    ({"shoe_depth": "1000 m"}, "'well.shoe_depth' = 1000.0: has no effect without a casing (well.casing = false): "
+                               "give well.casing_id (or set well.casing = true)"),
+    ({"A_c": 0.05}, "'well.A_c' = 0.05: has no effect without a casing (well.casing = false): give well.casing_id "
+                    "(or set well.casing = true)"),
+    ({"casing_id": "8.681 in", "shoe_depth": "1550 m"}, "'well.shoe_depth' = 1550.0: must not be deeper than the BHA "
+                                                        "top, well.L_d - well.L_bha = 1500.0 m (the model's casing "
+                                                        "lines the pipe annulus only)"),
+    ({"casing_id": "8.681 in", "shoe_depth": -10.0}, "'well.shoe_depth' = -10.0: must be > 0 m"),
+    ({"casing_id": "8.681 in", "shoe_depth": 0.0}, "'well.shoe_depth' = 0.0: must be > 0 m"),
+    ({"casing_id": "5 in", "pipe_od": "5 in", "pipe_id": "4.276 in", "shoe_depth": 900.0},
+     "'well.casing_id' = \"5 in\": must exceed well.pipe_od = \"5 in\" (the cased annulus would be empty)"),
+    ({"casing_id": "5 in", "shoe_depth": 900.0},
+     "'well.casing_id' = \"5 in\": must exceed the model's pipe outer diameter, 0.1299 m (the cased annulus would be "
+     "empty)"),
+    ({"casing_id": "7.5 in", "bha_od": "8 in", "shoe_depth": 900.0},
+     "'well.casing_id' = \"7.5 in\": must exceed well.bha_od = \"8 in\" (the BHA must pass through the casing)"),
+    ({"casing_id": "6.5 in", "shoe_depth": 900.0},
+     "'well.casing_id' = \"6.5 in\": must exceed the model's BHA outer diameter, 0.1776 m (the BHA must pass through "
+     "the casing)"),
+    ({"casing": True, "A_c": 0.02, "shoe_depth": 900.0},
+     "'well.A_c' = 0.02: must exceed the BHA outer area A_d + m_bha/(rho_p L_bha) = 0.02478 m^2 (the BHA must pass "
+     "through the casing)"),
+    ({"casing_id": "8.681 in", "A_c": 0.04, "shoe_depth": 900.0},
+     "'well.casing_id' = \"8.681 in\": conflicts with 'well.A_c' = 0.04 (both set the casing inner cross-section); "
+     "give only one"),
+    ({"casing_id": "8.681 in", "casing": False, "shoe_depth": 900.0},
+     "'well.casing_id' = \"8.681 in\": conflicts with 'well.casing' = false (well.casing_id turns the casing on); "
+     "give only one"),
+    ({"casing_id": "86.81 in", "shoe_depth": 900.0},
+     "'well.casing_id' = \"86.81 in\": 2.20497 m is no drilling diameter (at most 1.5 m); a bare number is in metres: "
+     "write the unit, e.g. \"12.25 in\""),
+])
+def test_bad_casing_values(well, expected):
+    assert err(well)[0] == expected
+
+
+def test_casing_switched_off_explicitly_keeps_its_parameters():
+    """``well.casing = false`` given (as a resolved config writes it) keeps A_c and the shoe
+    without effect; a sweep of the shoe without a casing is refused, with one it is checked
+    scenario by scenario (the sweep engine validates every cell, jaxtrip.config.checks)."""
+    w = load({"casing": False, "shoe_depth": 800.0, "A_c": 0.05}).params.well
+    assert (w.casing, w.shoe_depth, w.A_c) == (False, 800.0, 0.05)
+    for sweep in ({"well.shoe_depth": [800.0, 900.0]}, {"well": {"shoe_depth": [800.0, 900.0]}}):
+        msg, e = err(d={"sweep": sweep})
+        assert msg == ("'well.shoe_depth' = [800.0, 900.0]: swept without a casing (well.casing = false): it has no "
+                       "effect; give well.casing_id (or set well.casing = true)") and e.key == "well.shoe_depth"
+    cfg = load({"casing_id": "8.681 in", "shoe_depth": 800.0})
+    assert C.config_from_dict({"well": {"casing_id": "8.681 in", "shoe_depth": 800.0},
+                               "sweep": {"well.shoe_depth": [800.0, 1200.0]}}).params == cfg.params
+
+
+def test_casing_narrower_than_the_hole_below_warns():
+    with pytest.warns(C.GeometryWarning, match=r"well.casing_id = \"8 in\": the casing ID \(0.2032 m\) is smaller than "
+                                               r"the open hole below the shoe \(0.2159 m"):
+        cfg = C.config_from_dict({"well": {"casing_id": "8 in", "shoe_depth": 900.0}})
+    assert cfg.params.well.A_c == pytest.approx(area(8 * IN), rel=1e-14)
+    load({"casing_id": "12.415 in", "hole_diameter": "12.25 in", "shoe_depth": "4000 ft"})   # the usual: silent
+
+
+def test_cli_casing_refusal_exit_2_one_line(tmp_path, capsys):
+    from jaxtrip import cli
+
+    p = tmp_path / "deep_shoe.toml"
+    p.write_text('[well]\ncasing_id = "8.681 in"\nshoe_depth = "5000 ft"\n')
+    assert cli.main(["check", str(p)]) == 2
+    out, errtext = capsys.readouterr()
+    assert errtext == ("error: 'well.shoe_depth' = 1524.0: must not be deeper than the BHA top, well.L_d - "
+                       "well.L_bha = 1500.0 m (the model's casing lines the pipe annulus only)\n") and out == ""
 
 
 def test_annulus_checks_still_apply():

@@ -13,7 +13,7 @@ import pytest
 
 from jaxtrip import cli
 from jaxtrip.config import load_config, set_params
-from jaxtrip.model.derived import DERIVED, derived_values, format_derived
+from jaxtrip.model.derived import CASING_ROWS, DERIVED, derived_values, format_derived
 
 ROOT = Path(__file__).resolve().parents[1]
 TOML = ROOT / "sweeps" / "own_well.toml"
@@ -75,7 +75,7 @@ def test_check_print_is_si_and_derived(capsys):
 
 def test_derived_values_against_hand_numbers(cfg):
     d = derived_values(cfg.params)
-    assert list(d) == list(DERIVED)
+    assert list(d) == [k for k in DERIVED if k not in CASING_ROWS]          # open hole: no casing rows
     assert d["D_hole_m"] == pytest.approx(0.31115, rel=1e-12)
     assert d["D_pipe_outer_m"] == pytest.approx(5 * IN, rel=1e-12)
     assert d["D_bore_m"] == pytest.approx(4.276 * IN, rel=1e-12)
@@ -99,7 +99,29 @@ def test_derived_values_against_hand_numbers(cfg):
     assert d["courant_steel"] == pytest.approx(math.sqrt(206.8e9 / RHO_P) / 140 / ((L_D - L_BHA) / 29), rel=1e-12)
     assert d["courant_max"] == max(d["courant_steel"], d["courant_annulus"], d["courant_bore"])
     text = format_derived(d)
-    assert text.startswith("derived values:\n") and len(text.splitlines()) == len(DERIVED) + 1
+    assert text.startswith("derived values:\n") and len(text.splitlines()) == len(d) + 1
+
+
+def test_derived_values_of_a_cased_well(cfg):
+    """The own well with 13 3/8 in 68 lb/ft casing (ID 12.415 in) to 4000 ft: the cased
+    section's diameter, area and length, the open hole's length below it and the annulus
+    volume against hand numbers; the hydrostatics and the hook load do not change."""
+    with pytest.warns(UserWarning, match="well.bha_id"):
+        cased = load_config(TOML, ['well.casing_id="12.415 in"', 'well.shoe_depth="4000 ft"'])
+    d, d0 = derived_values(cased.params), derived_values(cfg.params)
+    assert list(d) == list(DERIVED)
+    A_C, SHOE = math.pi / 4 * (12.415 * IN) ** 2, 4000 * 0.3048
+    assert d["D_casing_inner_m"] == pytest.approx(12.415 * IN, rel=1e-12)
+    assert d["A_annulus_cased_m2"] == pytest.approx(A_C - A_O, rel=1e-12)
+    assert d["L_cased_m"] == pytest.approx(SHOE, rel=1e-12)
+    assert d["L_open_pipe_m"] == pytest.approx(L_D - L_BHA - SHOE, rel=1e-12)
+    volume = (A_C - A_O) * SHOE + (A_W - A_O) * (L_D - L_BHA - SHOE) + (A_W - A_BHA) * L_BHA
+    assert d["V_annulus_m3"] == pytest.approx(volume, rel=1e-12)
+    for k in ("p_bh_static_bar", "hook_load_static_kN", "T_quarter_annulus_s", "courant_max"):
+        assert d[k] == d0[k]
+    text = format_derived(d)
+    assert "annulus area inside the casing A_c - A_o" in text and "cased length, surface to the shoe" in text
+    assert len(text.splitlines()) == len(DERIVED) + 1
 
 
 def test_hook_load_and_bhp_equal_the_models_static_state(cfg):

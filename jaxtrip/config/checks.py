@@ -1,5 +1,5 @@
 """Validation of a resolved :class:`~jaxtrip.config.runconfig.RunConfig`: the built-in field and
-cross-field checks (:data:`BUILTIN_CHECKS`: annulus, BHA, sample rates, input files, ...) and
+cross-field checks (:data:`BUILTIN_CHECKS`: annulus, BHA, casing, sample rates, input files, ...) and
 the checks other modules register, run by :func:`validate`.
 
 The checks that ask the model (CFL limit, reference feasibility, trip duration) are built in
@@ -85,6 +85,47 @@ def _check_bha(cfg: RunConfig) -> None:
         raise ConfigError("well.A_w", w.A_w,
                           f"must exceed the BHA outer area A_d + m_bha/(rho_p L_bha) = {np.max(outer):.4g} m^2 "
                           "(the annulus around the BHA would be empty; check well.m_bha and well.L_bha)")
+
+
+def _swept(sweep: Mapping | None) -> dict[str, Any]:
+    """The dotted keys of a ``[sweep]`` table's entries (group tables flattened) -> values."""
+    out: dict[str, Any] = {}
+    for k, v in (sweep or {}).items():
+        if isinstance(v, Mapping):
+            out.update({f"{str(k).strip()}.{str(kk).strip()}": vv for kk, vv in v.items()})
+        else:
+            out[str(k).strip()] = v
+    return out
+
+
+def _check_casing(cfg: RunConfig) -> None:
+    """With ``well.casing``: the shoe lies on the pipe, no deeper than the BHA top
+    ``L_d - L_bha`` (the model's casing lines the pipe annulus only,
+    :func:`jaxtrip.model.downhole.make_grid`), and the casing's inner area ``well.A_c`` exceeds
+    the pipe's and the BHA's outer areas (the cased annulus is not empty; the BHA passes
+    through the casing). Without it, a ``[sweep]`` axis of ``well.A_c`` or ``well.shoe_depth``
+    (unless ``well.casing`` is swept too) would have no effect (given as parameters, they are
+    judged by :func:`jaxtrip.config.geometry.derive`)."""
+    w = cfg.params.well
+    if not w.casing:
+        swept = _swept(cfg.sweep)
+        for key in ("well.shoe_depth", "well.A_c"):
+            if key in swept and "well.casing" not in swept:
+                raise ConfigError(key, swept[key], "swept without a casing (well.casing = false): it has no effect; "
+                                  "give well.casing_id (or set well.casing = true)")
+        return
+    top = np.asarray(w.L_d, float) - np.asarray(w.L_bha, float)
+    if not _all(np.asarray(w.shoe_depth, float) <= top):
+        raise ConfigError("well.shoe_depth", w.shoe_depth,
+                          f"must not be deeper than the BHA top, well.L_d - well.L_bha = {format_value(top)} m (the "
+                          "model's casing lines the pipe annulus only)")
+    A_d, rho_p = np.asarray(w.A_d), np.asarray(w.rho_p)
+    for outer, what, why in ((A_d + np.asarray(w.lambda_d) / rho_p, "pipe outer area A_d + lambda_d/rho_p",
+                              "the cased annulus would be empty"),
+                             (A_d + np.asarray(w.m_bha) / (rho_p * np.asarray(w.L_bha)),
+                              "BHA outer area A_d + m_bha/(rho_p L_bha)", "the BHA must pass through the casing")):
+        if not _all(np.asarray(w.A_c) > outer):
+            raise ConfigError("well.A_c", w.A_c, f"must exceed the {what} = {np.max(outer):.4g} m^2 ({why})")
 
 
 #: Parameters that are categorical although stored as numbers: key -> allowed values.
@@ -206,7 +247,8 @@ def _check_stands(cfg: RunConfig) -> None:
 
 #: Built-in checks, run by :func:`validate` before :data:`extra_checks`.
 BUILTIN_CHECKS: list[Callable[[RunConfig], None]] = [
-    _check_fields, _check_run, _check_categorical, _check_annulus, _check_bha, _check_sheave, _check_wave_band,
+    _check_fields, _check_run, _check_categorical, _check_annulus, _check_bha, _check_casing, _check_sheave,
+    _check_wave_band,
     _check_time, _check_sample_rates, _check_preroll, _check_rao_file, _check_stands, check_numerics,
     check_trip_duration,
 ]

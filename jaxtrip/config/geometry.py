@@ -15,6 +15,7 @@ key                  SI unit      sets
 ``bha_od``           m            ``m_bha = rho_p L_BHA (pi/4 OD_BHA^2 - A_d)``
 ``bha_id``           m            nothing: compared with the model's BHA bore (see below)
 ``mud_density``      kg/m^3       ``rho_d``, ``rho_a``, ``rho_bb``, each unless given itself
+``casing_id``        m            ``A_c = pi/4 ID^2`` and ``casing = true`` (needs ``shoe_depth``)
 ==================== ============ ===================================================================
 
 The model's pipe (:class:`~jaxtrip.model.params.WellParams`, ``A_steel`` / ``A_outer``) is a
@@ -43,8 +44,23 @@ keys; give one (to replace a file's ``hole_diameter`` on the command line, ``--s
 well.hole_diameter=...``). ``mud_density`` is the exception: it is a default for the three
 columns and an explicit ``rho_d`` / ``rho_a`` / ``rho_bb`` wins for its own column.
 
-A casing above a shoe depth (``casing_id``, ``shoe_depth``) would need a depth-varying
-annulus: the model has one annulus section, so these keys are refused.
+**A casing above a shoe** (issue #14: "casing ID above a shoe depth, at least one casing
+section"): ``casing_id`` (the casing's inner diameter) turns the model's casing on
+(``well.casing``, a static switch) and sets its inner cross-section ``well.A_c``; the shoe is
+the parameter ``well.shoe_depth`` itself (m from the surface along the string, units as any
+length, e.g. ``"3500 ft"``), required with ``casing_id``. The annulus is then ``A_c - A_o``
+from the surface to the shoe and the open hole ``A_w - A_o`` / ``A_w - A_bit`` below it
+(:func:`jaxtrip.model.downhole.make_grid`). Refused, one line naming the key: a casing ID not
+larger than the pipe OD (the cased annulus would be empty) or the BHA OD (the BHA could not
+pass through it), ``casing_id`` with ``well.casing = false``, without ``well.shoe_depth``, or
+together with ``well.A_c``; ``well.shoe_depth`` or ``well.A_c`` given without a casing (no
+``casing_id``, ``well.casing`` not given: they would have no effect; an explicit ``well.casing
+= false`` keeps them, switched off, as a resolved config does). The checks of
+:mod:`jaxtrip.config.checks` then refuse a shoe deeper than the BHA top (``well.L_d -
+well.L_bha``: the model's casing lines the pipe annulus only, also for each value of a sweep
+axis) and a sweep of ``well.shoe_depth`` or ``well.A_c`` without a casing. An open hole below
+the shoe wider than the casing ID (normally the bit that drills it passes through the casing)
+is a warning.
 """
 from __future__ import annotations
 
@@ -97,26 +113,27 @@ GEOMETRY_KEYS: dict[str, GeometryKey] = {
     "well.mud_density": GeometryKey("kg/m^3", ("well.rho_d", "well.rho_a", "well.rho_bb"),
                                     "one mud weight; sets well.rho_d, well.rho_a, well.rho_bb unless given "
                                     "themselves", "10.8 ppg"),
+    "well.casing_id": GeometryKey("m", ("well.A_c", "well.casing"),
+                                  "casing inner diameter from the surface to well.shoe_depth (needed with it); "
+                                  "sets well.A_c = pi/4 ID^2 and well.casing = true", "8.681 in"),
 }
 
-#: Keys refused with a reason (features the model does not have).
-REFUSED_KEYS: dict[str, str] = {
-    "well.casing_id": "the model has one annulus section today (the open hole of well.hole_diameter / well.A_w "
-                      "from the surface to the bottom); a casing above a shoe depth needs a depth-varying annulus",
-    "well.shoe_depth": "the model has one annulus section today (the open hole of well.hole_diameter / well.A_w "
-                       "from the surface to the bottom); a casing above a shoe depth needs a depth-varying annulus",
-}
+#: Keys refused with a reason (features the model does not have; none at present: the casing
+#: keys once here are accepted since the model has a cased annulus section).
+REFUSED_KEYS: dict[str, str] = {}
 
 #: Parameter -> the drilling-terms key a length given to it probably meant (a hint).
 FORM_OF: dict[str, str] = {"well.A_w": "well.hole_diameter", "well.A_d": "well.pipe_id",
-                           "well.lambda_d": "well.pipe_od", "well.m_bha": "well.bha_od"}
+                           "well.lambda_d": "well.pipe_od", "well.m_bha": "well.bha_od", "well.A_c": "well.casing_id"}
 
 #: Parameters set by a key that an explicit value of them conflicts with (mud_density: none).
 _HARD: dict[str, tuple[str, ...]] = {"well.hole_diameter": ("well.A_w",), "well.pipe_id": ("well.A_d",),
-                                     "well.pipe_od": ("well.lambda_d",), "well.bha_od": ("well.m_bha",)}
+                                     "well.pipe_od": ("well.lambda_d",), "well.bha_od": ("well.m_bha",),
+                                     "well.casing_id": ("well.A_c",)}
 
 _WHAT: dict[str, str] = {"well.A_w": "the hole cross-section", "well.A_d": "the pipe bore",
-                         "well.lambda_d": "the pipe mass per length", "well.m_bha": "the BHA mass"}
+                         "well.lambda_d": "the pipe mass per length", "well.m_bha": "the BHA mass",
+                         "well.A_c": "the casing inner cross-section"}
 
 
 class GeometryError(ValueError):
@@ -211,6 +228,20 @@ def derive(geo: Mapping[str, tuple[Any, float]], explicit: Mapping[str, Any], de
         raise GeometryError("well.pipe_weight", shown("well.pipe_weight"),
                             f"conflicts with 'well.lambda_d' = {_fmt(explicit['well.lambda_d'])} (both set the pipe "
                             "mass per length); give only one")
+    casing_given = explicit.get("well.casing")
+    casing_on = "well.casing_id" in geo or (isinstance(casing_given, bool) and casing_given)
+    if "well.casing_id" in geo and casing_given is False:
+        raise GeometryError("well.casing_id", shown("well.casing_id"), "conflicts with 'well.casing' = false "
+                            "(well.casing_id turns the casing on); give only one")
+    if not casing_on and "well.casing" not in explicit:
+        for k in ("well.shoe_depth", "well.A_c"):
+            if k in explicit:
+                raise GeometryError(k, explicit[k], "has no effect without a casing (well.casing = false): give "
+                                    "well.casing_id (or set well.casing = true)")
+    if casing_on and "well.shoe_depth" not in explicit:
+        k = "well.casing_id" if "well.casing_id" in geo else "well.casing"
+        raise GeometryError(k, shown(k) if k in geo else casing_given, "needs well.shoe_depth too (the casing "
+                            "runs from the surface down to its shoe, m along the string)")
     if "well.pipe_od" in geo and "well.pipe_id" not in geo:
         raise GeometryError("well.pipe_od", shown("well.pipe_od"), "needs well.pipe_id too (the steel area is "
                             "pi/4 (OD^2 - ID^2))")
@@ -267,8 +298,48 @@ def derive(geo: Mapping[str, tuple[Any, float]], explicit: Mapping[str, Any], de
                     f"(well.A_d = {A_d:.4g} m^2), so its steel mass is well.m_bha = {m_bha:.5g} kg, "
                     f"{100 * (m_bha / m_true - 1):+.0f} % from the collars' {m_true:.5g} kg; the BHA outer area "
                     "(annulus, displacement) is exact, its weight is not")
+    if casing_on:
+        _casing(geo, values, param, put, warnings, shown, si)
     if "well.mud_density" in geo:
         for p in ("well.rho_d", "well.rho_a", "well.rho_bb"):
             if p not in explicit:
                 put(p, si("well.mud_density"), "well.mud_density")
     return Derivation(values, warnings, sources)
+
+
+def _casing(geo, values, param, put, warnings, shown, si) -> None:
+    """The casing part of :func:`derive`: ``casing_id`` sets ``well.A_c`` and ``well.casing``
+    and must exceed the pipe and the BHA outer diameters (the model's, from the values
+    derived here, explicit or default; named by ``pipe_od`` / ``bha_od`` when given); a casing
+    ID below the open hole's diameter is a warning (for ``well.A_c`` given directly too)."""
+    def now(name: str) -> float | None:
+        try:
+            return float(values.get(f"well.{name}", param(name)))
+        except (TypeError, ValueError):     # a batched value: the checks of jaxtrip.config.checks judge it
+            return None
+
+    if "well.casing_id" in geo:
+        key, A_c = "well.casing_id", _area(si("well.casing_id"))
+        put("well.A_c", A_c, key)
+        put("well.casing", True, key)
+        A_d, lam, rho_p, m_bha, L_bha = (now(n) for n in ("A_d", "lambda_d", "rho_p", "m_bha", "L_bha"))
+        if None not in (A_d, lam, rho_p, m_bha, L_bha):
+            for od_key, A_out, what, why in (
+                    ("well.pipe_od", A_d + lam / rho_p, "pipe", "the cased annulus would be empty"),
+                    ("well.bha_od", A_d + m_bha / (rho_p * L_bha), "BHA", "the BHA must pass through the casing")):
+                if not A_c > A_out:
+                    ref = (f"{od_key} = {_fmt(shown(od_key))}" if od_key in geo else
+                           f"the model's {what} outer diameter, {math.sqrt(4.0 * A_out / math.pi):.4g} m")
+                    raise GeometryError(key, shown(key), f"must exceed {ref} ({why})")
+        written = shown(key)
+    else:
+        key, A_c = "well.A_c", now("A_c")
+        written = A_c
+    A_w = now("A_w")
+    if A_c is not None and A_w is not None and A_c < A_w:
+        src = (f"well.hole_diameter = {_fmt(shown('well.hole_diameter'))}" if "well.hole_diameter" in geo
+               else f"from well.A_w = {A_w:.4g} m^2")
+        warnings.append(
+            f"{key} = {_fmt(written)}: the casing ID ({math.sqrt(4.0 * A_c / math.pi):.4g} m) is smaller than the open "
+            f"hole below the shoe ({math.sqrt(4.0 * A_w / math.pi):.4g} m, {src}); the bit that drills below a "
+            "shoe passes through the casing, so the hole is normally the smaller")

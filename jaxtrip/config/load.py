@@ -34,7 +34,7 @@ Units and drilling terms: a float parameter may be given as a string with a unit
 (``well.L_d = "5000 ft"``, ``--set well.rho_a="10.8 ppg"``), converted into its SI unit when
 the dimensions agree (:mod:`jaxtrip.config.units`; the resolved config holds the SI number, the
 original text in a comment). ``[well]`` also takes drilling-terms keys (``hole_diameter``,
-``pipe_od``, ``pipe_id``, ``pipe_weight``, ``bha_od``, ``bha_id``, ``mud_density``) that are
+``pipe_od``, ``pipe_id``, ``pipe_weight``, ``bha_od``, ``bha_id``, ``mud_density``, ``casing_id``) that are
 turned into the parameters they set before validation (:mod:`jaxtrip.config.geometry`; a key and the
 parameter it sets together are refused; what the model cannot represent exactly is a
 :class:`GeometryWarning`).
@@ -162,7 +162,7 @@ def config_from_dict(d: Mapping, name: str = "config", overrides: Iterable[str] 
             else:  # an override (or a quoted dotted key) replaces what it names
                 _deep_set(reserved, path_, _deep_copy(value))
 
-    if geo:
+    if geo or any(k in param_values for k in ("well.casing", "well.A_c", "well.shoe_depth")):   # casing rules
         param_values.update(_derive_geometry(geo, param_values).values)
     params = set_params(Params(), param_values, check=False)
     params = _resolve_rao_file(params, Path(base_dir) if base_dir is not None else None)

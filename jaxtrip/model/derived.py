@@ -13,6 +13,10 @@ Formulas (the model's own, :mod:`jaxtrip.model.downhole`; x along the hole, c = 
 * areas: pipe outer ``A_o = A_d + lambda_d / rho_p``, BHA outer
   ``A_bit = A_d + m_bha / (rho_p L_bha)``; annulus ``A_w - A_o`` along the pipe and
   ``A_w - A_bit`` around the BHA; equivalent diameters ``sqrt(4 A / pi)``;
+* with a casing (``well.casing``; these rows only then): its inner diameter
+  ``sqrt(4 A_c / pi)``, the cased annulus ``A_c - A_o`` and its length ``shoe_depth`` (from
+  the surface to the shoe; the open-hole annulus ``A_w - A_o`` runs from the shoe to the BHA
+  top, ``L_d - L_bha - shoe_depth``); the annulus volume counts each section over its length;
 * static bottom-hole pressure (absolute, at the well bottom x = L_d + L_bb):
   ``p_bh = p_atm + p_choke + rho_a g c L_d + rho_bb g c L_bb``; its equivalent mud weight
   ``EMW = (p_bh - p_atm) / (g TVD) / (1000 kg/m^3)`` in sg, TVD = (L_d + L_bb) c;
@@ -44,7 +48,7 @@ import numpy as np
 from . import downhole
 from .params import Params
 
-__all__ = ["derived_values", "format_derived", "static_hook_load", "courant_numbers", "DERIVED"]
+__all__ = ["derived_values", "format_derived", "static_hook_load", "courant_numbers", "DERIVED", "CASING_ROWS"]
 
 #: key -> (label, unit) of each derived value, in the order :func:`format_derived` shows them.
 DERIVED: dict[str, tuple[str, str]] = {
@@ -52,8 +56,12 @@ DERIVED: dict[str, tuple[str, str]] = {
     "D_pipe_outer_m": ("pipe outer diameter sqrt(4 (A_d + lambda_d/rho_p)/pi)", "m"),
     "D_bore_m": ("pipe bore diameter sqrt(4 A_d/pi)", "m"),
     "D_bha_outer_m": ("BHA outer diameter sqrt(4 (A_d + m_bha/(rho_p L_bha))/pi)", "m"),
-    "A_annulus_pipe_m2": ("annulus area along the pipe A_w - A_o", "m^2"),
+    "A_annulus_pipe_m2": ("annulus area along the pipe in the open hole A_w - A_o", "m^2"),
     "A_annulus_bha_m2": ("annulus area around the BHA A_w - A_bit", "m^2"),
+    "D_casing_inner_m": ("casing inner diameter sqrt(4 A_c/pi)", "m"),
+    "A_annulus_cased_m2": ("annulus area inside the casing A_c - A_o", "m^2"),
+    "L_cased_m": ("cased length, surface to the shoe", "m"),
+    "L_open_pipe_m": ("open-hole length along the pipe, shoe to BHA top", "m"),
     "V_annulus_m3": ("annulus mud volume, surface to bit", "m^3"),
     "V_bore_m3": ("pipe bore mud volume", "m^3"),
     "TVD_m": ("true vertical depth of the well bottom", "m"),
@@ -74,6 +82,9 @@ DERIVED: dict[str, tuple[str, str]] = {
     "T_quarter_annulus_s": ("annulus quarter-wave period 4 (L_d + L_bb)/c_a", "s"),
 }
 
+#: The rows of :data:`DERIVED` shown only for a well with a casing (``well.casing``).
+CASING_ROWS = ("D_casing_inner_m", "A_annulus_cased_m2", "L_cased_m", "L_open_pipe_m")
+
 _IN = 0.0254
 _PSI = 6894.757293168361
 _LBF = 4.4482216152605
@@ -89,7 +100,7 @@ def _scalar(x: Any, name: str) -> float:
 def _well(p: Params) -> dict[str, float]:
     w = p.well
     names = ("L_d", "L_bha", "L_bb", "A_d", "A_w", "lambda_d", "m_bha", "rho_d", "rho_a", "rho_bb", "rho_p",
-             "beta_d", "beta_a", "beta_bb", "E", "g", "theta_d", "p_atm", "p_choke", "p_vap")
+             "beta_d", "beta_a", "beta_bb", "E", "g", "theta_d", "p_atm", "p_choke", "p_vap", "A_c", "shoe_depth")
     return {n: _scalar(getattr(w, n), f"well.{n}") for n in names}
 
 
@@ -143,9 +154,11 @@ def courant_numbers(p: Params) -> dict[str, float]:
 
 
 def derived_values(params: Params) -> dict[str, float]:
-    """The derived values of one scenario (keys and units in :data:`DERIVED`; SI except
-    pressures in bar, forces in kN and the EMW in sg, as the trace columns)."""
+    """The derived values of one scenario (keys and units in :data:`DERIVED`, the
+    :data:`CASING_ROWS` only with a casing; SI except pressures in bar, forces in kN and the
+    EMW in sg, as the trace columns)."""
     v = _well(params)
+    cased = bool(params.well.casing)
     c_theta = math.cos(v["theta_d"])
     gc = v["g"] * c_theta
     A_o = v["A_d"] + v["lambda_d"] / v["rho_p"]
@@ -161,7 +174,8 @@ def derived_values(params: Params) -> dict[str, float]:
         "D_hole_m": diam(v["A_w"]), "D_pipe_outer_m": diam(A_o), "D_bore_m": diam(v["A_d"]),
         "D_bha_outer_m": diam(A_bit),
         "A_annulus_pipe_m2": A_ap, "A_annulus_bha_m2": A_ab,
-        "V_annulus_m3": A_ap * (v["L_d"] - v["L_bha"]) + A_ab * v["L_bha"],
+        "V_annulus_m3": A_ap * (v["L_d"] - v["L_bha"]) + A_ab * v["L_bha"]
+                        + ((v["A_c"] - v["A_w"]) * v["shoe_depth"] if cased else 0.0),
         "V_bore_m3": v["A_d"] * v["L_d"],
         "TVD_m": tvd,
         "p_bh_static_bar": p_bh / 1e5,
@@ -172,9 +186,12 @@ def derived_values(params: Params) -> dict[str, float]:
         "c_steel_m_s": speeds["steel"], "c_bore_m_s": speeds["bore"], "c_annulus_m_s": speeds["annulus"],
         "c_below_bit_m_s": speeds["below_bit"],
     }
+    if cased:
+        out.update(D_casing_inner_m=diam(v["A_c"]), A_annulus_cased_m2=v["A_c"] - A_o, L_cased_m=v["shoe_depth"],
+                   L_open_pipe_m=v["L_d"] - v["L_bha"] - v["shoe_depth"])
     out.update(courant_numbers(params))
     out["T_quarter_annulus_s"] = 4.0 * (v["L_d"] + v["L_bb"]) / speeds["annulus"]
-    return {k: out[k] for k in DERIVED}
+    return {k: out[k] for k in DERIVED if cased or k not in CASING_ROWS}
 
 
 def _field_units(key: str, x: float) -> str:

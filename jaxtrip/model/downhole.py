@@ -23,6 +23,17 @@ L_BHA stay sweepable and differentiable with the counts static. The elastic pipe
 cells over L_d - L_BHA; face k is coupled to string node k (faces at and below the shoulder
 to the BHA).
 
+Casing above a shoe (optional, static ``well.casing``)
+-----------------------------------------------------
+Above ``well.shoe_depth`` the annulus' outer wall is the casing, r_c = sqrt(A_c / pi): a third
+section (area A_c - A_o, perimeter 2 pi (r_c + r_o), its concentric factors and friction
+table) selected per face with ``where``, so the shoe depth stays a traced leaf on the same grid
+at the same per-step cost. A face is cased when the middle of its momentum length lies above
+the shoe (friction and inertance see the shoe at the nearest cell centre, at most dx_p/2
+away); cell volumes are exact. The shoe is capped at the BHA top (the config refuses deeper).
+It keeps ``beta_a`` (the casing wall's compliance lumped in it like the hole's). Without a
+casing none of this is traced: the two-zone grid above, bit for bit.
+
 State (staggered, semi-implicit "symplectic" Euler)
 --------------------------------------------------
 * string: true axial wall tension per pipe cell ``tension`` (N), velocity per node ``v``;
@@ -222,7 +233,8 @@ class DownholeState:
 def make_grid(well: WellParams, n_cells: int, dtype=jnp.float32,
               n_bha_cells: int = _N_BHA_DEFAULT) -> DownholeGrid:
     """Build the two-zone grid (static cell counts; every length, area and mud property may
-    be traced, so L_d and L_BHA can be swept and differentiated)."""
+    be traced, so L_d and L_BHA can be swept and differentiated), with the cased annulus
+    above ``well.shoe_depth`` when ``well.casing`` (module docstring, "Casing above a shoe")."""
     n, n_p, n_b = grid_sizes(n_cells, n_bha_cells)
     f = lambda x: jnp.asarray(x, dtype)  # noqa: E731
     L_d, L_bha = f(well.L_d), f(well.L_bha)
@@ -277,6 +289,22 @@ def make_grid(well: WellParams, n_cells: int, dtype=jnp.float32,
     tab_i = hb_table("pipe", r_i, tau_0, K, n_hb, rho=rho_i, **law)
     zone = lambda key: jnp.where(pipe_face, cf_p[key], cf_b[key])  # noqa: E731
     r_o_face = jnp.where(pipe_face, r_op, r_ob)
+    r_out_face = r_w                                 # the annulus' outer wall per face
+    A_a = jnp.where(pipe_face, A_ap, A_ab)
+    if well.casing:   # static switch: without a casing none of this is traced (module docstring)
+        A_ac, r_c = f(well.A_c) - A_o, jnp.sqrt(f(well.A_c) / jnp.pi)
+        x_shoe = jnp.minimum(f(well.shoe_depth), x_sh)       # the config refuses a deeper shoe
+        # a face is cased when the middle of its momentum length lies above the shoe
+        cased = pipe_face & (jnp.where(face_idx == 0, 0.25 * dx_p, face_idx * dx_p) < x_shoe)
+        cf_c = concentric_factors(r_op, r_c, n_hb)
+        tab_a = select_faces(cased, hb_table("annulus", r_c - r_op, tau_0, K, n_hb, psi=cf_c["psi"], rho=rho_a,
+                                             **law), tab_a)
+        zone = lambda key, open_zone=zone: jnp.where(cased, cf_c[key], open_zone(key))  # noqa: E731
+        r_out_face = jnp.where(cased, r_c, r_w)
+        A_a = jnp.where(cased, A_ac, A_a)
+        # exact cell volumes: the part of each cell above the shoe holds the cased annulus
+        cell_top = jnp.where(cell_idx <= n_p, cell_idx * dx_p, x_sh + (cell_idx - n_p - 0.5) * dx_b)
+        V_a_cell = V_a_cell + (A_ac - A_ap) * jnp.clip(x_shoe - cell_top, 0.0, cell_len)
     orifice_k = 0.5 * rho_i * (A_i / (f(well.C_d) * f(well.A_tfa))) ** 2
     p_atm = f(well.p_atm)
     p_top = p_atm + f(well.p_choke)
@@ -286,8 +314,8 @@ def make_grid(well: WellParams, n_cells: int, dtype=jnp.float32,
         stiffness=f(well.E) * A_s / dx_s, face_len=face_len, face_mass=face_mass,
         cell_len=cell_len, x_cell=x_cell, V_a_cell=V_a_cell,
         p_stat_a=p_top + rho_a * g * cos_t * x_cell,
-        A_a=jnp.where(pipe_face, A_ap, A_ab), A_i=A_i, A_o=A_o, A_bit=A_bit, A_w=A_w,
-        perim_a=2.0 * jnp.pi * (r_w + r_o_face), perim_o=2.0 * jnp.pi * r_o_face,
+        A_a=A_a, A_i=A_i, A_o=A_o, A_bit=A_bit, A_w=A_w,
+        perim_a=2.0 * jnp.pi * (r_out_face + r_o_face), perim_o=2.0 * jnp.pi * r_o_face,
         share_a=zone("share"), alpha_a=zone("alpha"),
         perim_i=2.0 * jnp.pi * r_i, x_shoulder0=x_sh,
         rho_a=rho_a, rho_i=rho_i, rho_bb=f(well.rho_bb),

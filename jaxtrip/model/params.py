@@ -17,6 +17,10 @@ Reading notes (see README, "Modelling choices"):
   lambda_d / rho_p; the pipe's outer area is A_d + lambda_d / rho_p; the annulus area is
   A_w minus that. The 100 m BHA lies inside L_d = 1600 m (1500 m of drill pipe above it).
 * Table 7.2 lists the peak tripping acceleration (0.25 m/s^2) under a misprinted symbol.
+* The thesis's well is open hole from the surface. A casing above a shoe depth (not in the
+  thesis) is off by default: ``well.casing`` is a static switch, so a run without a casing
+  compiles exactly the thesis's two-zone annulus; ``well.A_c`` and ``well.shoe_depth`` are
+  leaves (sweepable) that only matter with ``well.casing = true``.
 """
 from __future__ import annotations
 
@@ -90,6 +94,16 @@ class WellParams:
     L_bb: float = param(40.0, plausible=(0.5, 6000.0), symbol="L_bb", unit="m", doc="distance from the bit to the well bottom at t = 0", positive=True)
     A_d: float = param(9.4e-3, plausible=(0.001, 0.03), symbol="A_d", unit="m^2", doc="pipe bore (inner) cross-section", positive=True)
     A_w: float = param(3.66e-2, plausible=(0.005, 0.8), symbol="A_w", unit="m^2", doc="well (hole) cross-section", positive=True)
+    casing: bool = static_field(False,
+                                doc="a casing from the surface down to well.shoe_depth (inner cross-section "
+                                    "well.A_c; the open hole well.A_w below it); false = open hole from the surface")
+    A_c: float = param(math.pi / 4.0 * (8.681 * 0.0254) ** 2, plausible=(0.005, 0.8), symbol="A_c", unit="m^2",
+                       positive=True,
+                       doc="casing inner cross-section, the annulus' outer wall above the shoe (used with "
+                           "well.casing = true; default 9 5/8 in 47 lb/ft casing, ID 8.681 in)")
+    shoe_depth: float = param(1000.0, plausible=(10.0, 12000.0), symbol="x_shoe", unit="m", positive=True,
+                              doc="depth of the casing shoe below the annulus top, along the string (used with "
+                                  "well.casing = true; at most the BHA top, well.L_d - well.L_bha)")
     A_tfa: float = param(9.4e-3, plausible=(5e-05, 0.05), symbol="A_TFA", unit="m^2", doc="total flow area of the bit nozzles", positive=True)
     C_d: float = param(0.98, plausible=(0.5, 1.0), symbol="C_d", unit="-", doc="discharge coefficient of the bit/float valve", bounds=(1e-3, 1.0))
     mu_w: float = param(0.2, plausible=(0.0, 0.6), symbol="mu_w", unit="-", doc="Coulomb friction coefficient string/wall", nonneg=True)
@@ -134,8 +148,14 @@ class WellParams:
 
     @property
     def A_annulus(self):
-        """Annulus cross-section: well minus pipe outer area [m^2]."""
+        """Annulus cross-section: well minus pipe outer area [m^2] (the open hole, below the shoe)."""
         return self.A_w - self.A_outer
+
+    @property
+    def A_annulus_cased(self):
+        """Annulus cross-section inside the casing: casing minus pipe outer area [m^2] (above
+        the shoe; meaningful with ``casing = true``)."""
+        return self.A_c - self.A_outer
 
 
 @pytree_dataclass

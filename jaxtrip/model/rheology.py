@@ -41,6 +41,8 @@ switch is differentiable almost everywhere (gradients are zero for stuck faces).
 """
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -224,10 +226,23 @@ def api13d_friction_factor(re, n_prime):
     return 16.0 / re * jnp.exp(_api13d_log_ratio(log_re, n_prime))
 
 
+#: Rank of an :class:`HBTable` field in one conduit's table (the others are scalars); a
+#: per-face table has one more axis (faces last).
+_CONDUIT_RANK = {"coef": 1, "coef_hi": 1}
+
+
 def select_faces(mask, tab_true: HBTable, tab_false: HBTable) -> HBTable:
-    """One table per face: ``tab_true`` where ``mask`` (n_faces,) holds, else ``tab_false``."""
-    return jax.tree_util.tree_map(lambda a, b: jnp.where(mask, a[..., None], b[..., None])
-                                  if a.ndim else jnp.where(mask, a, b), tab_true, tab_false)
+    """One table per face: ``tab_true`` where ``mask`` (n_faces,) holds, else ``tab_false``.
+
+    Either table may be one conduit's (as :func:`hb_table` builds it) or already per face (an
+    earlier selection over the same faces), so selections nest: the cased annulus is selected
+    over the pipe/BHA selection (:func:`jaxtrip.model.downhole.make_grid`)."""
+    def per_face(x, name):
+        return x[..., None] if x.ndim and x.ndim == _CONDUIT_RANK.get(name, 0) else x
+
+    return HBTable(**{f.name: jnp.where(mask, per_face(getattr(tab_true, f.name), f.name),
+                                        per_face(getattr(tab_false, f.name), f.name))
+                      for f in dataclasses.fields(HBTable)})
 
 
 def _log_excess(log_speed, tab: HBTable):
