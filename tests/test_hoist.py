@@ -10,6 +10,7 @@ import pytest
 import scipy.signal
 
 from jaxtrip.model import hoist as H
+from jaxtrip.model import hoist_run as HR
 from jaxtrip.model.params import HoistParams
 from jaxtrip.model.pytree import replace
 
@@ -32,8 +33,8 @@ def _np(tree):
 def validation():
     with jax.enable_x64(True):
         hp = replace(HoistParams(), b_c=5000.0, cmc_preload=0.0)
-        tr = H.simulate_hoist(hp, 1.0, 600.0, F_2T, (5.0, 10.0), 20.0, 1e-3, save_every=5)
-        ea = H.energy_account(tr, hp, 1.0)
+        tr = HR.simulate_hoist(hp, 1.0, 600.0, F_2T, (5.0, 10.0), 20.0, 1e-3, save_every=5)
+        ea = HR.energy_account(tr, hp, 1.0)
         return hp, _np(tr), _np(ea)
 
 
@@ -133,7 +134,7 @@ def test_step_consistent_with_rhs(x64, free):
 
 def test_signs_and_friction(x64):
     hp = HoistParams()
-    run = jax.vmap(lambda u, F: H.simulate_hoist(hp, 0.0, u, F, None, 2.0, 5e-3)["out"])
+    run = jax.vmap(lambda u, F: HR.simulate_hoist(hp, 0.0, u, F, None, 2.0, 5e-3)["out"])
     o = _np(run(jnp.array([600.0, 600.0, -600.0]), jnp.array([F_2T, 50 * F_2T, F_2T])))
     assert o["omega_m"][0, -1] > 100 and o["v_block_rel"][0, -1] > 1.0 and o["z_block_rel"][0, -1] > 1.0
     assert np.all(o["tau_f"] * o["omega_m"] <= 0.0)
@@ -162,8 +163,8 @@ def test_energy_closure_validation_run(validation):
 
 def test_energy_closure_locked_with_heave(x64):
     hp = replace(HoistParams(), cmc_preload=0.0)
-    tr = H.simulate_hoist(hp, 0.0, 600.0, 10 * F_2T, (5.0, 10.0), 10.0, 1e-3, save_every=5)
-    ea = H.energy_account(tr, hp, 0.0)
+    tr = HR.simulate_hoist(hp, 0.0, 600.0, 10 * F_2T, (5.0, 10.0), 10.0, 1e-3, save_every=5)
+    ea = HR.energy_account(tr, hp, 0.0)
     assert abs(float(ea["closure"])) < 1e-3
     assert abs(float(ea["W_rig"][-1])) > 1e3     # the structure works on the blocks as the rig heaves
 
@@ -189,7 +190,7 @@ def test_validation_figures(validation):
 def test_design_model_step_response(x64):
     hp = replace(HoistParams(), mu_s=0.0, lambda_dl=0.0)
     dt, T = 2e-4, 3.0
-    run = jax.vmap(lambda u: H.simulate_hoist(hp, 0.0, u, F_2T, None, T, dt, save_every=10)["out"]["omega_m"])
+    run = jax.vmap(lambda u: HR.simulate_hoist(hp, 0.0, u, F_2T, None, T, dt, save_every=10)["out"]["omega_m"])
     w = np.asarray(run(jnp.array([600.0, 0.0])))
     dw = w[0] - w[1]        # linear system: the difference is the pure u -> w_m step response
     t = np.arange(dw.size) * dt * 10
@@ -210,7 +211,7 @@ def test_design_model_frequency_response(x64):
 
     def run(A, f):
         u = lambda t: A * jnp.sin(2 * jnp.pi * f * t)   # noqa: E731
-        return H.simulate_hoist(hp, 0.0, u, F_2T, None, T, dt, save_every=8)["out"]["omega_m"]
+        return HR.simulate_hoist(hp, 0.0, u, F_2T, None, T, dt, save_every=8)["out"]["omega_m"]
 
     w = np.asarray(jax.vmap(jax.vmap(run, (None, 0)), (0, None))(amps, freqs))
     t = np.arange(w.shape[-1]) * dt * 8
@@ -234,7 +235,7 @@ def test_design_model_frequency_response(x64):
 
 def test_locked_cmc_keeps_stroke_zero():
     hp = replace(HoistParams(), b_c=5000.0, cmc_preload=0.0)
-    tr = H.simulate_hoist(hp, 0.0, 600.0, F_2T, (5.0, 10.0), 10.0, 5e-3)
+    tr = HR.simulate_hoist(hp, 0.0, 600.0, F_2T, (5.0, 10.0), 10.0, 5e-3)
     assert np.all(np.asarray(tr["state"].crown_stroke) == 0.0)
     assert np.all(np.asarray(tr["state"].crown_stroke_rate) == 0.0)
     np.testing.assert_array_equal(np.asarray(tr["out"]["z_crown_abs"]), np.asarray(tr["inputs"].z_wt))
@@ -243,15 +244,15 @@ def test_locked_cmc_keeps_stroke_zero():
 def test_implicit_damper_stable_and_accurate(x64):
     hp = HoistParams()                  # b_c = 1e7, crown ~2000 kg: b_c / m = 5000 1/s
     args = (1.0, 600.0, F_2T, (5.0, 10.0), 10.0)
-    coarse = _np(H.simulate_hoist(hp, *args, 5e-3)["out"])
-    ref = _np(H.simulate_hoist(hp, *args, 5e-5, save_every=100)["out"])
+    coarse = _np(HR.simulate_hoist(hp, *args, 5e-3)["out"])
+    ref = _np(HR.simulate_hoist(hp, *args, 5e-5, save_every=100)["out"])
     for k in ["v_block_abs", "v_block_rel"]:
         assert np.all(np.isfinite(coarse[k]))
         err = np.max(np.abs(coarse[k] - ref[k])) / np.max(np.abs(ref[k]))
         assert err < 0.01, (k, err)
     # stable over the damper range at dt = 5 ms (unloaded CMC: the worst case, it sags)
     bcs = jnp.array([0.0, 5e3, 1e5, 1e6, 1e7])
-    sim = jax.vmap(lambda b: H.simulate_hoist(replace(hp, b_c=b, cmc_preload=0.0), *args[:-1], 30.0, 5e-3)["out"])
+    sim = jax.vmap(lambda b: HR.simulate_hoist(replace(hp, b_c=b, cmc_preload=0.0), *args[:-1], 30.0, 5e-3)["out"])
     o = _np(sim(bcs))
     assert np.all(np.isfinite(o["v_block_abs"]))
     sag = ((hp.m_t + hp.m_c) * G + F_2T) / hp.k_c
@@ -272,12 +273,12 @@ def test_static_holding(x64):
     assert float(hp.K_t * i0) == pytest.approx(float(gam * (F + hp.m_t * G)), rel=1e-12)
     x0 = H.initial_state(hp, i_a=i0)
     for free in (0.0, 1.0):          # free CMC: preload 1 -> crown at equilibrium
-        tr = H.simulate_hoist(hp, free, u0, F, None, 10.0, 5e-3, state0=x0)
+        tr = HR.simulate_hoist(hp, free, u0, F, None, 10.0, 5e-3, state0=x0)
         o = _np(tr["out"])
         assert np.max(np.abs(o["z_block_rel"])) < 1e-6
         assert np.max(np.abs(o["z_crown_rel"])) < 1e-6
     # from rest with the holding voltage the hoist settles to the torque balance
-    tr = H.simulate_hoist(hp, 0.0, u0, F, None, 10.0, 5e-3)
+    tr = HR.simulate_hoist(hp, 0.0, u0, F, None, 10.0, 5e-3)
     o = _np(tr["out"])
     assert abs(o["omega_m"][-1]) < 1e-4
     assert o["motor_torque"][-1] == pytest.approx(float(gam * (F + hp.m_t * G)), rel=1e-4)
@@ -292,7 +293,7 @@ def test_jit_vmap_grad():
 
     @jax.jit
     def final(hp, u, free):
-        tr = H.simulate_hoist(hp, free, u, F_2T, (5.0, 10.0), 5.0, 5e-3)
+        tr = HR.simulate_hoist(hp, free, u, F_2T, (5.0, 10.0), 5.0, 5e-3)
         return tr["out"]["z_block_rel"][-1], tr["out"]["z_crown_rel"][-1]
 
     ks = jnp.array([1000.0, 3500.0, 1e4])
@@ -309,7 +310,7 @@ def test_jit_vmap_grad():
     assert np.isfinite(g) and g > 0
     with jax.enable_x64(True):
         hp64 = replace(HoistParams(), b_c=5000.0, cmc_preload=0.0)
-        f = jax.jit(lambda u: H.simulate_hoist(hp64, 1.0, u, F_2T, (5.0, 10.0), 5.0, 5e-3)["out"]["z_block_rel"][-1])
+        f = jax.jit(lambda u: HR.simulate_hoist(hp64, 1.0, u, F_2T, (5.0, 10.0), 5.0, 5e-3)["out"]["z_block_rel"][-1])
         g64 = jax.grad(f)(600.0)
         fp, fm = jax.vmap(f)(jnp.array([601.0, 599.0]))
         assert float(g64) == pytest.approx(float(fp - fm) / 2.0, rel=1e-3)

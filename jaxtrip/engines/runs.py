@@ -29,7 +29,7 @@ import numpy as np
 from .. import io
 from ..config import RunConfig
 from ..config.plausible import implausible
-from ..model import downhole, hoist
+from ..model import downhole, hoist, hoist_run
 from ..model.params import Params
 from ..report import plotting
 from ..report.flags import status_and_flags
@@ -128,7 +128,7 @@ def _hoist_run(cfg: RunConfig):
     p = cfg.params
     hp, sim = p.hoist, p.sim
     dtype = jnp.float64 if sim.dtype == "float64" else jnp.float32
-    fn = jax.jit(lambda hp_, cf: hoist.simulate_hoist(
+    fn = jax.jit(lambda hp_, cf: hoist_run.simulate_hoist(
         hp_, cf, sim.u_hoist, sim.F_hl_const, (sim.heave_amp, sim.heave_period),
         float(sim.duration), float(sim.dt), g=p.well.g, save_every=2,
         state0=jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype), hoist.initial_state(hp_))))
