@@ -204,6 +204,11 @@ class TripParams:
                                  doc="stands pulled one after another (each followed by t_connection in slips)")
     t_connection: float = param(0.0, plausible=(0.0, 900.0), symbol="t_conn", unit="s", nonneg=True,
                                 doc="in-slips connection time after each stand (string locked to the rig floor); 0 = no slips")
+    # limits of a designed reference (jaxtrip.model.reference_family); the sigmoid does not read them
+    a_max: float = param(0.5, plausible=(0.05, 3.0), symbol="a_r^max", unit="m/s^2", positive=True,
+                         doc="largest |acceleration| a designed tripping reference may use")
+    j_max: float = param(0.5, plausible=(0.01, 20.0), symbol="j_r^max", unit="m/s^3", positive=True,
+                         doc="largest |jerk| a designed tripping reference may use")
 
 
 @pytree_dataclass

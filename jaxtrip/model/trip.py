@@ -57,7 +57,8 @@ from .controller import control_step, init_controller
 from .params import Params
 from .plant import faded, hermite_weights, plant_step, run_dtype, static_plant
 from .pytree import pytree_dataclass, static_field
-from .reference import make_reference, reference, stand_clock, trip_duration
+from .reference import make_reference, stand_clock, trip_duration
+from .reference_family import sample_reference
 from .trip_metrics import accumulate, finish_metrics, hold_metrics, metrics_init, sqrt0
 
 __all__ = ["timeline", "precision", "simulate_trip", "TripContext", "plant_substep", "control_tick",
@@ -190,7 +191,7 @@ def plant_substep(ctx: TripContext, lp: _Loop, xs_step, tick_index, z_hl, nodes)
     new = dataclasses.replace(lp, plant=plant_new, hl_raw=hl_raw, hl_lp=hl_lp, acc=acc)
     rec = None
     if ctx.record_every:
-        rs = reference(ctx.ref, tau)
+        rs = sample_reference(ctx.ref, tau)
         ho, ds = plant_new.hoist, plant_new.downhole
         rec = dict(t_s=t_new, z_rig_m=rig[0], v_rig_m_s=rig[1], a_rig_m_s2=rig[2],
                    v_rig_est_m_s=lp.hfs.v, v_ref_m_s=rs.velocity, v_trip_m_s=v_block,
@@ -226,7 +227,7 @@ def control_tick(ctx: TripContext, lp: _Loop, xs):
     a_rig_hat = hf.heave_estimates(hfs, cp).a_hat
     w_meas = sensors.encoder_from_noise(lp.plant.hoist.omega_m, z_enc, sp)
     tau, _, slips = stand_clock(ctx.ref, t_tick, ctx.n_stands, ctx.t_conn)
-    rs = reference(ctx.ref, tau)
+    rs = sample_reference(ctx.ref, tau)
     ctrl, u_cmd, info = control_step(
         lp.ctrl, hp, cp, omega_meas=w_meas, v_rig_hat=v_rig_hat, a_rig_hat=a_rig_hat,
         F_hl_lp=lp.hl_lp, F_hl_meas=lp.hl_raw, f_lp=sp.f_lp_hl, v_ref=rs.velocity,
@@ -269,7 +270,7 @@ def _record_block(ctx: TripContext, carry, xs, *, block, twin: bool, decim: int,
 
 def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0, twin: bool = False,
                   chi_gammas: tuple = (), t_plant_preroll: float = 10.0, rao=None, field=None,
-                  soft_tau: float = 1e4, checkpoint: bool = False):
+                  soft_tau: float = 1e4, checkpoint: bool = False, reference=None):
     """Run one closed-loop trip (ch. 7). Returns ``(metrics, trace)``.
 
     ``wave_scale`` multiplies the rig motion (0 gives the no-wave twin with the same
@@ -278,6 +279,12 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     and accumulates the rms persistence (8.4) online. ``chi_gammas`` adds the position-hold
     measure chi(gamma) (8.1) over the window [t_start, end] from an in-graph series of >= 50 Hz.
     ``field`` overrides the wave realisation (e.g. :func:`jaxtrip.model.waves.sinusoid`).
+    ``reference`` overrides the tripping reference: None (default) is the sigmoid (6.13-6.14)
+    built from ``params.trip``; else a designed one of :mod:`jaxtrip.model.reference_family`
+    (spline family, ZV/ZVD-shaped; traced leaves, so ``vmap``/``grad`` over its parameters
+    work), which replaces ``trip.v_peak``, ``a_peak``, ``stand_length``, ``direction`` and
+    ``t_start``; ``trip.n_stands`` and ``t_connection`` still apply, and the metric window is
+    the reference's own [t1, t2].
 
     Metrics (SI): ``dp_bh`` (8.3), max - min bottom-hole pressure over the constant-reference
     window [t1, t2]; ``rms_persist`` (8.4) over the same window (NaN without ``twin``);
@@ -313,7 +320,7 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     grid = dh.make_grid(params.well, params.sim.n_cells, dtype, params.sim.n_bha_cells)
     plant0, F_hl_static, i_hold = static_plant(params, grid, dtype)
     p_static = dh.bottom_hole_pressure(plant0.downhole, grid)
-    ref = make_reference(params.trip)
+    ref = make_reference(params.trip) if reference is None else reference
     ref = jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype), ref)
     n_stands = int(params.trip.n_stands)
     t_conn = jnp.asarray(params.trip.t_connection, dtype)
