@@ -30,19 +30,23 @@ __all__ = ["load_config", "config_from_dict", "simulate", "simulate_trip", "swee
 
 def load_config(path: str | os.PathLike, overrides: Iterable[str] = ()):
     """Read and validate a TOML run config; ``overrides`` as ``--set`` takes them
-    (``"Hs=4"``, ``"well.L_d=\\"5000 ft\\""``). Returns a :class:`jaxtrip.config.RunConfig`;
-    a bad input raises a one-line :class:`jaxtrip.config.ConfigError`."""
+    (``"Hs=4"``, ``"well.L_d=\\"5000 ft\\""``). Every engine's table is accepted
+    (:data:`jaxtrip.engines.TABLES`). Returns a :class:`jaxtrip.config.RunConfig`; a bad input
+    raises a one-line :class:`jaxtrip.config.ConfigError`."""
     from .config import load_config as _load
+    from .engines.specs import TABLES
 
-    return _load(path, list(overrides))
+    return _load(path, list(overrides), tables=TABLES)
 
 
 def config_from_dict(d: Mapping[str, Any], name: str = "config", overrides: Iterable[str] = ()):
     """A validated :class:`jaxtrip.config.RunConfig` from a dict shaped like the TOML file
-    (``{"well": {"L_d": 2500.0}, "mode": "constant", "sweep": {...}}``)."""
+    (``{"well": {"L_d": 2500.0}, "mode": "constant", "sweep": {...}}``), every engine's table
+    accepted."""
     from .config import config_from_dict as _from_dict
+    from .engines.specs import TABLES
 
-    return _from_dict(d, name=name, overrides=list(overrides))
+    return _from_dict(d, name=name, overrides=list(overrides), tables=TABLES)
 
 
 def _cfg(cfg_or_dict: Any):

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from jaxtrip import cli
-from jaxtrip.config import load_config
+from engine_configs import load_config
 
 
 @pytest.fixture

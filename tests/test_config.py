@@ -4,14 +4,18 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from jaxtrip import config as C
 from jaxtrip.config import checks
-from jaxtrip.config import ConfigError, UnknownKeyError, config_from_dict, load_config, resolved_toml
+from jaxtrip.config import ConfigError, UnknownKeyError, resolved_toml
+from engine_configs import config_from_dict, load_config
 from jaxtrip.model.params import MODES, Params
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def write(tmp_path, text, name="run.toml"):
@@ -35,7 +39,7 @@ def test_defaults(tmp_path):
     assert cfg.params == Params()
     assert (cfg.name, cfg.kind, cfg.seed, cfg.title, cfg.description) == ("run", "trip", 0, None, None)
     assert cfg.mode == "active"  # the default flags (1, 0)
-    assert cfg.sweep is cfg.tune is cfg.operability is None
+    assert cfg.tables == {} and cfg.table("sweep") is cfg.table("tune") is cfg.table("operability") is None
     assert cfg.path == tmp_path / "run.toml"
 
 
@@ -96,9 +100,9 @@ Hs = [1, 2, 3]
 """, name="file.toml")
     cfg = load_config(p)
     assert (cfg.name, cfg.kind, cfg.seed, cfg.title, cfg.description) == ("my-run", "coupled", 7, "A title", "longer text")
-    assert cfg.sweep == {"waves.Hs": [2.0, 4.0], "grid": {"n": 3}}
-    assert cfg.tune == {"iters": 10}
-    assert cfg.operability == {"Hs": [1, 2, 3]}
+    assert cfg.table("sweep") == {"waves.Hs": [2.0, 4.0], "grid": {"n": 3}}
+    assert cfg.table("tune") == {"iters": 10}
+    assert cfg.table("operability") == {"Hs": [1, 2, 3]}
     assert cfg.raw["run"]["seed"] == 7
 
 
@@ -117,7 +121,7 @@ def test_overrides_take_precedence(tmp_path):
     assert cfg.params.control.active == 1.0 and cfg.params.control.cmc_free == 1.0
     assert cfg.params.waves.Hs == 2.5  # later override wins
     assert cfg.seed == 4 and cfg.title == "Test 1"
-    assert cfg.sweep == {"n": 5}
+    assert cfg.table("sweep") == {"n": 5}
     assert cfg.raw["well"]["tau_0"] == 7.5 and cfg.raw["mode"] == "active_cmc"
 
 
@@ -133,7 +137,7 @@ def test_override_string_fields_keep_text():
 
 def test_override_table_value():
     cfg = config_from_dict({}, overrides=["well={tau_0 = 6, rho_a = 1100}", "tune={lr = 0.1}"])
-    assert (cfg.params.well.tau_0, cfg.params.well.rho_a, cfg.tune) == (6.0, 1100.0, {"lr": 0.1})
+    assert (cfg.params.well.tau_0, cfg.params.well.rho_a, cfg.table("tune")) == (6.0, 1100.0, {"lr": 0.1})
 
 
 def test_override_control_flag_after_mode():
@@ -351,7 +355,8 @@ lr = 1e-3
     assert back.params == cfg.params
     assert (back.name, back.kind, back.seed, back.title, back.description, back.mode) == \
         (cfg.name, cfg.kind, cfg.seed, cfg.title, cfg.description, cfg.mode)
-    assert back.sweep == cfg.sweep and back.tune == cfg.tune and back.operability is None
+    assert back.table("sweep") == cfg.table("sweep") and back.table("tune") == cfg.table("tune")
+    assert back.table("operability") is None
 
 
 def test_to_toml_values():
@@ -372,3 +377,81 @@ def test_params_to_dict_and_describe():
     name, default, symbol, unit, doc = row  # a plain 5-tuple
     assert C.param_rule("well.C_d") == "in [0.001, 1]"
     assert C.param_rule("hoist.n_lines") == "integer, > 0"
+
+
+# ----------------------------------------------------------------------------- engine tables
+
+def test_engine_table_without_its_spec_is_refused(tmp_path):
+    """jaxtrip.config names no engine: loaded bare, a config with an engine's table is refused
+    in one line naming the table (not ignored), also after every engine has been imported."""
+    import jaxtrip.engines.specs  # noqa: F401  (importing the engines registers nothing)
+
+    with pytest.raises(ConfigError) as ei:
+        C.load_config(ROOT / "sweeps" / "table_8_2.toml")
+    msg = str(ei.value)
+    assert "\n" not in msg and ei.value.key == "sweep"
+    assert msg.startswith("'sweep' = {") and "table [sweep] is not accepted here" in msg
+    assert msg.endswith("(engine tables accepted: none)")
+    assert "table [tune] is not accepted here" in str(pytest.raises(
+        ConfigError, C.config_from_dict, {"tune": {"steps": 3}}).value)
+    with pytest.raises(ConfigError, match=r"^'sweep\.Hs' = \[2, 4\]: table \[sweep\] is not accepted here"):
+        C.config_from_dict({}, overrides=["sweep.Hs=[2, 4]"])
+    # given some tables, the others are refused and the accepted ones named
+    from jaxtrip.engines.specs import SWEEP
+
+    with pytest.raises(ConfigError, match=r"table \[operability\] is not accepted here.*accepted: \[sweep\]\)$"):
+        C.config_from_dict({"sweep": {"Hs": [2.0]}, "operability": {"Hs": [2.0]}}, tables=(SWEEP,))
+    assert C.config_from_dict({"sweep": {"Hs": [2.0]}}, tables=(SWEEP,)).table("sweep") == {"Hs": [2.0]}
+    # through the Python face every engine's table is accepted
+    import jaxtrip
+
+    assert jaxtrip.load_config(ROOT / "sweeps" / "table_8_2.toml").table("sweep")["mode"] == ["active", "constant"]
+
+
+def test_typos_of_tables_keep_their_suggestion():
+    assert err({"wel": {"tau_0": 5.0}}) == "unknown key 'wel.tau_0' = 5.0; did you mean 'well.tau_0'?"
+    assert err({"sweeep": {"Hs": [2.0, 4.0]}}) == "unknown key 'sweeep.Hs' = [2.0, 4.0]; did you mean 'waves.Hs'?"
+    assert err({"sweeep": 3}) == "unknown key 'sweeep' = 3; did you mean 'sweep'?"
+    assert err({"wel": {"tau_0": 5.0}}, tables=()) == "unknown key 'wel.tau_0' = 5.0; did you mean 'well.tau_0'?"
+
+
+def test_engine_tables_are_generic():
+    """Everything the layer does with an engine table comes from its spec: a table made up
+    here gets the seeds and axis shortcuts, the plausibility of its axes, the skipped
+    duration check, the resolved TOML and the vocabulary."""
+    from jaxtrip.config.plausible import implausible
+
+    grid = C.EngineTable("grid", takes_seeds=True, axis_shortcuts=("Hs",), axes=C.param_axes,
+                         runs_own_durations=True)
+    other = C.EngineTable("other", takes_seeds=True)
+    cfg = C.config_from_dict({"grid": {"well.A_w": [0.05, 12.25]}}, overrides=["seeds=3", "Hs=[2.0, 4.0]", "Tp=9"],
+                             tables=(grid,))
+    assert cfg.tables == {"grid": {"well.A_w": [0.05, 12.25], "seeds": 3, "Hs": [2.0, 4.0]}}
+    assert cfg.specs == (grid,) and float(cfg.params.waves.Tp) == 9.0
+    assert [k for k, *_ in implausible(cfg)] == ["well.A_w"]
+    assert implausible(C.config_from_dict({"other": {"well.A_w": [12.25]}}, tables=(other,))) == []
+    # the duration check is skipped only for a table that runs its own durations
+    C.config_from_dict({"duration": 5.0, "grid": {}}, tables=(grid,))
+    with pytest.raises(ConfigError, match="shorter than the trip"):
+        C.config_from_dict({"duration": 5.0, "other": {}}, tables=(other,))
+    with pytest.raises(ConfigError, match=r"'seeds' = 3: is ambiguous: this config has \[grid\] and \[other\]"):
+        C.config_from_dict({"grid": {}, "other": {}}, overrides=["seeds=3"], tables=(grid, other))
+    assert err(overrides=["seeds=3"], tables=(grid, other)).startswith(
+        "'seeds' = 3: is an option of a [grid] or [other] table and this config has none")
+    assert "did you mean 'grid'?" in err({"gird": 1}, tables=(grid,))
+    # written back in the specs' order, and read back with the same specs
+    both = C.config_from_dict({"other": {"x": 1}, "grid": {"y": [1, 2]}}, tables=(grid, other))
+    doc = tomllib.loads(resolved_toml(both))
+    assert list(doc)[-2:] == ["grid", "other"]
+    assert C.config_from_dict(doc, tables=(grid, other)).tables == both.tables
+
+
+def test_with_table_and_a_table_without_spec():
+    grid = C.EngineTable("grid")
+    cfg = C.config_from_dict({})
+    sub = cfg.with_table(grid, {"a": 1})
+    assert (sub.table("grid"), sub.specs, cfg.tables) == ({"a": 1}, (grid,), {})
+    assert sub.with_table(grid, None).tables == {}
+    C.validate(sub)
+    with pytest.raises(ConfigError, match=r"^'grid' = \{a = 1\}: table \[grid\] is not accepted here"):
+        C.validate(cfg.replace(tables={"grid": {"a": 1}}))

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from jaxtrip.model import downhole as dh
-from jaxtrip.config import load_config
+from engine_configs import load_config
 from jaxtrip.model.params import Params
 from jaxtrip.model.open_loop import simulate_coupled_open_loop
 from jaxtrip.model.plant import static_plant

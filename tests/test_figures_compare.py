@@ -9,7 +9,7 @@ import numpy as np
 
 from jaxtrip import cli
 from jaxtrip.engines.compare import PANELS, compare_runs
-from jaxtrip.config import load_config
+from engine_configs import load_config
 from jaxtrip.io import read_trace_csv
 from jaxtrip.engines.runs import figure_title, trip_figure
 

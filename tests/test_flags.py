@@ -25,7 +25,7 @@ import pytest
 
 from jaxtrip import cli
 from jaxtrip import io as jio
-from jaxtrip.config import load_config
+from engine_configs import load_config
 from jaxtrip.report.flags import SATURATED_FRAC, status_and_flags
 from jaxtrip.model.params import Params
 from jaxtrip.config.plausible import implausible, plausible_range

@@ -5,6 +5,7 @@ inside functions; imports under ``if TYPE_CHECKING:`` (annotations only) are not
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 PKG = Path(__file__).resolve().parents[1] / "jaxtrip"
@@ -109,3 +110,77 @@ def test_the_model_knows_nothing_above_it():
     for m, p in mods.items():
         if m.startswith("jaxtrip.model"):
             assert all(d.startswith("jaxtrip.model") for d in _imports(m, p, known) if d != "jaxtrip"), m
+
+
+#: The engines' table names, which the config layer must not spell (issue 13: "config knows no
+#: engine by name: each engine declares its own table", jaxtrip.engines.TABLES).
+ENGINE_TABLE_NAMES = re.compile(r"\b(sweep|tune|operability)\b")
+
+
+def _docstrings(tree: ast.AST) -> set[int]:
+    """ids of the docstring constants of a module, its classes and functions."""
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            body = node.body
+            if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant) \
+                    and isinstance(body[0].value.value, str):
+                out.add(id(body[0].value))
+    return out
+
+
+def test_the_config_layer_names_no_engine_table():
+    """No string constant under jaxtrip/config (f-string parts included) names an engine's
+    table: every table name, shortcut, message and default comes from the
+    :class:`~jaxtrip.config.EngineTable` specs a loader is given. Docstrings are not scanned
+    (they may cite an engine as an example: behaviour is what must not depend on one);
+    comments are not in the ast."""
+    bad = []
+    for p in sorted((PKG / "config").rglob("*.py")):
+        tree = ast.parse(p.read_text())
+        docs = _docstrings(tree)
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str) and id(node) not in docs:
+                m = ENGINE_TABLE_NAMES.search(node.value)
+                if m:
+                    bad.append(f"{p.relative_to(PKG.parent)}:{node.lineno}: {node.value!r}")
+    assert not bad, "\n".join(bad)
+
+
+def test_every_engine_declares_its_own_table():
+    """Each engine package's ``spec`` module holds its table (``TABLE``); jaxtrip.engines.TABLES
+    only collects them."""
+    from jaxtrip.engines import TABLES
+    from jaxtrip.engines.operability.spec import TABLE as OPERABILITY
+    from jaxtrip.engines.sweep.spec import TABLE as SWEEP
+    from jaxtrip.engines.tuning.spec import TABLE as TUNE
+
+    assert TABLES == (SWEEP, TUNE, OPERABILITY)
+    assert [t.name for t in TABLES] == ["sweep", "tune", "operability"]
+
+
+_STATE = """
+import sys, jaxtrip.config
+def state():
+    return {(m, k): repr(v) for m, mod in sorted(sys.modules.items()) if m.startswith("jaxtrip.config")
+            for k, v in sorted(vars(mod).items()) if isinstance(v, (list, dict, set, tuple)) and not k.startswith("__")}
+before = state()
+import jaxtrip.engines.specs, jaxtrip.engines.sweep, jaxtrip.engines.tuning, jaxtrip.engines.operability
+after = state()
+changed = sorted(k for k in before if before[k] != after.get(k))
+print(changed or "unchanged")
+"""
+
+
+def test_importing_the_engines_changes_no_config_state():
+    """No registry: importing every engine leaves each module-level container of the config
+    layer as it was (what a load accepts depends on its ``tables`` argument only, never on
+    which modules were imported first). In a fresh interpreter, to see the state before."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": str(PKG.parent) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    r = subprocess.run([sys.executable, "-c", _STATE], capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "unchanged"

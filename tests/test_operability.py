@@ -26,7 +26,8 @@ from scipy import special, stats
 
 from jaxtrip import cli
 from jaxtrip.engines import operability as O
-from jaxtrip.config import ConfigError, config_from_dict
+from jaxtrip.config import ConfigError
+from engine_configs import config_from_dict
 
 SCATTER = """\
 # a hand-made diagram for the tests
@@ -419,7 +420,7 @@ def test_cli_help_and_bad_config_exit_2(tmp_path, scatter_file, capsys):
 
 def test_committed_config_parses():
     path = Path(__file__).resolve().parents[1] / "sweeps" / "operability.toml"
-    from jaxtrip.config import load_config
+    from engine_configs import load_config
 
     s = O.parse_operability(load_config(path))
     assert s.n >= s.n_needed and s.modes == ("active", "constant") and s.n_stands >= 1

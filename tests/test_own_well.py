@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from jaxtrip import cli
-from jaxtrip.config import load_config, set_params
+from jaxtrip.config import set_params
+from engine_configs import load_config
 from jaxtrip.model.derived import DERIVED, derived_values, format_derived
 
 ROOT = Path(__file__).resolve().parents[1]

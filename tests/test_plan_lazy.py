@@ -27,7 +27,8 @@ import pytest
 
 from jaxtrip import cli
 from jaxtrip import io as jio
-from jaxtrip.config import config_from_dict, get_param, load_config, resolved_toml, set_params
+from jaxtrip.config import get_param, resolved_toml, set_params
+from engine_configs import config_from_dict, load_config
 S = importlib.import_module("jaxtrip.engines.sweep")   # the module (jaxtrip.engines.sweep is also the API's function)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -161,7 +162,7 @@ def _configs():
     out = [(f"tiny {v}", tiny(v)) for v in VARIANTS]
     for p in sorted(glob.glob(str(ROOT / "sweeps" / "*.toml"))):
         cfg = load_config(p)
-        if cfg.sweep is not None:
+        if cfg.table("sweep") is not None:
             out.append((Path(p).name, cfg))
     return out
 
@@ -174,7 +175,7 @@ def test_lazy_plan_is_the_materialised_plan(name, cfg):
     plan = S.plan_sweep(cfg)
     grid, axes = _old_grid(cfg)
     pd.testing.assert_frame_equal(plan.grid, grid, check_exact=True)
-    margin = (cfg.sweep or {}).get("duration_margin", S.DEFAULT_MARGIN)
+    margin = (cfg.table("sweep") or {}).get("duration_margin", S.DEFAULT_MARGIN)
     old = _old_groups(cfg, grid, axes, margin)
     assert [(g.statics, g.duration) for g in plan.groups] == [(s, d) for s, _, d, _ in old]
     for g, (_, rows, _, _) in zip(plan.groups, old):
@@ -202,7 +203,7 @@ def test_committed_fingerprints_unchanged():
             checked += 1
         else:
             grid, axes = _old_grid(cfg)
-            old = _old_groups(cfg, grid, axes, (cfg.sweep or {}).get("duration_margin", S.DEFAULT_MARGIN))
+            old = _old_groups(cfg, grid, axes, (cfg.table("sweep") or {}).get("duration_margin", S.DEFAULT_MARGIN))
             assert plan.fingerprint == _old_fingerprint(plan, grid, old)   # the model moved, not the hash
     if not checked:
         pytest.skip("no committed fingerprint matches the current model's defaults")

@@ -22,7 +22,8 @@ import pytest
 
 from jaxtrip import cli
 from jaxtrip import io as jio
-from jaxtrip.config import ConfigError, config_from_dict, load_config
+from jaxtrip.config import ConfigError
+from engine_configs import config_from_dict, load_config
 S = importlib.import_module("jaxtrip.engines.sweep")   # the module (jaxtrip.engines.sweep is also the API's function)
 
 TINY = """\

@@ -13,7 +13,8 @@ import jax
 import numpy as np
 import pytest
 
-from jaxtrip.config import ConfigError, config_from_dict
+from jaxtrip.config import ConfigError
+from engine_configs import config_from_dict
 from jaxtrip.model.params import Params
 from jaxtrip.model.reference import make_reference, stand_clock, trip_duration
 from jaxtrip.model.trip import simulate_trip

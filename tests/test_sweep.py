@@ -21,7 +21,8 @@ import pytest
 
 from jaxtrip import cli
 from jaxtrip.engines import sweep as S
-from jaxtrip.config import ConfigError, config_from_dict, load_config
+from jaxtrip.config import ConfigError
+from engine_configs import config_from_dict, load_config
 
 BASE = """\
 n_cells = 16
@@ -287,7 +288,7 @@ def test_outputs(full):
     for fig in ("fig_8_3_dp_vs_Hs.png", "fig_8_6_rms_persistence.png"):
         assert (out / fig).stat().st_size > 10_000
     resolved = load_config(out / "config.resolved.toml")
-    assert resolved.sweep["Hs"] == [0.0, 6.0] and resolved.params.sim.n_cells == 16
+    assert resolved.table("sweep")["Hs"] == [0.0, 6.0] and resolved.params.sim.n_cells == 16
     man = json.loads((out / "manifest.json").read_text())
     for k in ("jaxtrip_version", "git_commit", "jax_version", "devices", "default_dtype", "wall_time_s",
               "scenarios_per_s", "peak_rss_MB", "n_scenarios", "fingerprint"):

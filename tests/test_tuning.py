@@ -30,7 +30,8 @@ import pytest
 
 from jaxtrip import cli
 from jaxtrip.model import waves
-from jaxtrip.config import ConfigError, config_from_dict, load_config
+from jaxtrip.config import ConfigError
+from engine_configs import config_from_dict, load_config
 from jaxtrip.model.params import Params
 from jaxtrip.model.reference import make_reference, ramp_constants
 from jaxtrip.engines.tuning import (Box, Objective, Tuner, band_index, check_disjoint, evaluate, optimise,
@@ -269,7 +270,7 @@ def test_schedule_config_loads_and_validates(tmp_path):
         assert c.kind == "trip" and c.mode == "active"
         assert float(c.params.control.zeta) == 1.2 and float(c.params.control.omega_b) == 6.5
         assert float(c.params.trip.a_peak) == 0.21 and float(c.params.waves.Hs) == 0.5 * sum(band)
-        assert float(c.params.sim.duration) == 50.0 and c.tune is None
+        assert float(c.params.sim.duration) == 50.0 and c.table("tune") is None
 
 
 def test_committed_schedule_configs_load():

@@ -27,7 +27,8 @@ import pytest
 
 from jaxtrip import cli
 from jaxtrip import io as jio
-from jaxtrip.config import ConfigError, config_from_dict, load_config
+from jaxtrip.config import ConfigError
+from engine_configs import config_from_dict, load_config
 
 ROOT = Path(__file__).resolve().parents[1]
 CH7 = ROOT / "sweeps" / "ch7_active.toml"
@@ -468,9 +469,9 @@ def test_readme_seeds_example_works():
     readme = (ROOT / "README.md").read_text()
     assert "jaxtrip sweep sweeps/modes.toml --set seeds=5 --out /tmp/modes" in readme
     cfg = load_config(ROOT / "sweeps" / "modes.toml", ["seeds=5"])
-    assert cfg.sweep["seeds"] == 5 and cfg.raw["sweep"]["seeds"] == 5
-    assert load_config(ROOT / "sweeps" / "operability.toml", ["seeds=7"], check=False).operability["seeds"] == 7
-    assert load_config(ROOT / "sweeps" / "table_8_2.toml", ["Hs=[2.0, 4.0]"]).sweep["Hs"] == [2.0, 4.0]
+    assert cfg.table("sweep")["seeds"] == 5 and cfg.raw["sweep"]["seeds"] == 5
+    assert load_config(ROOT / "sweeps" / "operability.toml", ["seeds=7"], check=False).table("operability")["seeds"] == 7
+    assert load_config(ROOT / "sweeps" / "table_8_2.toml", ["Hs=[2.0, 4.0]"]).table("sweep")["Hs"] == [2.0, 4.0]
     assert float(load_config(ROOT / "sweeps" / "table_8_2.toml", ["Hs=4"]).params.waves.Hs) == 4.0   # scalar: base
     assert cfg_err({}, ["seeds=5"]).startswith("'seeds' = 5: is an option of a [sweep], [tune] or [operability]")
 

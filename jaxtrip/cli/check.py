@@ -1,4 +1,4 @@
-"""``jaxtrip check``: validate a config (and its reserved tables) as the commands would,
+"""``jaxtrip check``: validate a config (and its engine tables) as the commands would,
 ``--print`` the resolved config in SI with the derived values."""
 from __future__ import annotations
 
@@ -11,25 +11,27 @@ from .common import (EXIT_OK, HelpFormatter, add_config_arguments, config_stage,
 
 
 def check_tables(cfg) -> list[str]:
-    """Validate the reserved tables of ``cfg`` exactly as their commands do before compute:
+    """Validate the engine tables of ``cfg`` exactly as their commands do before compute:
     ``[operability]`` with :func:`jaxtrip.engines.operability.parse_operability` and
     :func:`~jaxtrip.engines.operability.plan_operability` (which refuses a ``[sweep]`` beside it),
     else ``[sweep]`` with :func:`jaxtrip.engines.sweep.plan_sweep` (every scenario validated);
     ``[tune]`` with :func:`jaxtrip.engines.tuning.parse_tune`. Raises their ``ConfigError``; returns
     one short line per table checked."""
+    from ..engines.specs import OPERABILITY, SWEEP, TUNE
+
     notes: list[str] = []
-    if cfg.operability is not None:
+    if cfg.table(OPERABILITY.name) is not None:
         from ..engines.operability import parse_operability, plan_operability
 
         spec = parse_operability(cfg)
         plans = plan_operability(cfg, spec)
         notes.append(f"[operability]: {spec.n_scenarios} trips at {len(plans)} speed(s)")
-    elif cfg.sweep is not None:
+    elif cfg.table(SWEEP.name) is not None:
         from ..engines.sweep import plan_sweep
 
         plan = plan_sweep(cfg)          # lazy: every distinct cell validated, no grid built
         notes.append(f"[sweep]: {plan.n_scenarios} scenarios in {len(plan.chunks)} chunk(s)")
-    if cfg.tune is not None:
+    if cfg.table(TUNE.name) is not None:
         from ..engines.tuning import parse_tune
 
         spec = parse_tune(cfg)
@@ -38,7 +40,7 @@ def check_tables(cfg) -> list[str]:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    """Validate as ``simulate`` would (and the reserved tables as their commands would);
+    """Validate as ``simulate`` would (and the engine tables as their commands would);
     ``--print``: the resolved config in SI (values given with units or in drilling terms are
     noted in comments) followed by :func:`jaxtrip.model.derived.format_derived` as TOML comments, so
     that the output stays a loadable config."""

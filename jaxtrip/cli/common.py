@@ -54,14 +54,24 @@ def add_config_arguments(p: argparse.ArgumentParser, *, out: bool = True) -> Non
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
 
 
-def load_cli_config(args: argparse.Namespace):
-    """Load and validate ``args.config`` with ``args.overrides`` (raises ``ConfigError``),
-    then warn about implausible inputs, one line each (``--strict``: refuse the first)."""
+def load_cli_config(args: argparse.Namespace, *, warn: bool = True):
+    """Load and validate ``args.config`` with ``args.overrides``, accepting every engine's table
+    (:data:`jaxtrip.engines.TABLES`; raises ``ConfigError``), then warn about implausible
+    inputs, one line each (``--strict``: refuse the first). ``warn=False``: neither the
+    geometry nor the plausibility warnings (a load only for the output folder)."""
+    import warnings
+
     from ..config import load_config
     from ..config.plausible import warn_implausible
+    from ..engines.specs import TABLES
 
+    overrides = list(getattr(args, "overrides", []) or [])
+    if not warn:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return load_config(args.config, overrides, tables=TABLES)
     with geometry_warnings():
-        cfg = load_config(args.config, list(getattr(args, "overrides", []) or []))
+        cfg = load_config(args.config, overrides, tables=TABLES)
     warn_implausible(cfg, strict=bool(getattr(args, "strict", False)))
     return cfg
 

@@ -25,19 +25,15 @@ def _cmd_operability(args: argparse.Namespace) -> int:
     ``--set`` for ``--resume`` (refusing changed ones), plan and validate every speed's sweep,
     check ``--out`` (default ``results/<config name>/``), then print the plan (``--dry-run``;
     with ``--resume`` the chunks done per speed) or run it."""
-    import warnings
-
-    from ..config import load_config
     from ..engines.operability import describe_plan, parse_operability, plan_operability, run_operability, speed_tag
-    from ..engines.operability.tables import _fmt
+    from ..report.tables import _fmt
     from ..engines.sweep import check_resumable, done_chunks, read_run_doc, resume_cli_flags
 
     with config_stage():
         out_dir = None
         if args.resume:     # the interrupted run's --set where none are given; changed ones refused
-            with warnings.catch_warnings():   # only for the folder: the final load below warns
-                warnings.simplefilter("ignore")
-                out_dir = default_out_dir(load_config(args.config, list(args.overrides or [])), args.out)
+            # only for the folder: the final load below warns
+            out_dir = default_out_dir(load_cli_config(args, warn=False), args.out)
             notes = resume_cli_flags(args, _run_docs(out_dir), out_dir, what="operability run", options=False)
             if notes and not args.quiet:
                 print(f"operability: --resume with the interrupted run's {' '.join(notes)}", file=sys.stderr)
@@ -74,12 +70,13 @@ def _cmd_operability(args: argparse.Namespace) -> int:
         for _, r in d.iterrows():
             if r["frac_operable"] > 0:
                 line = (f"  {r['mode']}: operable {r['frac_operable']:.3f} of the time, trip "
-                        f"{_fmt(r['trip_time_operable_h'], 3)} h + expected downtime {_fmt(r['downtime_per_trip_h'], 3)} h")
+                        f"{_fmt(r['trip_time_operable_h'], digits=3)} h + expected downtime "
+                        f"{_fmt(r['downtime_per_trip_h'], digits=3)} h")
             else:
                 line = f"  {r['mode']}: never operable (v_safe = 0 in every scatter bin)"
             saved = r["downtime_saved_h"]
             if r["mode"] != base and math.isfinite(saved):
-                line += f" (saves {_fmt(saved, 3)} h per trip vs {base})"
+                line += f" (saves {_fmt(saved, digits=3)} h per trip vs {base})"
             elif r["mode"] != base and saved == math.inf:
                 line += f" ({base} is never operable)"
             print(line)

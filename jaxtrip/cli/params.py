@@ -63,7 +63,8 @@ def params_text(pattern: str | None = None) -> str:
     ``pattern``, case-insensitive) as aligned text: default, SI unit, symbol, the physical
     range (``valid``: refused outside) and the plausible one (warned outside), meaning; then
     the drilling-terms keys and the units a value may be given in."""
-    from ..config import ALIASES, KINDS, RESERVED_TABLES, RUN_KEYS, describe_params, group_docs
+    from ..config import ALIASES, KINDS, RUN_KEYS, describe_params, group_docs
+    from ..engines.specs import TABLES
     from ..model.params import MODES
 
     rows = describe_params(pattern)
@@ -108,7 +109,9 @@ def params_text(pattern: str | None = None) -> str:
                   "  aliases: " + ", ".join(f"{a} -> {k}" for a, k in ALIASES.items()),
                   "[run]  " + ", ".join(RUN_KEYS) + "; kind = " + " | ".join(f'"{k}"' for k in KINDS)
                   + ' (default "trip"), seed = integer >= 0 (default 0), name defaults to the file name',
-                  "Reserved tables (read by other subcommands): " + ", ".join(f"[{t}]" for t in RESERVED_TABLES)]
+                  "Engine tables (each parsed by its subcommand):"]
+        w = max(len(t.name) for t in TABLES) + 2
+        lines += [f"  {'[' + t.name + ']':<{w}}  {t.doc}" for t in TABLES]
     return "\n".join(lines) + "\n"
 
 

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import warnings
 from collections.abc import Mapping
 from typing import Any
 
@@ -37,7 +36,6 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     run it."""
     if args.probe and not args.dry_run:
         raise ConfigError("--probe", True, "measures one chunk for the estimate of a --dry-run; add --dry-run")
-    from ..config import load_config
     from ..engines import sweep as S    # its functions as the package has them now
 
     if args.coordinator or args.num_processes or args.process_id is not None:
@@ -52,9 +50,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     with config_stage():
         if args.resume:      # the interrupted run's flags where none are given; changed ones refused
-            with warnings.catch_warnings():   # only for the folder: the final load below warns
-                warnings.simplefilter("ignore")
-                out_dir = default_out_dir(load_config(args.config, list(args.overrides or [])), args.out)
+            # only for the folder: the final load below warns
+            out_dir = default_out_dir(load_cli_config(args, warn=False), args.out)
             notes = S.resume_cli_flags(args, [S.read_run_doc(out_dir / "chunks")], out_dir)
             if notes and not args.quiet:
                 print(f"sweep: --resume with the interrupted run's {' '.join(notes)}", file=sys.stderr)

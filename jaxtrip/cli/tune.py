@@ -15,12 +15,13 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     ``--out`` (default ``results/<config name>/``), then tune, evaluate and write."""
     from ..config import ConfigError, validate
     from ..engines import tuning   # the package: run_tuning is looked up there (tests replace it)
+    from ..engines.specs import TUNE
     from ..engines.tuning.labels import _col, _short
 
     with config_stage():
         cfg = load_cli_config(args)
-        if cfg.tune is None:
-            raise ConfigError("tune", None, "a tuning config needs a [tune] table (params, Hs, Tp, seeds, steps, "
+        if cfg.table(TUNE.name) is None:
+            raise ConfigError(TUNE.name, None, "a tuning config needs a [tune] table (params, Hs, Tp, seeds, steps, "
                               "...): see `jaxtrip tune --help` and sweeps/tune.toml")
     with config_stage():
         validate(cfg)

@@ -22,7 +22,8 @@ import numpy as np
 
 from .errors import ConfigError, InputFileError, format_value
 from .registry import _FIELDS, check_param, get_param
-from .runconfig import RESERVED_TABLES, RunConfig, _check_run_option
+from .runconfig import RunConfig, _check_run_option
+from .tables import table_names
 from .values import _type_name
 
 from .model_checks import check_numerics, check_trip_duration
@@ -59,9 +60,12 @@ def _check_run(cfg: RunConfig) -> None:
         v = getattr(cfg, opt)
         if v is not None:
             _check_run_option(opt, v)
-    for t in RESERVED_TABLES:
-        v = getattr(cfg, t)
-        if v is not None and not isinstance(v, Mapping):
+    names = table_names(cfg.specs)
+    for t, v in cfg.tables.items():
+        if t not in names:
+            raise ConfigError(t, v, f"table [{t}] is not accepted here: the config carries no engine table "
+                              "spec of that name (RunConfig.with_table adds one)")
+        if not isinstance(v, Mapping):
             raise ConfigError(t, v, f"expected a table ([{t}]), got {_type_name(v)}")
 
 

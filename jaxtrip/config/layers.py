@@ -1,7 +1,8 @@
 """One layer of settings (the config file, or one ``--set`` override) flattened into canonical
 keys, every value checked on the way in (:class:`_Layer`, ``_layer_from_dict``,
 ``_add_to_layer``); ``--set KEY=VALUE`` parsed (:func:`parse_override`) with its shortcuts into
-the reserved tables (:data:`AXIS_SHORTCUTS`, ``seeds``).
+the engine tables (``seeds`` and each :class:`~jaxtrip.config.tables.EngineTable`'s
+``axis_shortcuts``). The engine tables accepted are passed in (``specs``), never looked up.
 """
 from __future__ import annotations
 
@@ -16,10 +17,11 @@ from .geometry import GEOMETRY_KEYS, REFUSED_KEYS, GeometryError, check_value
 from ..model.params import MODES
 from .errors import ConfigError, UnknownKeyError, format_value
 from .registry import ALIASES, _FIELDS, _GROUPS, _kind, _suggest, check_param
-from .runconfig import RESERVED_TABLES, RUN_KEYS, _check_run_option
+from .runconfig import RUN_KEYS, _check_run_option
+from .tables import EngineTable, not_accepted, table_names
 from .values import _type_name
 
-__all__ = ["parse_override", "AXIS_SHORTCUTS"]
+__all__ = ["parse_override"]
 
 
 class _Layer:
@@ -28,7 +30,7 @@ class _Layer:
     def __init__(self) -> None:
         self.params: dict[str, tuple[str, Any, Any]] = {}
         self.run: dict[str, tuple[str, Any, Any]] = {}
-        self.reserved: list[tuple[list[str], Any]] = []  # (path, value), path[0] in RESERVED_TABLES
+        self.tables: list[tuple[list[str], Any]] = []  # (path, value), path[0] an engine table accepted
         self.geometry: dict[str, tuple[str, Any, Any]] = {}  # drilling-terms keys (jaxtrip.config.geometry), SI
 
     @staticmethod
@@ -60,20 +62,33 @@ def _split_key(key: str) -> list[str]:
     return [p.strip() for p in str(key).split(".")]
 
 
-def _flatten(d: Mapping, prefix: list[str] | None = None) -> list[tuple[list[str], Any]]:
-    """(path, value) pairs with quoted dotted keys split. Recursion stops at reserved tables,
-    at two-part keys (a table given for a number surfaces as a type error) and at aliases;
-    unknown tables are entered so that the error names the full key (``wel.tau_0``)."""
+def _known_heads(specs: tuple[EngineTable, ...]) -> list[str]:
+    """The top-level tables a config may have: the parameter groups, ``run`` and ``specs``."""
+    return [*_GROUPS, "run", *table_names(specs)]
+
+
+def _flatten(d: Mapping, specs: tuple[EngineTable, ...] = (),
+             prefix: list[str] | None = None) -> list[tuple[list[str], Any]]:
+    """(path, value) pairs with quoted dotted keys split. Recursion stops at the engine tables
+    of ``specs``, at two-part keys (a table given for a number surfaces as a type error) and at
+    aliases; an unknown top-level table is refused as a whole (:func:`~.tables.not_accepted`)
+    unless its name is close to a known one, which is entered so that the error names the full
+    key (``wel.tau_0``: did you mean ``well.tau_0``?)."""
+    names = table_names(specs)
     out: list[tuple[list[str], Any]] = []
     for k, v in d.items():
         path = [*(prefix or []), *_split_key(k)]
         head = path[0]
-        if head in RESERVED_TABLES:
+        if head in names:
             out.append((path, v))
             continue
         leaf = len(path) >= 2 or head in ALIASES or head == "mode"
+        if isinstance(v, Mapping) and not leaf and head not in (*_GROUPS, "run"):
+            err = not_accepted(head, head, v, _known_heads(specs), specs)
+            if err is not None:
+                raise err
         if isinstance(v, Mapping) and not leaf and v:
-            out.extend(_flatten(v, path))
+            out.extend(_flatten(v, specs, path))
         elif isinstance(v, Mapping) and not leaf and head in (*_GROUPS, "run"):
             continue  # an empty [well] table is fine
         else:
@@ -81,23 +96,25 @@ def _flatten(d: Mapping, prefix: list[str] | None = None) -> list[tuple[list[str
     return out
 
 
-def _layer_from_dict(d: Mapping) -> _Layer:
+def _layer_from_dict(d: Mapping, specs: tuple[EngineTable, ...] = ()) -> _Layer:
     if not isinstance(d, Mapping):
         raise ConfigError(None, d, f"a config must be a table, got {_type_name(d)}")
     layer = _Layer()
-    for path, value in _flatten(d):
-        _add_to_layer(layer, path, value)
+    for path, value in _flatten(d, specs):
+        _add_to_layer(layer, path, value, specs)
     return layer
 
 
-def _add_to_layer(layer: _Layer, path: list[str], value: Any, *, raw_text: str | None = None) -> Any:
-    """Check one (path, value) and record it in ``layer``; returns the value as used."""
+def _add_to_layer(layer: _Layer, path: list[str], value: Any, specs: tuple[EngineTable, ...] = (), *,
+                  raw_text: str | None = None) -> Any:
+    """Check one (path, value) and record it in ``layer``; returns the value as used. ``specs``:
+    the engine tables accepted (their entries are stored raw for the engine)."""
     key = ".".join(path)
     head = path[0]
-    if head in RESERVED_TABLES:
+    if head in table_names(specs):
         if len(path) == 1 and not isinstance(value, Mapping):
             raise ConfigError(key, value, f"expected a table ([{head}]), got {_type_name(value)}")
-        layer.reserved.append((path, value))
+        layer.tables.append((path, value))
         return value
     if len(path) == 1:
         if head == "mode":
@@ -123,11 +140,11 @@ def _add_to_layer(layer: _Layer, path: list[str], value: Any, *, raw_text: str |
             return value
         if head in _GROUPS or head == "run":
             raise ConfigError(key, value, f"expected a table ([{head}]), got {_type_name(value)}")
-        raise UnknownKeyError(key, value, _suggest(key))
+        raise UnknownKeyError(key, value, _suggest(key, table_names(specs)))
     if head == "run":
         opt = ".".join(path[1:])
         if opt not in RUN_KEYS:
-            raise UnknownKeyError(key, value, _suggest(key))
+            raise UnknownKeyError(key, value, _suggest(key, table_names(specs)))
         if raw_text is not None and opt in ("name", "title", "description") and not isinstance(value, str):
             value = raw_text
         layer._put(layer.run, opt, key, _check_run_option(opt, value))
@@ -144,7 +161,11 @@ def _add_to_layer(layer: _Layer, path: list[str], value: Any, *, raw_text: str |
             raise ConfigError(e.key, e.value, e.message) from None
         layer._put(layer.geometry, key, key, si, value)
         return value
-    raise UnknownKeyError(key, value, _suggest(key))
+    if head not in _GROUPS:  # --set name.x=... for a table that is no group and not accepted
+        err = not_accepted(head, key, value, _known_heads(specs), specs)
+        if err is not None:
+            raise err
+    raise UnknownKeyError(key, value, _suggest(key, table_names(specs)))
 
 
 def parse_override(text: str) -> tuple[str, Any, str]:
@@ -163,30 +184,34 @@ def parse_override(text: str) -> tuple[str, Any, str]:
     return key, value, vtext
 
 
-#: Sweep axis names that ``--set NAME=[list]`` turns into ``sweep.NAME`` when the config has a
-#: ``[sweep]`` table (a scalar still sets the base parameter).
-AXIS_SHORTCUTS: tuple[str, ...] = ("mode", "v_peak", "a_peak", "Hs", "Tp", "zeta", "omega_b")
-#: Reserved tables that take a ``seeds`` option (``--set seeds=N``).
-_SEED_TABLES: tuple[str, ...] = ("sweep", "tune", "operability")
-
-
-def _override_shortcut(path: list[str], value: Any, tables: set[str]) -> list[str]:
+def _override_shortcut(path: list[str], value: Any, tables: set[str],
+                       specs: tuple[EngineTable, ...] = ()) -> list[str]:
     """The dotted path an override really sets: ``seeds`` -> ``<table>.seeds`` for the one
-    reserved table of the config that takes seeds; a list for a sweep axis name
-    (:data:`AXIS_SHORTCUTS`) -> ``sweep.<name>`` when the config has a ``[sweep]`` table;
-    anything else unchanged."""
+    engine table of the config (``tables``: the names present) whose spec ``takes_seeds``; a
+    list for a name in a spec's ``axis_shortcuts`` -> ``<table>.<name>`` when the config has
+    that table; anything else unchanged."""
     if len(path) != 1:
         return path
     head = path[0]
     if head == "seeds":
-        have = [t for t in _SEED_TABLES if t in tables]
+        have = [s.name for s in specs if s.takes_seeds and s.name in tables]
         if len(have) == 1:
             return [have[0], "seeds"]
         if not have:
-            raise ConfigError("seeds", value, "is an option of a [sweep], [tune] or [operability] table and this "
+            takes = [f"[{s.name}]" for s in specs if s.takes_seeds]
+            if not takes:
+                raise ConfigError("seeds", value, "is an option of an engine table and this loader accepts "
+                                  "none that takes seeds (run.seed sets the seed of a single run)")
+            which = ", ".join(takes[:-1]) + " or " + takes[-1] if len(takes) > 1 else takes[0]
+            raise ConfigError("seeds", value, f"is an option of a {which} table and this "
                               "config has none (run.seed sets the seed of a single run)")
         raise ConfigError("seeds", value, "is ambiguous: this config has " + " and ".join(f"[{t}]" for t in have)
                           + f"; write e.g. --set {have[0]}.seeds=...")
-    if head in AXIS_SHORTCUTS and isinstance(value, list) and "sweep" in tables:
-        return ["sweep", head]
+    if isinstance(value, list):
+        into = [s.name for s in specs if head in s.axis_shortcuts and s.name in tables]
+        if len(into) > 1:
+            raise ConfigError(head, value, "is ambiguous: an axis of " + " and ".join(f"[{t}]" for t in into)
+                              + f"; write e.g. --set {into[0]}.{head}=...")
+        if into:
+            return [into[0], head]
     return path

@@ -17,18 +17,23 @@ nested tables or as dotted keys (TOML nests ``well.tau_0 = 5.0`` by itself; a qu
     [well]
     rho_a = 1200.0
 
-    [sweep]                      # reserved: stored raw, validated by the sweep module
+    [sweep]                      # an engine table: stored raw, validated by its engine
     "waves.Hs" = [2.0, 4.0, 6.0]
+
+Engine tables (``[sweep]`` above) are accepted only when the loader is given their specs
+(``tables=``, each a :class:`~jaxtrip.config.tables.EngineTable` that the engine declares;
+``jaxtrip.load_config`` and the commands pass every engine's). Loaded without its spec, such
+a table is refused with a one-line error naming it (``table [sweep] is not accepted here``).
 
 Aliases (top-level keys): ``Hs``, ``Tp`` -> ``waves.*``; ``v_peak``, ``a_peak`` -> ``trip.*``;
 ``zeta``, ``omega_b`` -> ``control.*``; ``dt``, ``n_cells``, ``duration``, ``dtype`` -> ``sim.*``.
 
 Command-line overrides (``--set KEY=VALUE``) are applied after the file, in order; VALUE is
 parsed as a TOML value, falling back to a bare string (``--set mode=constant``). Two shortcuts
-reach into the reserved tables: ``--set seeds=5`` sets the ``seeds`` of the config's one
-``[sweep]``, ``[tune]`` or ``[operability]`` table, and a list for a sweep axis name
-(``--set Hs=[2.0, 4.0]``, :data:`AXIS_SHORTCUTS`) sets that ``[sweep]`` axis (a scalar still
-sets the base parameter).
+reach into the engine tables, as their specs declare: ``--set seeds=5`` sets the ``seeds`` of
+the config's one table that takes seeds (``takes_seeds``), and a list for an axis name of a
+table the config has (``axis_shortcuts``: ``--set Hs=[2.0, 4.0]`` sets the sweep's ``Hs``
+axis) sets that axis (a scalar still sets the base parameter).
 
 Units and drilling terms: a float parameter may be given as a string with a unit
 (``well.L_d = "5000 ft"``, ``--set well.rho_a="10.8 ppg"``), converted into its SI unit when
@@ -67,7 +72,8 @@ from .checks import validate
 from .errors import ConfigError
 from .layers import _Layer, _add_to_layer, _layer_from_dict, _override_shortcut, _split_key, parse_override
 from .registry import set_params
-from .runconfig import DEFAULT_KIND, RESERVED_TABLES, RunConfig, _mode_of
+from .runconfig import DEFAULT_KIND, RunConfig, _mode_of
+from .tables import EngineTable, table_names
 
 __all__ = ["load_config", "config_from_dict", "find_file", "GeometryWarning"]
 
@@ -122,45 +128,48 @@ def _resolve_rao_file(params: Params, base_dir: Path | None) -> Params:
 
 def config_from_dict(d: Mapping, name: str = "config", overrides: Iterable[str] = (), *,
                      base_dir: str | os.PathLike | None = None, path: str | os.PathLike | None = None,
-                     check: bool = True) -> RunConfig:
+                     check: bool = True, tables: Iterable[EngineTable] = ()) -> RunConfig:
     """Resolve a config dict (as parsed from TOML) plus ``KEY=VALUE`` overrides.
 
     ``name`` is the default run name (``[run] name`` wins). A relative ``waves.rao_file`` is
     looked up relative to ``base_dir`` when it does not exist relative to the working
-    directory. With ``check`` (default) the result is :func:`validate`-d.
+    directory. ``tables``: the engine tables accepted (:class:`EngineTable` specs, stored raw;
+    any other table is refused). With ``check`` (default) the result is :func:`validate`-d.
     """
     if isinstance(overrides, str):
         overrides = [overrides]
-    layers = [_layer_from_dict(d)]
+    specs = tuple(tables)
+    names = table_names(specs)
+    layers = [_layer_from_dict(d, specs)]
     raw = _deep_copy(dict(d))
-    tables = {path_[0] for path_, _ in layers[0].reserved}
+    present = {path_[0] for path_, _ in layers[0].tables}
     for ov in overrides:
         key, value, vtext = parse_override(ov)
-        path_ = _override_shortcut(_split_key(key), value, tables)
-        tables.add(path_[0])
-        if isinstance(value, Mapping) and path_[0] not in RESERVED_TABLES:  # --set 'well={tau_0=6}'
+        path_ = _override_shortcut(_split_key(key), value, present, specs)
+        present.add(path_[0])
+        if isinstance(value, Mapping) and path_[0] not in names:  # --set 'well={tau_0=6}'
             nested: dict = {}
             _deep_set(nested, path_, value)
-            layer, used = _layer_from_dict(nested), value
+            layer, used = _layer_from_dict(nested, specs), value
         else:
             layer = _Layer()
-            used = _add_to_layer(layer, path_, value, raw_text=vtext)
+            used = _add_to_layer(layer, path_, value, specs, raw_text=vtext)
         layers.append(layer)
         _deep_set(raw, path_, _deep_copy(used))
 
     param_values: dict[str, Any] = {}
     geo: dict[str, tuple[Any, float]] = {}
     run: dict[str, Any] = {"name": name, "kind": DEFAULT_KIND, "seed": 0, "title": None, "description": None}
-    reserved: dict[str, Any] = {}
+    found: dict[str, Any] = {}
     for i, layer in enumerate(layers):
         param_values.update({k: v for k, (_, _, v) in layer.params.items()})
         geo.update({k: (shown, v) for k, (_, shown, v) in layer.geometry.items()})
         run.update({k: v for k, (_, _, v) in layer.run.items()})
-        for path_, value in layer.reserved:
-            if len(path_) == 1 and i == 0:  # the file's [sweep] table (merged with quoted "sweep.x" keys)
-                reserved[path_[0]] = _deep_merge(reserved.get(path_[0]) or {}, value)
+        for path_, value in layer.tables:
+            if len(path_) == 1 and i == 0:  # the file's [name] table (merged with quoted "name.x" keys)
+                found[path_[0]] = _deep_merge(found.get(path_[0]) or {}, value)
             else:  # an override (or a quoted dotted key) replaces what it names
-                _deep_set(reserved, path_, _deep_copy(value))
+                _deep_set(found, path_, _deep_copy(value))
 
     if geo:
         param_values.update(_derive_geometry(geo, param_values).values)
@@ -168,8 +177,7 @@ def config_from_dict(d: Mapping, name: str = "config", overrides: Iterable[str] 
     params = _resolve_rao_file(params, Path(base_dir) if base_dir is not None else None)
     cfg = RunConfig(params=params, name=run["name"], kind=run["kind"], seed=run["seed"], title=run["title"],
                     description=run["description"], mode=_mode_of(params), raw=raw,
-                    sweep=reserved.get("sweep"), tune=reserved.get("tune"),
-                    operability=reserved.get("operability"),
+                    tables={n: found[n] for n in names if n in found}, specs=specs,
                     path=Path(path) if path is not None else None)
     if check:
         validate(cfg)
@@ -195,9 +203,10 @@ def _derive_geometry(geo: Mapping[str, tuple[Any, float]], param_values: Mapping
     return d
 
 
-def load_config(path: str | os.PathLike, overrides: Iterable[str] = (), *, check: bool = True) -> RunConfig:
+def load_config(path: str | os.PathLike, overrides: Iterable[str] = (), *,
+                tables: Iterable[EngineTable] = (), check: bool = True) -> RunConfig:
     """Read a TOML run config, apply ``KEY=VALUE`` overrides, validate; the run name defaults
-    to the file stem."""
+    to the file stem. ``tables``: the engine tables accepted (:func:`config_from_dict`)."""
     p = Path(path)
     try:
         data = p.read_bytes()
@@ -213,4 +222,5 @@ def load_config(path: str | os.PathLike, overrides: Iterable[str] = (), *, check
         raise ConfigError(None, str(p), f"cannot read {p}: not UTF-8 text ({e.reason} at byte {e.start})") from None
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(None, str(p), f"cannot parse {p}: {e}") from None
-    return config_from_dict(d, name=p.stem, overrides=overrides, base_dir=p.parent, path=p, check=check)
+    return config_from_dict(d, name=p.stem, overrides=overrides, base_dir=p.parent, path=p, check=check,
+                            tables=tables)

@@ -52,12 +52,14 @@ def trip_end(p: Params) -> float:
 def check_trip_duration(cfg: RunConfig, *, always: bool = False) -> None:
     """A trip (kind ``trip``) must simulate its whole reference, connections included:
     ``sim.duration >= trip_end`` (a position hold, v_peak = 0, needs ``sim.duration >
-    trip.t_start``: its window [t_start, T] must not be empty). Configs with a ``[sweep]`` or
-    ``[operability]`` table are skipped unless ``always``: the sweep engine simulates each
-    group for ``ceil(its longest trip end + duration_margin)``, raised to an explicit
-    ``sim.duration`` (:func:`jaxtrip.engines.sweep.plan_sweep`), so no sweep scenario can run short;
+    trip.t_start``: its window [t_start, T] must not be empty). Configs with an engine table
+    whose spec ``runs_own_durations`` are skipped unless ``always``: that engine sets each
+    run's duration itself (the sweep engine simulates each group for ``ceil(its longest trip
+    end + duration_margin)``, raised to an explicit ``sim.duration``:
+    :func:`jaxtrip.engines.sweep.plan_sweep`), so none of its runs can run short;
     ``jaxtrip simulate`` passes ``always`` because it runs ``sim.duration`` as given."""
-    if cfg.kind != "trip" or (not always and (cfg.sweep is not None or cfg.operability is not None)):
+    own = any(s.runs_own_durations and cfg.table(s.name) is not None for s in cfg.specs)
+    if cfg.kind != "trip" or (not always and own):
         return
     p = cfg.params
     end = trip_end(p)

@@ -27,7 +27,7 @@ from .registry import ALIASES, check_param
 from .runconfig import RunConfig
 from ..model.params import Params
 
-__all__ = ["RAO_MAX", "plausible_range", "out_of_range", "implausible", "warn_implausible",
+__all__ = ["RAO_MAX", "plausible_range", "out_of_range", "implausible", "warn_implausible", "param_axes",
            "implausible_rows"]
 
 #: Largest plausible heave RAO amplitude [m/m].
@@ -100,8 +100,10 @@ def _physical(key: str, value: float) -> bool:
     return True
 
 
-def _sweep_axes(sweep: Mapping | None) -> dict[str, list]:
-    """Parameter axes of a ``[sweep]`` table (nested group tables and shortcuts resolved)."""
+def param_axes(table: Mapping | None) -> dict[str, list]:
+    """The parameter axes of an engine table whose entries are parameters (dotted names or
+    aliases, nested group tables) -> values, the others left out: what an
+    :class:`~jaxtrip.config.tables.EngineTable` whose axes are parameters gives as ``axes``."""
     out: dict[str, list] = {}
 
     def walk(d: Mapping, prefix: str) -> None:
@@ -115,14 +117,26 @@ def _sweep_axes(sweep: Mapping | None) -> dict[str, list]:
                     vals = v if isinstance(v, (list, tuple)) else [v]
                     out[key] = [x for x in vals if isinstance(x, (int, float)) and not isinstance(x, bool)]
 
-    walk(sweep or {}, "")
+    walk(table or {}, "")
+    return out
+
+
+def _table_axes(cfg: RunConfig) -> dict[str, list]:
+    """The axes of ``cfg``'s engine tables (key -> values), by each spec's ``axes``."""
+    out: dict[str, list] = {}
+    for spec in cfg.specs:
+        table = cfg.table(spec.name)
+        if spec.axes is not None and table is not None:
+            for key, vals in spec.axes(table).items():
+                out.setdefault(key, []).extend(vals)
     return out
 
 
 def implausible(cfg: RunConfig, axes: Mapping[str, Iterable[Any]] | None = None) -> list[tuple[str, Any, str]]:
     """``(key, value, message)`` for each implausible input of ``cfg``: its parameters (the
-    first offending element of a batched value), the values of its sweep axes (``axes``: key ->
-    values; by default the ``[sweep]`` table's parameter axes) and its RAO file."""
+    first offending element of a batched value), the values of its axes (``axes``: key ->
+    values; by default those of its engine tables, each by its spec's ``axes``) and its RAO
+    file."""
     found: list[tuple[str, Any, str]] = []
 
     def add(key: str, values: Any) -> None:
@@ -134,7 +148,7 @@ def implausible(cfg: RunConfig, axes: Mapping[str, Iterable[Any]] | None = None)
 
     for key, v in _param_values(cfg.params):
         add(key, v)
-    for key, vals in (_sweep_axes(cfg.sweep) if axes is None else axes).items():
+    for key, vals in (_table_axes(cfg) if axes is None else axes).items():
         if len(list(vals)):
             add(key, list(vals))
     rao = _rao_message(cfg.params)

@@ -22,7 +22,7 @@ from .geometry import FORM_OF, GEOMETRY_KEYS
 from .units import UnitError, parse_quantity, same_dimension, to_si
 from ..model.params import Params
 from .errors import ConfigError, UnknownKeyError
-from .runconfig import RESERVED_TABLES, RUN_KEYS
+from .runconfig import RUN_KEYS
 from .tomlwrite import _py, _toml_str
 from .values import _is_array, _looks_numeric, _type_name
 
@@ -243,14 +243,15 @@ def params_to_dict(params: Params) -> dict[str, dict[str, Any]]:
             for g, cls in _GROUPS.items()}
 
 
-def _valid_keys() -> list[str]:
+def _valid_keys(tables: tuple[str, ...] = ()) -> list[str]:
     return (list(_FIELDS) + list(ALIASES) + ["mode"] + [f"run.{k}" for k in RUN_KEYS]
-            + list(RESERVED_TABLES) + list(_GROUPS) + ["run"] + list(GEOMETRY_KEYS))
+            + list(tables) + list(_GROUPS) + ["run"] + list(GEOMETRY_KEYS))
 
 
-def _suggest(key: str) -> str:
-    """'did you mean ...?' with the single nearest valid name, or where to look."""
-    valid = _valid_keys()
+def _suggest(key: str, tables: tuple[str, ...] = ()) -> str:
+    """'did you mean ...?' with the single nearest valid name, or where to look; ``tables``:
+    the names of the engine tables accepted, part of the vocabulary."""
+    valid = _valid_keys(tables)
     parts = key.split(".")
     head, leaf = parts[0], parts[-1]
     cand: str | None = None

@@ -13,7 +13,7 @@ from .errors import ConfigError, format_value
 from .layers import _layer_from_dict
 from .load import _derive_geometry
 from .registry import _FIELDS, _kind, get_param, params_to_dict
-from .runconfig import RESERVED_TABLES, RunConfig
+from .runconfig import RunConfig
 from .tomlwrite import _toml_str, to_toml
 
 __all__ = ["resolved_toml"]
@@ -28,7 +28,7 @@ def _input_notes(cfg: RunConfig) -> dict[str, str]:
     if not cfg.raw:
         return {}
     try:
-        layer = _layer_from_dict(cfg.raw)
+        layer = _layer_from_dict(cfg.raw, cfg.specs)
     except ConfigError:   # the merged input of several layers may not re-read as one: no notes
         return {}
 
@@ -54,8 +54,9 @@ def _input_notes(cfg: RunConfig) -> dict[str, str]:
 
 def resolved_toml(cfg: RunConfig) -> str:
     """The fully resolved config as TOML: every parameter (the mode expanded into
-    ``control.active`` / ``control.cmc_free``), the ``[run]`` options and the reserved tables.
-    Loading it back gives equal ``params``, name, kind, seed, title and description."""
+    ``control.active`` / ``control.cmc_free``), the ``[run]`` options and the engine tables
+    (raw, in the order of ``cfg.specs``). Loading it back, with the same ``tables``, gives equal
+    ``params``, name, kind, seed, title, description and engine tables."""
     from .. import __version__
 
     doc: dict[str, Any] = {
@@ -63,10 +64,10 @@ def resolved_toml(cfg: RunConfig) -> str:
                 "title": cfg.title, "description": cfg.description},
     }
     doc.update(params_to_dict(cfg.params))
-    for t in RESERVED_TABLES:
-        v = getattr(cfg, t)
+    for spec in cfg.specs:
+        v = cfg.table(spec.name)
         if v is not None:
-            doc[t] = v
+            doc[spec.name] = v
     comments = {}
     notes = _input_notes(cfg)
     for key, f in _FIELDS.items():

@@ -1,7 +1,7 @@
 """The resolved run configuration (:class:`RunConfig`) and its ``[run]`` options: what
 ``jaxtrip simulate`` can run (:data:`KINDS`), the option names (:data:`RUN_KEYS`) and their
-checks (``_check_run_option``), and the reserved tables stored raw for other modules
-(:data:`RESERVED_TABLES`).
+checks (``_check_run_option``); the engine tables it carries are stored raw, with the specs
+(:class:`~jaxtrip.config.tables.EngineTable`) they were accepted under.
 """
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import difflib
 import json
 import numbers
 import re
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -17,9 +18,10 @@ import numpy as np
 
 from ..model.params import MODES, Params
 from .errors import ConfigError
+from .tables import EngineTable
 from .values import _type_name
 
-__all__ = ["RunConfig", "KINDS", "DEFAULT_KIND", "RUN_KEYS", "RESERVED_TABLES"]
+__all__ = ["RunConfig", "KINDS", "DEFAULT_KIND", "RUN_KEYS"]
 
 
 #: What ``jaxtrip simulate`` can run (``[run] kind``).
@@ -28,8 +30,6 @@ KINDS: tuple[str, ...] = ("hoist", "string_well", "coupled", "trip")
 DEFAULT_KIND = "trip"
 #: Keys of the ``[run]`` table.
 RUN_KEYS: tuple[str, ...] = ("name", "kind", "seed", "title", "description")
-#: Tables accepted and stored raw, validated by other modules.
-RESERVED_TABLES: tuple[str, ...] = ("sweep", "tune", "operability")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,9 +39,11 @@ class RunConfig:
     ``mode`` is the name of the :data:`~jaxtrip.model.params.MODES` entry whose (active, cmc_free)
     flags the resolved ``params`` carry (so it also reflects ``--set control.active=...``), or
     ``None`` when the flags match no mode (fractional or batched). ``raw`` is the merged input
-    (file, then each override set at its dotted path) as given, aliases unexpanded. ``sweep``,
-    ``tune`` and ``operability`` are the raw reserved tables (or ``None`` when absent).
-    ``path`` is the config file, if any.
+    (file, then each override set at its dotted path) as given, aliases unexpanded.
+    ``tables`` holds the engine tables present, raw (name -> table; read one with
+    :meth:`table`), and ``specs`` the engine tables the config was loaded to accept (what the
+    loader was given: :class:`~jaxtrip.config.tables.EngineTable`). ``path`` is the config
+    file, if any.
     """
 
     params: Params = dataclasses.field(default_factory=Params)
@@ -52,10 +54,22 @@ class RunConfig:
     description: str | None = None
     mode: str | None = None
     raw: dict = dataclasses.field(default_factory=dict)
-    sweep: dict | None = None
-    tune: dict | None = None
-    operability: dict | None = None
+    tables: dict = dataclasses.field(default_factory=dict)
+    specs: tuple[EngineTable, ...] = ()
     path: Path | None = None
+
+    def table(self, name: str) -> dict | None:
+        """The raw engine table ``[name]``, or ``None`` when the config has none."""
+        return self.tables.get(name)
+
+    def with_table(self, spec: EngineTable, value: Mapping | None) -> "RunConfig":
+        """A copy with the engine table of ``spec`` set to ``value`` (``None``: removed); the
+        copy accepts ``spec``."""
+        tables = {k: v for k, v in self.tables.items() if k != spec.name}
+        if value is not None:
+            tables[spec.name] = value
+        specs = self.specs if spec in self.specs else (*self.specs, spec)
+        return dataclasses.replace(self, tables=tables, specs=specs)
 
     def replace(self, **changes: Any) -> "RunConfig":
         """``dataclasses.replace``; ``mode`` is re-derived when ``params`` changes."""

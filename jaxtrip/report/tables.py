@@ -27,16 +27,22 @@ def _fields():
     return _FIELDS
 
 
-def _fmt(x: Any, ci: Any = None) -> str:
+def _fmt(x: Any, ci: Any = None, *, digits: int | None = None) -> str:
+    """A table cell: a string as is; a number to 4 significant digits (a whole number from 1e4
+    on), ``-`` when not finite, with `` ± ci`` when ``ci`` is finite. ``digits``: that many
+    significant digits at any size, and an infinity written ``inf`` / ``-inf`` (a limit, not
+    a missing value: the operability tables)."""
     if isinstance(x, str):
         return x
     try:
         xf = float(x)
     except (TypeError, ValueError):
         return str(x)
+    if digits is not None and math.isinf(xf):
+        return "inf" if xf > 0 else "-inf"
     if not math.isfinite(xf):
         return "-"
-    s = f"{xf:.4g}" if abs(xf) < 1e4 else f"{xf:.0f}"
+    s = f"{xf:.{digits}g}" if digits is not None else f"{xf:.4g}" if abs(xf) < 1e4 else f"{xf:.0f}"
     if ci is not None:
         try:
             cf = float(ci)

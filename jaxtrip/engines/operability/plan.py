@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from .spec import OperabilitySpec, parse_operability, speed_tag
+from ..sweep.spec import TABLE as SWEEP_TABLE
+from .spec import TABLE, OperabilitySpec, parse_operability, speed_tag
 
 
 def _sweep_config(cfg, spec: OperabilitySpec, v: float):
@@ -12,8 +13,8 @@ def _sweep_config(cfg, spec: OperabilitySpec, v: float):
 
     table: dict[str, Any] = {"mode": list(spec.modes), "Hs": list(spec.Hs), "Tp": list(spec.Tp),
                              "seeds": list(spec.seeds), "tables": [], "figures": [], **spec.sweep_options}
-    return cfg.replace(params=set_params(cfg.params, {"trip.v_peak": float(v)}), sweep=table, operability=None,
-                       name=f"{cfg.name}_v_{speed_tag(v)}")
+    sub = cfg.with_table(TABLE, None).with_table(SWEEP_TABLE, table)
+    return sub.replace(params=set_params(cfg.params, {"trip.v_peak": float(v)}), name=f"{cfg.name}_v_{speed_tag(v)}")
 
 
 def plan_operability(cfg, spec: OperabilitySpec | None = None) -> list[tuple[float, Any, Any]]:

@@ -1,5 +1,6 @@
-"""The validated ``[operability]`` table: :class:`OperabilitySpec` and
-:func:`parse_operability` (every check before any compute; the scatter file is read here)."""
+"""The ``[operability]`` table: its spec for the config layer (:data:`TABLE`), the validated
+table :class:`OperabilitySpec` and :func:`parse_operability` (every check before any compute;
+the scatter file is read here)."""
 from __future__ import annotations
 
 import dataclasses
@@ -9,11 +10,17 @@ import math
 from pathlib import Path
 from typing import Any
 
-from ...config import find_file
+from ...config import EngineTable, find_file
+from ..sweep.spec import TABLE as SWEEP_TABLE
 from .bounds import clopper_pearson_upper, n_needed
 from .keys import CRITERIA, OPERABILITY_KEYS, _err, _int, _num, _num_list
 from .scatter import DEFAULT_SCATTER, Scatter, load_scatter
 from .window import pressure_window
+
+#: The ``[operability]`` table as the config layer sees it: it takes ``seeds``, and its sweeps
+#: set each group's ``sim.duration`` themselves (the trip-duration check is skipped).
+TABLE = EngineTable("operability", doc="safe speeds and weather downtime of `jaxtrip operability`",
+                    takes_seeds=True, runs_own_durations=True)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,21 +80,22 @@ def speed_tag(v: float) -> str:
 
 
 def parse_operability(cfg) -> OperabilitySpec:
-    """Validate ``cfg.operability`` (the raw [operability] table) against ``cfg``, before any
-    compute (the scatter file is read here); raises ``ConfigError`` naming the key."""
+    """Validate the raw [operability] table of ``cfg`` (``cfg.table("operability")``) against
+    ``cfg``, before any compute (the scatter file is read here); raises ``ConfigError`` naming
+    the key."""
     from ...config import ConfigError, UnknownKeyError, check_param, seed_list
     from ...model.params import MODES
     from ...model.reference import check_reference
 
-    if cfg.operability is None:
-        raise ConfigError("operability", None, "an operability config needs an [operability] table (modes, Hs, Tp, "
+    if cfg.table(TABLE.name) is None:
+        raise ConfigError(TABLE.name, None, "an operability config needs an [operability] table (modes, Hs, Tp, "
                           "speeds, seeds, the pressure window, ...): see `jaxtrip operability --help`")
-    if cfg.sweep is not None:
-        raise ConfigError("sweep", cfg.sweep, "an operability config takes its axes from [operability]; "
+    if cfg.table(SWEEP_TABLE.name) is not None:
+        raise ConfigError(SWEEP_TABLE.name, cfg.table(SWEEP_TABLE.name), "an operability config takes its axes from [operability]; "
                           "remove the [sweep] table")
     if cfg.kind != "trip":
         raise ConfigError("run.kind", cfg.kind, 'jaxtrip operability runs closed-loop trips (kind = "trip")')
-    raw = dict(cfg.operability)
+    raw = dict(cfg.table(TABLE.name))
     for k, val in raw.items():
         if k not in OPERABILITY_KEYS:
             close = difflib.get_close_matches(k, list(OPERABILITY_KEYS), n=1, cutoff=0.6)

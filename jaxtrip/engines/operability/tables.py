@@ -2,28 +2,13 @@
 trip-time pivots per mode, the counts, the scatter diagram and its mapping, the downtime."""
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
-from typing import Any
 
 from ...io import markdown_table
+from ...report.tables import _fmt
 from .bounds import clopper_pearson_upper
 from .downtime import threshold_column
 from .spec import OperabilitySpec
-
-
-def _fmt(x: Any, digits: int = 4) -> str:
-    if isinstance(x, str):
-        return x
-    try:
-        xf = float(x)
-    except (TypeError, ValueError):
-        return str(x)
-    if math.isnan(xf):
-        return "-"
-    if math.isinf(xf):
-        return "inf" if xf > 0 else "-inf"
-    return f"{xf:.{digits}g}"
 
 
 def _pivot_md(env, fmt) -> str:
@@ -46,10 +31,11 @@ def tables_markdown(spec: OperabilitySpec, counts, envelope, downtime, *, title:
     stat = "Clopper-Pearson upper bound" if spec.criterion == "upper_bound" else "estimate k/n"
     parts = [f"# {title}", "",
              "## Set-up", "",
-             (f"* Pressure window: bottom-hole pressure within [p_static - {_fmt(spec.dp_below_bar)} bar, p_static + "
-             f"{_fmt(spec.dp_above_bar)} bar] = [{_fmt(w['lower_bar'], 5)}, {_fmt(w['upper_bar'], 5)}] bar, p_static = "
-             f"{_fmt(w['p_static_bar'], 5)} bar at the well bottom (TVD {_fmt(w['tvd_m'], 5)} m, static mud "
-             f"equivalent density {_fmt(w['static_emw_sg'], 4)} sg).")]
+             (f"* Pressure window: bottom-hole pressure within [p_static - {_fmt(spec.dp_below_bar, digits=4)} bar, "
+              f"p_static + {_fmt(spec.dp_above_bar, digits=4)} bar] = [{_fmt(w['lower_bar'], digits=5)}, "
+              f"{_fmt(w['upper_bar'], digits=5)}] bar, p_static = {_fmt(w['p_static_bar'], digits=5)} bar at the well "
+              f"bottom (TVD {_fmt(w['tvd_m'], digits=5)} m, static mud equivalent density "
+              f"{_fmt(w['static_emw_sg'], digits=4)} sg).")]
     if w.get("source") == "emw":
         parts.append(f"  Given as pore EMW {w['pore_emw_sg']:g} sg and fracture EMW {w['frac_emw_sg']:g} sg: "
                      "dp_below = (p_static - p_atm) - rho_pore g TVD, dp_above = rho_frac g TVD - (p_static - p_atm).")
@@ -73,17 +59,18 @@ def tables_markdown(spec: OperabilitySpec, counts, envelope, downtime, *, title:
         + " x the mean simulated time per stand at the safe speed.",
         f"* {len(counts) * spec.n} trips simulated, {n_diverged} diverged (counted as exceedances).", ""]
 
+    exceed = "p_exceed_upper" if spec.criterion == "upper_bound" else "p_exceed_estimate"
     for m in spec.modes:
         env = envelope[envelope["mode"] == m]
         parts += [f"## Safe peak tripping speed v_safe [m/s], mode {m}", "",
                   (f"In brackets: the {'upper bound' if spec.criterion == 'upper_bound' else 'estimate'} of the "
                   "exceedance probability at v_safe; for v_safe = 0, the slowest candidate failed."), "",
                   _pivot_md(env, lambda r: (
-                      f"{r['v_safe_m_s']:g} ({_fmt(r['p_exceed_upper' if spec.criterion == 'upper_bound' else 'p_exceed_estimate'], 3)})"
+                      f"{r['v_safe_m_s']:g} ({_fmt(r[exceed], digits=3)})"
                       if r["v_safe_m_s"] > 0 else "0")), ""]
         if "trip_time_h" in env.columns:
             parts += [f"### Trip time at v_safe [h], mode {m} ({spec.trip_stands} stands)", "",
-                      _pivot_md(env, lambda r: _fmt(r["trip_time_h"], 3) if r["v_safe_m_s"] > 0
+                      _pivot_md(env, lambda r: _fmt(r["trip_time_h"], digits=3) if r["v_safe_m_s"] > 0
                                 else "not operable"), ""]
 
     parts += ["## Exceedance counts", "",
@@ -98,11 +85,11 @@ def tables_markdown(spec: OperabilitySpec, counts, envelope, downtime, *, title:
     for _, r in counts.iterrows():
         ks = r.get("k_slips")
         rows.append([str(r["mode"]), f"{r['Hs']:g}", f"{r['Tp']:g}", f"{r['v_peak']:g}", str(int(r["k"])),
-                     str(int(r["n"])), _fmt(r["estimate"], 3), _fmt(r["upper_bound"], 3),
+                     str(int(r["n"])), _fmt(r["estimate"], digits=3), _fmt(r["upper_bound"], digits=3),
                      "yes" if r.get("passes", False) else "no", str(int(r["k_below"])), str(int(r["k_above"])),
                      "-" if pd.isna(ks) else str(int(ks)), str(int(r["n_diverged"])),
-                     _fmt(r["p_min_rel_bar_worst"], 4),
-                     _fmt(r["p_max_rel_bar_worst"], 4)])
+                     _fmt(r["p_min_rel_bar_worst"], digits=4),
+                     _fmt(r["p_max_rel_bar_worst"], digits=4)])
     parts += [markdown_table(head, rows), ""]
 
     sc = spec.scatter
@@ -139,10 +126,10 @@ def tables_markdown(spec: OperabilitySpec, counts, envelope, downtime, *, title:
                                                                      f"downtime saved vs {base} [h]"]
     rows = []
     for _, r in downtime.iterrows():
-        rows.append([str(r["mode"])] + [_fmt(r[threshold_column(v)], 3) for v in spec.thresholds]
-                    + [_fmt(r["frac_operable"], 4), _fmt(r["trip_time_operable_h"], 4),
-                       _fmt(r["downtime_per_trip_h"], 4), _fmt(r["time_per_trip_h"], 4),
-                       _fmt(r["downtime_saved_h"], 4)])
+        rows.append([str(r["mode"])] + [_fmt(r[threshold_column(v)], digits=3) for v in spec.thresholds]
+                    + [_fmt(r["frac_operable"], digits=4), _fmt(r["trip_time_operable_h"], digits=4),
+                       _fmt(r["downtime_per_trip_h"], digits=4), _fmt(r["time_per_trip_h"], digits=4),
+                       _fmt(r["downtime_saved_h"], digits=4)])
     parts += [markdown_table(head, rows), ""]
     return "\n".join(parts)
 

@@ -60,11 +60,14 @@ def resume_flags(docs: Sequence[Mapping | None], given: Mapping[str, Any], *, wh
 
 
 def _same_overrides(config: str, a: Sequence[str], b: Sequence[str]) -> bool:
-    """Whether ``--set`` lists ``a`` and ``b`` give the same resolved config of ``config``."""
+    """Whether ``--set`` lists ``a`` and ``b`` give the same resolved config of ``config`` (every
+    engine's table accepted, as the commands load it)."""
     from ...config import load_config, resolved_toml
+    from ..specs import TABLES
 
     try:
-        return resolved_toml(load_config(config, list(a))) == resolved_toml(load_config(config, list(b)))
+        return (resolved_toml(load_config(config, list(a), tables=TABLES))
+                == resolved_toml(load_config(config, list(b), tables=TABLES)))
     except ConfigError:
         return False
 

@@ -1,5 +1,6 @@
-"""The ``[sweep]`` table: its options, named axes and report kinds, and :func:`_parse_sweep`,
-which checks it and returns its axes, zip groups, seeds and options (nothing expanded)."""
+"""The ``[sweep]`` table: its spec for the config layer (:data:`TABLE`), its options, named axes
+and report kinds, and :func:`_parse_sweep`, which checks it and returns its axes, zip groups,
+seeds and options (nothing expanded)."""
 from __future__ import annotations
 
 import dataclasses
@@ -9,8 +10,8 @@ import numbers
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from ...config import (ALIASES, ConfigError, RunConfig, UnknownKeyError, check_param, option_floats, option_int,
-                       param_names, seed_list)
+from ...config import (ALIASES, ConfigError, EngineTable, RunConfig, UnknownKeyError, check_param, option_floats,
+                       option_int, param_axes, param_names, seed_list)
 from ...model.params import MODES, Params
 
 
@@ -35,6 +36,12 @@ DEFAULT_MARGIN = 5.0
 #: 2-core CPU of results/benchmarks.md, and their summary about 1.2 GB of host memory).
 DEFAULT_MAX_SCENARIOS = 1_000_000
 HOLD_GAMMAS = (1.0, 1.5, 2.0)
+
+#: The ``[sweep]`` table as the config layer sees it: it takes ``seeds``, ``--set NAME=[list]``
+#: for a named axis sets that axis, its axes are parameters (plausibility warnings), and the
+#: sweep sets each group's ``sim.duration`` itself (:func:`~jaxtrip.engines.sweep.plan_sweep`).
+TABLE = EngineTable("sweep", doc="scenario axes and options of `jaxtrip sweep`", takes_seeds=True,
+                    axis_shortcuts=tuple(NAMED_AXES), axes=param_axes, runs_own_durations=True)
 
 
 def _fields():
@@ -112,7 +119,7 @@ class _Axis:
 
 
 def _parse_sweep(cfg: RunConfig) -> tuple[list[_Axis], list[list[str]], Sequence[int], dict]:
-    sw = cfg.sweep
+    sw = cfg.table(TABLE.name)
     if sw is None:
         raise ConfigError("sweep", None, "a sweep config needs a [sweep] table naming its axes")
     entries = _flatten_sweep(sw)

@@ -13,8 +13,8 @@ from .spec import parse_tune
 def probe_memory(cfg, batch: int, *, checkpoint: bool = True) -> dict:
     """One value_and_grad of the tuning objective over ``batch`` scenarios of ``cfg`` (its
     [tune] names, Hs cycled, seeds 0..batch-1); returns wall time and peak RSS. Run it in a
-    fresh process for a clean peak: ``python -c "from jaxtrip.config import load_config;
-    from jaxtrip.engines.tuning import probe_memory; print(probe_memory(load_config('sweeps/tune.toml'), 64))"``."""
+    fresh process for a clean peak: ``python -c "import jaxtrip;
+    from jaxtrip.engines.tuning import probe_memory; print(probe_memory(jaxtrip.load_config('sweeps/tune.toml'), 64))"``."""
     import jax
 
     spec = parse_tune(cfg)

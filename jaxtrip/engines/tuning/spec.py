@@ -1,4 +1,5 @@
-"""The [tune] table: its keys and defaults (:data:`TUNE_KEYS`), the objective's weights
+"""The [tune] table: its spec for the config layer (:data:`TABLE`), its keys and defaults
+(:data:`TUNE_KEYS`), the objective's weights
 (:class:`Objective`) and :func:`parse_tune`, which validates the table against the config into
 a :class:`TuneSpec` (ranges, the 10 Hz sampling limit, the reference at the lowest a_peak,
 training and held-out seeds, bands)."""
@@ -12,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ...config import is_number, option_float, option_floats, option_int
+from ...config import EngineTable, is_number, option_float, option_floats, option_int
 from .schedule import _in_band
 
 #: Parameters tuned by default (canonical dotted names).
@@ -55,6 +56,10 @@ TUNE_KEYS: dict[str, tuple[Any, str]] = {
     "checkpoint": (True, "rematerialise each 1 s block in the backward pass (bounded memory)"),
     "eval_chunk": (32, "held-out scenarios per compiled call"),
 }
+
+#: The ``[tune]`` table as the config layer sees it: it takes ``seeds`` (training seeds); its
+#: runs keep the config's ``sim.duration``, so the trip-duration check applies.
+TABLE = EngineTable("tune", doc="gradient tuning of `jaxtrip tune`", takes_seeds=True)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -171,11 +176,12 @@ def _zeta_max_for(omega_b: float, f_c: float, lo: float, hi: float) -> float:
 
 
 def parse_tune(cfg) -> TuneSpec:
-    """Validate ``cfg.tune`` (the raw [tune] table) against ``cfg``; raises ``ConfigError``."""
+    """Validate the raw [tune] table of ``cfg`` (``cfg.table("tune")``) against ``cfg``; raises
+    ``ConfigError``."""
     from ...config import ConfigError, check_param, get_param, seed_list, set_params
     from ...model.reference import check_reference, make_reference
 
-    raw = dict(cfg.tune or {})
+    raw = dict(cfg.table(TABLE.name) or {})
     for k in raw:
         if k not in TUNE_KEYS:
             close = difflib.get_close_matches(k, list(TUNE_KEYS), n=1, cutoff=0.6)
