@@ -13,6 +13,7 @@ import warnings
 import pytest
 
 from jaxtrip import config as C
+from engine_configs import config_from_dict
 from jaxtrip.config import geometry as G
 from jaxtrip.model.params import Params, WellParams
 
@@ -33,7 +34,7 @@ def load(well, overrides=()):
 def err(well=None, overrides=(), d=None) -> tuple[str, C.ConfigError]:
     with pytest.raises(C.ConfigError) as ei, warnings.catch_warnings():
         warnings.simplefilter("ignore", C.GeometryWarning)
-        C.config_from_dict(d if d is not None else {"well": well or {}}, overrides=list(overrides))
+        config_from_dict(d if d is not None else {"well": well or {}}, overrides=list(overrides))
     msg = str(ei.value)
     assert "\n" not in msg
     return msg, ei.value
@@ -206,8 +207,8 @@ def test_casing_switched_off_explicitly_keeps_its_parameters():
         assert msg == ("'well.shoe_depth' = [800.0, 900.0]: swept without a casing (well.casing = false): it has no "
                        "effect; give well.casing_id (or set well.casing = true)") and e.key == "well.shoe_depth"
     cfg = load({"casing_id": "8.681 in", "shoe_depth": 800.0})
-    assert C.config_from_dict({"well": {"casing_id": "8.681 in", "shoe_depth": 800.0},
-                               "sweep": {"well.shoe_depth": [800.0, 1200.0]}}).params == cfg.params
+    assert config_from_dict({"well": {"casing_id": "8.681 in", "shoe_depth": 800.0},
+                            "sweep": {"well.shoe_depth": [800.0, 1200.0]}}).params == cfg.params
 
 
 def test_casing_narrower_than_the_hole_below_warns():

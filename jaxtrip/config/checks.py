@@ -22,7 +22,8 @@ import numpy as np
 
 from .errors import ConfigError, InputFileError, format_value
 from .registry import _FIELDS, check_param, get_param
-from .runconfig import RESERVED_TABLES, RunConfig, _check_run_option
+from .runconfig import RunConfig, _check_run_option
+from .tables import table_names
 from .values import _type_name
 
 from .model_checks import check_numerics, check_trip_duration
@@ -59,9 +60,12 @@ def _check_run(cfg: RunConfig) -> None:
         v = getattr(cfg, opt)
         if v is not None:
             _check_run_option(opt, v)
-    for t in RESERVED_TABLES:
-        v = getattr(cfg, t)
-        if v is not None and not isinstance(v, Mapping):
+    names = table_names(cfg.specs)
+    for t, v in cfg.tables.items():
+        if t not in names:
+            raise ConfigError(t, v, f"table [{t}] is not accepted here: the config carries no engine table "
+                              "spec of that name (RunConfig.with_table adds one)")
+        if not isinstance(v, Mapping):
             raise ConfigError(t, v, f"expected a table ([{t}]), got {_type_name(v)}")
 
 
@@ -87,10 +91,10 @@ def _check_bha(cfg: RunConfig) -> None:
                           "(the annulus around the BHA would be empty; check well.m_bha and well.L_bha)")
 
 
-def _swept(sweep: Mapping | None) -> dict[str, Any]:
-    """The dotted keys of a ``[sweep]`` table's entries (group tables flattened) -> values."""
+def _swept(table: Mapping | None) -> dict[str, Any]:
+    """The dotted keys of an engine table's entries (group tables flattened) -> values."""
     out: dict[str, Any] = {}
-    for k, v in (sweep or {}).items():
+    for k, v in (table or {}).items():
         if isinstance(v, Mapping):
             out.update({f"{str(k).strip()}.{str(kk).strip()}": vv for kk, vv in v.items()})
         else:
@@ -103,12 +107,14 @@ def _check_casing(cfg: RunConfig) -> None:
     ``L_d - L_bha`` (the model's casing lines the pipe annulus only,
     :func:`jaxtrip.model.downhole.make_grid`), and the casing's inner area ``well.A_c`` exceeds
     the pipe's and the BHA's outer areas (the cased annulus is not empty; the BHA passes
-    through the casing). Without it, a ``[sweep]`` axis of ``well.A_c`` or ``well.shoe_depth``
-    (unless ``well.casing`` is swept too) would have no effect (given as parameters, they are
+    through the casing). Without it, an engine table's axis of ``well.A_c`` or
+    ``well.shoe_depth`` (unless ``well.casing`` is swept too) would have no effect (given as parameters, they are
     judged by :func:`jaxtrip.config.geometry.derive`)."""
     w = cfg.params.well
     if not w.casing:
-        swept = _swept(cfg.sweep)
+        swept: dict[str, Any] = {}
+        for spec in cfg.specs:
+            swept.update(_swept(cfg.table(spec.name)))
         for key in ("well.shoe_depth", "well.A_c"):
             if key in swept and "well.casing" not in swept:
                 raise ConfigError(key, swept[key], "swept without a casing (well.casing = false): it has no effect; "
