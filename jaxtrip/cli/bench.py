@@ -4,19 +4,14 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .common import HelpFormatter, example
-
-
-def _cmd_bench(args: argparse.Namespace) -> int:
-    from ..engines.bench import main_args
-    return main_args(args)
+from .common import add_command, example
 
 
 def setup(sub: Any) -> None:
-    p = sub.add_parser(
-        "bench", help="measure simulation throughput (scenarios x simulated seconds per wall second)",
-        formatter_class=HelpFormatter,
-        description=("Times the reference scenario (1 m/s, Hs 6 m active trip, default resolution) as\n"
+    p = add_command(
+        sub, "bench", _cmd_bench,
+        help="measure simulation throughput (scenarios x simulated seconds per wall second)",
+                description=("Times the reference scenario (1 m/s, Hs 6 m active trip, default resolution) as\n"
                      "one vmapped, jit-compiled batch per --batch value: compile time, steady wall\n"
                      "time and simulated seconds per wall second (batch x (duration + 10 s plant\n"
                      "pre-roll) / wall). --grad B adds one gradient step of the mean soft delta p\n"
@@ -39,9 +34,12 @@ def setup(sub: Any) -> None:
     p.add_argument("--lanes", type=int, default=None, metavar="N",
                    help="scenarios per compiled call (default: batch / devices, at most 128, as the sweep engine)")
     p.add_argument("--json", action="store_true", help="one JSON object per line")
-    p.set_defaults(func=_cmd_bench)
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from ..engines.bench import main_args
+    return main_args(args)
 
 
 # ----------------------------------------------------------------------------------------------
 # main
-

@@ -4,7 +4,18 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .common import EXIT_OK, HelpFormatter, example
+from .common import EXIT_OK, add_command, example
+
+
+def setup(sub: Any) -> None:
+    p = add_command(
+        sub, "cache", _cmd_cache, help="report or clear the persistent compilation cache",
+        description=("simulate, sweep, tune and operability keep their compiled programs in a persistent\n"
+                     "cache ($JAXTRIP_CACHE_DIR, else $XDG_CACHE_HOME/jaxtrip, else ~/.cache/jaxtrip): any\n"
+                     "config with the same compiled shapes (lanes, cells, dtype, switches) reuses them,\n"
+                     "whatever its parameter values. --no-cache on those commands compiles afresh."),
+        epilog=example("jaxtrip cache info", "jaxtrip cache clear"))
+    p.add_argument("action", choices=("info", "clear"), help="info: where and how big; clear: delete every entry")
 
 
 def _cmd_cache(args: argparse.Namespace) -> int:
@@ -18,18 +29,3 @@ def _cmd_cache(args: argparse.Namespace) -> int:
     print(f"compilation cache: {d['path']}/" + ("" if d["exists"] else " (not created yet)"))
     print(f"  entries: {d['entries']}, size: {d['size_MB']:.1f} MB")
     return EXIT_OK
-
-
-def setup(sub: Any) -> None:
-    p = sub.add_parser(
-        "cache", formatter_class=HelpFormatter,
-        help="report or clear the persistent compilation cache",
-        description=("simulate, sweep, tune and operability keep their compiled programs in a persistent\n"
-                     "cache ($JAXTRIP_CACHE_DIR, else $XDG_CACHE_HOME/jaxtrip, else ~/.cache/jaxtrip): any\n"
-                     "config with the same compiled shapes (lanes, cells, dtype, switches) reuses them,\n"
-                     "whatever its parameter values. --no-cache on those commands compiles afresh."),
-        epilog=example("jaxtrip cache info", "jaxtrip cache clear"))
-    p.add_argument("action", choices=("info", "clear"), help="info: where and how big; clear: delete every entry")
-    p.set_defaults(func=_cmd_cache)
-
-

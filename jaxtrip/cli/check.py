@@ -6,8 +6,24 @@ import argparse
 import sys
 from typing import Any
 
-from .common import (EXIT_OK, HelpFormatter, add_config_arguments, config_stage, example,  # noqa: F401
+from .common import (EXIT_OK, add_command, add_config_arguments, config_stage, example,  # noqa: F401
                      geometry_warnings, load_cli_config, _say)
+
+
+def setup(sub: Any) -> None:
+    p = add_command(
+        sub, "check", _cmd_check, help="validate a config without running it",
+        description=("Load and validate CONFIG.toml with its --set overrides, exactly as `simulate` would,\n"
+                     "and its [sweep], [tune] and [operability] tables as `sweep`, `tune` and `operability`\n"
+                     "would (every scenario, input files included), but run nothing. Exit status 0 when\n"
+                     "valid, 2 (with a one-line error) when not.\n"
+                     "--print writes the fully resolved config (every parameter, in SI) to stdout, then\n"
+                     "the derived values (annulus areas, static bottom-hole pressure and EMW, buoyed hook\n"
+                     "load, wave speeds, Courant numbers, annulus quarter-wave period) as # comments."),
+        epilog=example("jaxtrip check sweeps/ch7_active.toml",
+                       "jaxtrip check sweeps/own_well.toml --print > resolved.toml"))
+    add_config_arguments(p, out=False)
+    p.add_argument("--print", action="store_true", help="print the resolved config as TOML")
 
 
 def check_tables(cfg) -> list[str]:
@@ -63,24 +79,5 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def setup(sub: Any) -> None:
-    p = sub.add_parser(
-        "check", formatter_class=HelpFormatter,
-        help="validate a config without running it",
-        description=("Load and validate CONFIG.toml with its --set overrides, exactly as `simulate` would,\n"
-                     "and its [sweep], [tune] and [operability] tables as `sweep`, `tune` and `operability`\n"
-                     "would (every scenario, input files included), but run nothing. Exit status 0 when\n"
-                     "valid, 2 (with a one-line error) when not.\n"
-                     "--print writes the fully resolved config (every parameter, in SI) to stdout, then\n"
-                     "the derived values (annulus areas, static bottom-hole pressure and EMW, buoyed hook\n"
-                     "load, wave speeds, Courant numbers, annulus quarter-wave period) as # comments."),
-        epilog=example("jaxtrip check sweeps/ch7_active.toml",
-                       "jaxtrip check sweeps/own_well.toml --print > resolved.toml"))
-    add_config_arguments(p, out=False)
-    p.add_argument("--print", action="store_true", help="print the resolved config as TOML")
-    p.set_defaults(func=_cmd_check)
-
-
 # ----------------------------------------------------------------------------------------------
 # params
-

@@ -13,7 +13,7 @@ from typing import Any
 
 from ..io import RESULTS_DIR, default_out_dir  # noqa: F401  (the commands' default folder)
 
-__all__ = ["EXIT_OK", "EXIT_USAGE", "HelpFormatter", "example", "add_config_arguments", "load_cli_config",
+__all__ = ["EXIT_OK", "EXIT_USAGE", "HelpFormatter", "example", "add_command", "add_config_arguments", "load_cli_config",
            "prepare_out", "config_stage", "geometry_warnings", "default_out_dir", "RESULTS_DIR"]
 
 EXIT_OK = 0
@@ -28,6 +28,15 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
 def example(*lines: str) -> str:
     """An ``epilog`` listing example command lines."""
     return "examples:\n" + "\n".join(f"  {ln}" for ln in lines)
+
+
+def add_command(sub: Any, name: str, run: Any, **kwargs: Any) -> argparse.ArgumentParser:
+    """Add the subcommand ``name`` (help, description, epilog in ``kwargs``, laid out by
+    :class:`HelpFormatter`) whose handler is ``run(args) -> exit status``; returns its parser
+    for the command's own arguments."""
+    p = sub.add_parser(name, formatter_class=HelpFormatter, **kwargs)
+    p.set_defaults(func=run)
+    return p
 
 
 def add_config_arguments(p: argparse.ArgumentParser, *, out: bool = True) -> None:

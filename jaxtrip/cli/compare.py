@@ -5,21 +5,12 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .common import EXIT_OK, HelpFormatter, example
-
-
-def _cmd_compare(args: argparse.Namespace) -> int:
-    from ..engines.compare import compare_runs
-
-    path = compare_runs(args.runs, args.out, labels=args.label, title=args.title)
-    if not args.quiet:
-        print(f"jaxtrip: {len(args.runs)} runs compared -> {path}")
-    return EXIT_OK
+from .common import EXIT_OK, add_command, example
 
 
 def setup(sub: Any) -> None:
-    p = sub.add_parser(
-        "compare", formatter_class=HelpFormatter,
+    p = add_command(
+        sub, "compare", _cmd_compare,
         help="overlay the traces of several simulate runs in one labelled figure",
         description=("Overlay the traces of several `jaxtrip simulate` output folders: bottom-hole pressure\n"
                      "relative to static [bar], tripping velocity [m/s], drive power [kW], hook load [kN]."),
@@ -32,4 +23,12 @@ def setup(sub: Any) -> None:
                    help="legend label of each run, in order (repeat once per run; default: folder, mode, Hs, Tp, seed)")
     p.add_argument("--title", default=None, help="figure title")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
-    p.set_defaults(func=_cmd_compare)
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from ..engines.compare import compare_runs
+
+    path = compare_runs(args.runs, args.out, labels=args.label, title=args.title)
+    if not args.quiet:
+        print(f"jaxtrip: {len(args.runs)} runs compared -> {path}")
+    return EXIT_OK

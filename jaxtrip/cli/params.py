@@ -6,7 +6,23 @@ import argparse
 import sys
 from typing import Any
 
-from .common import EXIT_OK, HelpFormatter, example  # noqa: F401
+from .common import EXIT_OK, add_command, example  # noqa: F401
+
+
+def setup(sub: Any) -> None:
+    p = add_command(
+        sub, "params", _cmd_params, help="list every parameter with its default, unit, symbol and meaning",
+        description=("List every parameter a config can set, by its dotted name (group.field), with its\n"
+                     "default, SI unit, thesis symbol, valid range (refused outside), plausible range (warned\n"
+                     "outside) and meaning; then the drilling-terms keys ([well] hole_diameter, pipe_od, ...),\n"
+                     "the units a value may be given in (\"5000 ft\"), the top-level keys (mode, aliases) and\n"
+                     "the [run] options. PATTERN keeps the parameters whose name or description contains it."),
+        epilog=example("jaxtrip params", "jaxtrip params well.", "jaxtrip params mud",
+                       "jaxtrip params --format markdown > PARAMS.md"))
+    p.add_argument("pattern", nargs="?", default=None,
+                   help="only parameters whose name or description contains this text (case-insensitive), "
+                        "e.g. `mud`")
+    p.add_argument("--format", choices=("text", "markdown"), default="text", help="output format")
 
 
 def _short(v: Any) -> str:
@@ -140,23 +156,3 @@ def _cmd_params(args: argparse.Namespace) -> int:
     text = params_markdown(args.pattern) if args.format == "markdown" else params_text(args.pattern)
     sys.stdout.write(text)
     return EXIT_OK
-
-
-def setup(sub: Any) -> None:
-    p = sub.add_parser(
-        "params", formatter_class=HelpFormatter,
-        help="list every parameter with its default, unit, symbol and meaning",
-        description=("List every parameter a config can set, by its dotted name (group.field), with its\n"
-                     "default, SI unit, thesis symbol, valid range (refused outside), plausible range (warned\n"
-                     "outside) and meaning; then the drilling-terms keys ([well] hole_diameter, pipe_od, ...),\n"
-                     "the units a value may be given in (\"5000 ft\"), the top-level keys (mode, aliases) and\n"
-                     "the [run] options. PATTERN keeps the parameters whose name or description contains it."),
-        epilog=example("jaxtrip params", "jaxtrip params well.", "jaxtrip params mud",
-                       "jaxtrip params --format markdown > PARAMS.md"))
-    p.add_argument("pattern", nargs="?", default=None,
-                   help="only parameters whose name or description contains this text (case-insensitive), "
-                        "e.g. `mud`")
-    p.add_argument("--format", choices=("text", "markdown"), default="text", help="output format")
-    p.set_defaults(func=_cmd_params)
-
-

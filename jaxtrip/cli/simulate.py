@@ -8,8 +8,24 @@ import os
 from pathlib import Path
 from typing import Any
 
-from .common import (EXIT_OK, HelpFormatter, add_config_arguments, config_stage, default_out_dir, example,  # noqa: F401
+from .common import (EXIT_OK, add_command, add_config_arguments, config_stage, default_out_dir, example,  # noqa: F401
                      load_cli_config, prepare_out, _say)
+
+
+def setup(sub: Any) -> None:
+    p = add_command(
+        sub, "simulate", _cmd_simulate, help="run one simulation from a TOML config",
+        description=(
+            "Load CONFIG.toml, apply --set overrides, validate everything, then run the simulation\n"
+            "named by [run] kind (hoist, string_well, coupled or trip; default trip). Writes trace\n"
+            "CSVs, figures, config.resolved.toml (every parameter as used) and a manifest to --out\n"
+            "(default results/<config name>/), built in a temporary sibling folder that replaces\n"
+            "--out only when the run succeeds; a finished result there is replaced only with --force."),
+        epilog=example(
+            "jaxtrip simulate sweeps/ch7_active.toml --force   # regenerate results/ch7_active/",
+            "jaxtrip simulate sweeps/ch7_active.toml --out /tmp/run --set Hs=4 --set mode=active_cmc",
+            "jaxtrip simulate sweeps/ch7_constant.toml --out /tmp/run2 --set well.tau_0=7.5 --set run.seed=3 --quiet"))
+    add_config_arguments(p)
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
@@ -47,24 +63,5 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def setup(sub: Any) -> None:
-    p = sub.add_parser(
-        "simulate", formatter_class=HelpFormatter,
-        help="run one simulation from a TOML config",
-        description=(
-            "Load CONFIG.toml, apply --set overrides, validate everything, then run the simulation\n"
-            "named by [run] kind (hoist, string_well, coupled or trip; default trip). Writes trace\n"
-            "CSVs, figures, config.resolved.toml (every parameter as used) and a manifest to --out\n"
-            "(default results/<config name>/), built in a temporary sibling folder that replaces\n"
-            "--out only when the run succeeds; a finished result there is replaced only with --force."),
-        epilog=example(
-            "jaxtrip simulate sweeps/ch7_active.toml --force   # regenerate results/ch7_active/",
-            "jaxtrip simulate sweeps/ch7_active.toml --out /tmp/run --set Hs=4 --set mode=active_cmc",
-            "jaxtrip simulate sweeps/ch7_constant.toml --out /tmp/run2 --set well.tau_0=7.5 --set run.seed=3 --quiet"))
-    add_config_arguments(p)
-    p.set_defaults(func=_cmd_simulate)
-
-
 # ----------------------------------------------------------------------------------------------
 # check
-

@@ -5,8 +5,30 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .common import (EXIT_OK, HelpFormatter, add_config_arguments, config_stage, default_out_dir, example,
+from .common import (EXIT_OK, add_command, add_config_arguments, config_stage, default_out_dir, example,
                      load_cli_config, prepare_out)
+
+
+def setup(sub: Any) -> None:
+    """Add the ``tune`` subparser to ``sub`` (the argparse subparsers object)."""
+    p = add_command(
+        sub, "tune", _cmd_tune,
+        help="tune zeta, omega_b and a_peak by gradient descent through the simulation",
+        description=(
+            "Minimise a smooth delta-p objective (soft delta p in bar + lambda_T * trip time + lambda_sat *\n"
+            "saturation^2) over a training batch of sea states (the [tune] table of CONFIG.toml: Hs x Tp x\n"
+            "seeds, common random numbers) with optax Adam, gradients through the whole coupled simulation.\n"
+            "Optionally one fit per Hs band (a gain schedule, one config per band). Then evaluates the\n"
+            "real delta p (8.3), rms persistence (8.4) and trip time on fresh held-out seeds, default vs\n"
+            "tuned vs scheduled. Writes tuned.json, history.csv, tuning.png, tables.md, heldout.csv,\n"
+            "gain_schedule.csv, schedule_Hs_*.toml to --out (default results/<config name>/), through a\n"
+            "temporary sibling folder swapped in on success; a folder holding a finished result needs\n"
+            "--force. A config without a [tune] table is refused."),
+        epilog=example("jaxtrip tune sweeps/tune.toml --out results/tuning --force   # regenerate results/tuning/",
+                       "jaxtrip tune sweeps/tune.toml --set tune.steps=5 --set tune.seeds=4 --out /tmp/tune",
+                       "jaxtrip tune sweeps/tune.toml --set tune.lambda_T=0.5"))
+    add_config_arguments(p)
+    p.add_argument("--no-progress", action="store_true", help="no per-step progress lines on stderr")
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
@@ -46,26 +68,3 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         print(line)
         print(f"jaxtrip: results in {out}/")
     return EXIT_OK
-
-
-def setup(sub: Any) -> None:
-    """Add the ``tune`` subparser to ``sub`` (the argparse subparsers object)."""
-    p = sub.add_parser(
-        "tune", formatter_class=HelpFormatter,
-        help="tune zeta, omega_b and a_peak by gradient descent through the simulation",
-        description=(
-            "Minimise a smooth delta-p objective (soft delta p in bar + lambda_T * trip time + lambda_sat *\n"
-            "saturation^2) over a training batch of sea states (the [tune] table of CONFIG.toml: Hs x Tp x\n"
-            "seeds, common random numbers) with optax Adam, gradients through the whole coupled simulation.\n"
-            "Optionally one fit per Hs band (a gain schedule, one config per band). Then evaluates the\n"
-            "real delta p (8.3), rms persistence (8.4) and trip time on fresh held-out seeds, default vs\n"
-            "tuned vs scheduled. Writes tuned.json, history.csv, tuning.png, tables.md, heldout.csv,\n"
-            "gain_schedule.csv, schedule_Hs_*.toml to --out (default results/<config name>/), through a\n"
-            "temporary sibling folder swapped in on success; a folder holding a finished result needs\n"
-            "--force. A config without a [tune] table is refused."),
-        epilog=example("jaxtrip tune sweeps/tune.toml --out results/tuning --force   # regenerate results/tuning/",
-                       "jaxtrip tune sweeps/tune.toml --set tune.steps=5 --set tune.seeds=4 --out /tmp/tune",
-                       "jaxtrip tune sweeps/tune.toml --set tune.lambda_T=0.5"))
-    add_config_arguments(p)
-    p.add_argument("--no-progress", action="store_true", help="no per-step progress lines on stderr")
-    p.set_defaults(func=_cmd_tune)
