@@ -36,7 +36,7 @@ from .describe import ParamRow, describe_params, group_docs, matches, param_plau
 from .errors import ConfigError, InputFileError, UnknownKeyError, format_value
 from .layers import parse_override
 from .load import GeometryWarning, config_from_dict, find_file, load_config
-from .options import is_number, option_float, option_floats, option_int, seed_list
+from .options import TableOptions, is_number, option_float, option_floats, option_int, seed_list
 from .plausible import param_axes
 from .registry import (_FIELDS, ALIASES, check_param, get_param, param_names, param_rule,  # noqa: F401
                        params_to_dict, set_params)
@@ -50,6 +50,6 @@ __all__ = [
     "load_config", "config_from_dict", "parse_override", "validate", "extra_checks", "register_check",
     "params_to_dict", "resolved_toml", "to_toml", "describe_params", "ParamRow", "param_rule",
     "param_names", "get_param", "set_params", "check_param", "format_value",
-    "seed_list", "find_file", "is_number", "option_float", "option_int", "option_floats",
+    "seed_list", "TableOptions", "find_file", "is_number", "option_float", "option_int", "option_floats",
     "InputFileError", "CATEGORICAL", "GeometryWarning", "param_plausible", "matches",
 ]

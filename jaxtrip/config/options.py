@@ -10,7 +10,7 @@ from typing import Any
 
 from .errors import ConfigError
 
-__all__ = ["is_number", "option_float", "option_int", "option_floats", "seed_list"]
+__all__ = ["is_number", "option_float", "option_int", "option_floats", "seed_list", "TableOptions"]
 
 
 def is_number(v: Any) -> bool:
@@ -84,3 +84,27 @@ def seed_list(key: str, value: Any, start: int) -> tuple[int, ...]:
     if start + int(value) - 1 >= 2 ** 31:
         raise ConfigError(key, value, "seeds (run.seed + count) must stay below 2^31")
     return tuple(range(start, start + int(value)))
+
+
+class TableOptions:
+    """The option helpers of one engine table (``table``): each error names the full dotted key
+    ``<table>.<key>``."""
+
+    def __init__(self, table: str) -> None:
+        self.table = table
+
+    def err(self, key: str, value: Any, msg: str) -> ConfigError:
+        """The one-line error for ``<table>.<key>`` = ``value``."""
+        return ConfigError(f"{self.table}.{key}", value, msg)
+
+    def num(self, key: str, v: Any, **kw) -> float:
+        """:func:`option_float` of ``<table>.<key>``."""
+        return option_float(f"{self.table}.{key}", v, **kw)
+
+    def int(self, key: str, v: Any, lo: int = 1) -> int:
+        """:func:`option_int` of ``<table>.<key>``."""
+        return option_int(f"{self.table}.{key}", v, lo)
+
+    def nums(self, key: str, v: Any, **kw) -> tuple[float, ...]:
+        """:func:`option_floats` of ``<table>.<key>``."""
+        return option_floats(f"{self.table}.{key}", v, **kw)

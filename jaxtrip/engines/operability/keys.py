@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ...config import option_float, option_floats, option_int
+from ...config import TableOptions
 
 CRITERIA = ("upper_bound", "estimate")
 
@@ -34,22 +34,10 @@ OPERABILITY_KEYS: dict[str, tuple[Any, str]] = {
     "duration_margin": (None, "s simulated after the trip's end ([sweep] duration_margin; default 5)"),
 }
 
-
-
-def _err(key: str, value: Any, msg: str):
-    from ...config import ConfigError
-
-    return ConfigError(f"operability.{key}", value, msg)
-
-
-def _num(key: str, v: Any, **kw) -> float:
-    return option_float(f"operability.{key}", v, **kw)
-
-
-def _int(key: str, v: Any, lo: int = 1) -> int:
-    return option_int(f"operability.{key}", v, lo)
+_OPT = TableOptions("operability")
+_err, _num, _int = _OPT.err, _OPT.num, _OPT.int
 
 
 def _num_list(key: str, v: Any) -> list[float]:
-    return list(option_floats(f"operability.{key}", v))
+    return list(_OPT.nums(key, v))
 

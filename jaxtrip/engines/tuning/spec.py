@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ...config import EngineTable, is_number, option_float, option_floats, option_int
+from ...config import EngineTable, TableOptions, is_number
 from .schedule import _in_band
 
 #: Parameters tuned by default (canonical dotted names).
@@ -112,21 +112,8 @@ class TuneSpec:
         return d
 
 
-def _err(key: str, value: Any, msg: str):
-    from ...config import ConfigError
-    return ConfigError(f"tune.{key}", value, msg)
-
-
-def _num(key: str, v: Any, **kw) -> float:
-    return option_float(f"tune.{key}", v, **kw)
-
-
-def _int(key: str, v: Any, lo: int = 1) -> int:
-    return option_int(f"tune.{key}", v, lo)
-
-
-def _num_list(key: str, v: Any, **kw) -> tuple[float, ...]:
-    return option_floats(f"tune.{key}", v, **kw)
+_OPT = TableOptions("tune")
+_err, _num, _int, _num_list = _OPT.err, _OPT.num, _OPT.int, _OPT.nums
 
 
 def _choice(key: str, v: Any, choices: tuple[str, ...]) -> str:
