@@ -151,12 +151,13 @@ def test_every_engine_declares_its_own_table():
     """Each engine package's ``spec`` module holds its table (``TABLE``); jaxtrip.engines.TABLES
     only collects them."""
     from jaxtrip.engines import TABLES
+    from jaxtrip.engines.design.spec import TABLE as DESIGN
     from jaxtrip.engines.operability.spec import TABLE as OPERABILITY
     from jaxtrip.engines.sweep.spec import TABLE as SWEEP
     from jaxtrip.engines.tuning.spec import TABLE as TUNE
 
-    assert TABLES == (SWEEP, TUNE, OPERABILITY)
-    assert [t.name for t in TABLES] == ["sweep", "tune", "operability"]
+    assert TABLES == (SWEEP, TUNE, OPERABILITY, DESIGN)
+    assert [t.name for t in TABLES] == ["sweep", "tune", "operability", "design"]
 
 
 _STATE = """
@@ -166,6 +167,7 @@ def state():
             for k, v in sorted(vars(mod).items()) if isinstance(v, (list, dict, set, tuple)) and not k.startswith("__")}
 before = state()
 import jaxtrip.engines.specs, jaxtrip.engines.sweep, jaxtrip.engines.tuning, jaxtrip.engines.operability
+import jaxtrip.engines.design
 after = state()
 changed = sorted(k for k in before if before[k] != after.get(k))
 print(changed or "unchanged")

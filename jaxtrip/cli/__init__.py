@@ -52,11 +52,11 @@ results/<config name>/ unless --out says otherwise."""
 #: (imported when the parser is built; each module imports its engine inside its command).
 SUBCOMMANDS: dict[str, str] = {
     "simulate": "simulate", "check": "check", "params": "params", "sweep": "sweep", "tune": "tune",
-    "operability": "operability", "compare": "compare", "bench": "bench", "cache": "cache",
+    "design": "design", "operability": "operability", "compare": "compare", "bench": "bench", "cache": "cache",
 }
 
 #: Commands that compile simulations and use the persistent compilation cache (:mod:`jaxtrip.cache`).
-CACHED_COMMANDS = ("simulate", "sweep", "tune", "operability")
+CACHED_COMMANDS = ("simulate", "sweep", "tune", "design", "operability")
 
 
 def build_parser() -> argparse.ArgumentParser:

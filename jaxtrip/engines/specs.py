@@ -6,11 +6,12 @@ parsers, nothing compiled."""
 from __future__ import annotations
 
 from ..config import EngineTable
+from .design.spec import TABLE as DESIGN
 from .operability.spec import TABLE as OPERABILITY
 from .sweep.spec import TABLE as SWEEP
 from .tuning.spec import TABLE as TUNE
 
-__all__ = ["TABLES", "SWEEP", "TUNE", "OPERABILITY"]
+__all__ = ["TABLES", "SWEEP", "TUNE", "OPERABILITY", "DESIGN"]
 
 #: Every engine's table, in the order the resolved config writes them.
-TABLES: tuple[EngineTable, ...] = (SWEEP, TUNE, OPERABILITY)
+TABLES: tuple[EngineTable, ...] = (SWEEP, TUNE, OPERABILITY, DESIGN)

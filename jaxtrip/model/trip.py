@@ -270,7 +270,7 @@ def _record_block(ctx: TripContext, carry, xs, *, block, twin: bool, decim: int,
 
 def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0, twin: bool = False,
                   chi_gammas: tuple = (), t_plant_preroll: float = 10.0, rao=None, field=None,
-                  soft_tau: float = 1e4, checkpoint: bool = False, reference=None):
+                  soft_tau: float = 1e4, checkpoint: bool = False, reference=None, window=None):
     """Run one closed-loop trip (ch. 7). Returns ``(metrics, trace)``.
 
     ``wave_scale`` multiplies the rig motion (0 gives the no-wave twin with the same
@@ -284,7 +284,12 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     (spline family, ZV/ZVD-shaped; traced leaves, so ``vmap``/``grad`` over its parameters
     work), which replaces ``trip.v_peak``, ``a_peak``, ``stand_length``, ``direction`` and
     ``t_start``; ``trip.n_stands`` and ``t_connection`` still apply, and the metric window is
-    the reference's own [t1, t2].
+    the reference's own [t1, t2] unless ``window`` is given.
+    ``window``: None (default) keeps the reference's own constant-speed window [t1, t2]; a pair
+    ``(t1, t2)`` [s] (traced or not) fixes the window of ``dp_bh``, ``rms_persist``, ``soft_dp``
+    and ``p_win_std`` instead, the same samples for every reference (a designer compares
+    designs over the sigmoid's window; whether a design is at its peak speed over it is the
+    caller's to check). The reported ``t1``, ``t2`` are then the fixed window's.
 
     Metrics (SI): ``dp_bh`` (8.3), max - min bottom-hole pressure over the constant-reference
     window [t1, t2]; ``rms_persist`` (8.4) over the same window (NaN without ``twin``);
@@ -337,11 +342,15 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     moving = ref.t2 > ref.t1
     steps_per_block = tpb * spt
     t_end = tl["t_begin"] + n_blocks_total * float(steps_per_block) * dt
+    if window is None:
+        w1, w2 = jnp.where(moving, ref.t1, ref.t0), jnp.where(moving, ref.t2, t_end)
+    else:
+        w1, w2 = (jnp.asarray(w, dtype) for w in window)
     ctx = TripContext(
         params=params, grid=grid, ref=ref, plant0=plant0, ctrl0=init_controller(params.hoist.spooled0, dtype),
         F_hl0=F_hl_static, u_hold=jnp.asarray(params.hoist.R_a * i_hold, dtype),
         alpha_lp=1.0 - jnp.exp(-2.0 * jnp.pi * params.sensors.f_lp_hl / params.sensors.f_hl),
-        p_static=p_static, t1=jnp.where(moving, ref.t1, ref.t0), t2=jnp.where(moving, ref.t2, t_end),
+        p_static=p_static, t1=w1, t2=w2,
         t_conn=t_conn,
         hermite=(jnp.arange(spt), *(jnp.asarray(w, dtype) for w in hermite_weights(spt, spt * dt))),
         dt=dt, t_begin=tl["t_begin"], t_fade=tl["t_fade"], steps_per_tick=spt, hl_every=tl["hl_every"],

@@ -1,0 +1,156 @@
+"""The [design] table of ``jaxtrip design`` (issue 15): its spec for the config layer
+(:data:`TABLE`), its keys and defaults (:data:`DESIGN_KEYS`) and :func:`parse_design`, which
+validates it against the config into a :class:`DesignSpec`.
+
+The designer moves the spline family's velocity-bump coefficients and ramp times
+(:class:`~jaxtrip.model.reference_family.SplineDesign`; knots and width fixed), optionally with
+``control.zeta`` / ``control.omega_b``, and scores every design over the **fixed** window of the
+config's sigmoid (its [t1, t2]); see :mod:`jaxtrip.engines.design.designer` for the loss."""
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from typing import Any
+
+from ...config import EngineTable, option_float, option_floats, option_int
+
+#: [design] keys: name -> (default, meaning).
+DESIGN_KEYS: dict[str, tuple[Any, str]] = {
+    "knots": (6, "spline knots per ramp (at k/(n+1), k = 1..n)"),
+    "width": (None, "bump half-width as a fraction of the ramp (default 1/(knots+1))"),
+    "c_max": (0.5, "bound on each velocity-bump coefficient, fraction of v_peak (c = c_max tanh x)"),
+    "ramp_range": ([0.5, 1.5], "ramp-time range [lo, hi] as fractions of the sigmoid's ramp time"),
+    "control": ([], "controller gains designed jointly: [] or any of 'zeta', 'omega_b'"),
+    "Hs": ([0.0, 6.0], "training significant wave heights, m"),
+    "Tp": (None, "training peak periods, s (default: the config's Tp)"),
+    "seeds": (4, "training seeds: a count (run.seed + 0..n-1) or a list"),
+    "heldout_seeds": (16, "held-out seeds: a count (after the largest training seed) or a list; disjoint"),
+    "steps": (20, "optimisation steps"),
+    "learning_rate": (0.05, "Adam step size in the unconstrained coordinates"),
+    "clip_norm": (10.0, "optax.clip_by_global_norm of the gradient (0 = none)"),
+    "w_soft_dp": (1.0, "weight per bar of soft delta p over the fixed (sigmoid) window"),
+    "w_swab": (1.0, "weight per bar of the soft worst swab (soft min of p_bh - p_static after t0)"),
+    "lambda_sat": (100.0, "bar per unit sat_excess_rms^2 (the drive's power limit)"),
+    "w_limits": (10.0, "bar per unit of limit_penalty (|a| <= trip.a_max, |jerk| <= trip.j_max, 0 <= v <= v_peak)"),
+    "w_window": (10.0, "bar per second a ramp runs into the fixed window (and per unit speed shortfall)"),
+    "w_trip_time": (0.1, "bar per second of trip time beyond the sigmoid's"),
+    "soft_tau": (1e4, "temperature of the soft range, Pa"),
+    "swab_tau": (2e3, "temperature of the soft worst swab, Pa"),
+    "record_every": (14, "plant steps per pressure sample of the soft swab"),
+    "checkpoint": (True, "rematerialise each 1 s block in the backward pass"),
+}
+
+#: The ``[design]`` table as the config layer sees it.
+TABLE = EngineTable("design", doc="gradient design of the tripping reference (`jaxtrip design`)", takes_seeds=True)
+
+CONTROL_RANGES = {"control.zeta": (0.3, 3.0), "control.omega_b": (2.0, 30.0)}
+
+
+@dataclasses.dataclass(frozen=True)
+class DesignSpec:
+    """A parsed, validated [design] table (see :data:`DESIGN_KEYS`)."""
+
+    knots: int
+    width: float | None
+    c_max: float
+    ramp_range: tuple[float, float]
+    control: tuple[str, ...]
+    control_lo: tuple[float, ...]
+    control_hi: tuple[float, ...]
+    Hs: tuple[float, ...]
+    Tp: tuple[float, ...]
+    seeds: tuple[int, ...]
+    heldout_seeds: tuple[int, ...]
+    steps: int
+    learning_rate: float
+    clip_norm: float
+    w_soft_dp: float = 1.0
+    w_swab: float = 1.0
+    lambda_sat: float = 100.0
+    w_limits: float = 10.0
+    w_window: float = 10.0
+    w_trip_time: float = 0.1
+    soft_tau: float = 1e4
+    swab_tau: float = 2e3
+    record_every: int = 14
+    checkpoint: bool = True
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def _err(key: str, value: Any, msg: str):
+    from ...config import ConfigError
+    return ConfigError(f"design.{key}", value, msg)
+
+
+def parse_design(cfg) -> DesignSpec:
+    """Validate the raw [design] table of ``cfg`` against ``cfg``; raises ``ConfigError``."""
+    from ...config import ConfigError, UnknownKeyError, seed_list, set_params
+
+    raw = dict(cfg.table(TABLE.name) or {})
+    for k in raw:
+        if k not in DESIGN_KEYS:
+            close = difflib.get_close_matches(k, list(DESIGN_KEYS), n=1, cutoff=0.6)
+            hint = f"did you mean 'design.{close[0]}'?" if close else "valid keys: " + ", ".join(DESIGN_KEYS)
+            raise UnknownKeyError(f"design.{k}", raw[k], hint)
+    o = {k: raw.get(k, d) for k, (d, _) in DESIGN_KEYS.items()}
+    if cfg.kind != "trip":
+        raise ConfigError("run.kind", cfg.kind, "jaxtrip design needs a closed-loop trip config (kind = \"trip\")")
+    p = cfg.params
+    knots = option_int("design.knots", o["knots"], 1)
+    width = None if o["width"] is None else option_float("design.width", o["width"], positive=True)
+    if width is not None and not width <= 1.0 / (knots + 1) + 1e-12:
+        raise _err("width", width, f"each bump's support must lie inside the ramp: width <= 1/(knots+1) = "
+                   f"{1.0 / (knots + 1):.4g}")
+    rr = option_floats("design.ramp_range", o["ramp_range"], positive=True)
+    if len(rr) != 2 or not rr[0] < 1.0 < rr[1]:
+        raise _err("ramp_range", list(rr), "expected [lo, hi] with lo < 1 < hi (the sigmoid's ramp time inside)")
+    ctrl_in = o["control"] if isinstance(o["control"], (list, tuple)) else [o["control"]]
+    control = []
+    for n in ctrl_in:
+        c = {"zeta": "control.zeta", "omega_b": "control.omega_b"}.get(n, n)
+        if c not in CONTROL_RANGES:
+            raise _err("control", o["control"], f"unknown gain {n!r}: 'zeta' or 'omega_b'")
+        control.append(c)
+    if len(set(control)) != len(control):
+        raise _err("control", o["control"], "a gain is listed twice")
+    seeds = seed_list("design.seeds", o["seeds"], int(cfg.seed))
+    hold = seed_list("design.heldout_seeds", o["heldout_seeds"], max(seeds) + 1)
+    common = sorted(set(seeds) & set(hold))
+    if common:
+        raise _err("heldout_seeds", o["heldout_seeds"], f"must be disjoint from the training seeds (both contain "
+                   f"{common[:5]})")
+    Hs = option_floats("design.Hs", o["Hs"], nonneg=True)
+    Tp = option_floats("design.Tp", o["Tp"] if o["Tp"] is not None else float(p.waves.Tp), positive=True)
+    for k in ("checkpoint",):
+        if not isinstance(o[k], bool):
+            raise _err(k, o[k], "expected true or false")
+    # the sigmoid's window must lie inside the run
+    from ...model.reference import check_reference, make_reference
+    try:
+        check_reference(p.trip)
+    except ValueError as e:
+        raise ConfigError("trip", None, str(e)) from None
+    ref = make_reference(p.trip)
+    if float(ref.t2) > float(p.sim.duration):
+        raise ConfigError("sim.duration", float(p.sim.duration),
+                          f"shorter than the sigmoid's window end t2 = {float(ref.t2):.4g} s")
+    set_params(p, {"waves.Hs": max(Hs), "waves.Tp": min(Tp)})
+    num = lambda k, **kw: option_float(f"design.{k}", o[k], **kw)  # noqa: E731
+    return DesignSpec(
+        knots=knots, width=width, c_max=num("c_max", positive=True), ramp_range=(rr[0], rr[1]),
+        control=tuple(control), control_lo=tuple(CONTROL_RANGES[c][0] for c in control),
+        control_hi=tuple(CONTROL_RANGES[c][1] for c in control), Hs=Hs, Tp=Tp, seeds=seeds, heldout_seeds=hold,
+        steps=option_int("design.steps", o["steps"], 0), learning_rate=num("learning_rate", positive=True),
+        clip_norm=num("clip_norm", nonneg=True), w_soft_dp=num("w_soft_dp", nonneg=True),
+        w_swab=num("w_swab", nonneg=True), lambda_sat=num("lambda_sat", nonneg=True),
+        w_limits=num("w_limits", nonneg=True), w_window=num("w_window", nonneg=True),
+        w_trip_time=num("w_trip_time", nonneg=True), soft_tau=num("soft_tau", positive=True),
+        swab_tau=num("swab_tau", positive=True), record_every=option_int("design.record_every", o["record_every"], 1),
+        checkpoint=o["checkpoint"])
+
+
+def _finite(x: float) -> bool:
+    return math.isfinite(x)
