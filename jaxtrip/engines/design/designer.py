@@ -9,7 +9,8 @@ Loss per scenario, in bar (weights from :class:`~jaxtrip.engines.design.spec.Des
       + w_swab * relu(soft worst swab)          soft max of -(p_bh - p_static) over t >= t0
       + lambda_sat * sat_excess_rms^2           the drive's power limit
     plus, per design (not per scenario):
-      + w_limits * limit_penalty(ref)           |a| <= a_max, |jerk| <= j_max, 0 <= v <= v_peak
+      + w_limits * (limit_penalty(ref) + hinges) |a| <= a_max, |jerk| <= j_max, 0 <= v <= v_peak
+                                                 (hinges: the worst relative excesses, linear)
       + w_window * window_penalty               ramps must end by t1f and start after t2f
       + w_trip_time * relu(T_trip - T_sigmoid)  no longer than the sigmoid
 
@@ -143,10 +144,14 @@ def window_penalty(ref, t1f, t2f, n: int = 64) -> dict:
 def design_terms(box: DesignBox, x, trip, spec, t1f, t2f, T_trip_sig):
     """The per-design (scenario-independent) penalties at ``x`` [bar], and the reference."""
     import jax
-    from ...model.reference_family import limit_penalty
+    from ...model.reference_family import limit_violations
     ref = box.reference(x, trip)
     win = window_penalty(ref, t1f, t2f)
-    lim = limit_penalty(ref, trip.a_max, trip.j_max, n=200)
+    viol = limit_violations(ref, trip.a_max, trip.j_max, n=200)
+    # the smooth mean-square penalty plus linear hinges on the worst excesses (a mean of squares
+    # alone lets a short stretch of reverse speed or overspeed through almost for free)
+    lim = (viol["penalty"] + viol["accel"] / trip.a_max + viol["jerk"] / trip.j_max
+           + (viol["reverse"] + viol["overspeed"]) / ref.v_peak)
     T_trip = ref.t3 - ref.t0
     J = spec.w_limits * lim + spec.w_window * win["penalty"] + spec.w_trip_time * jax.nn.relu(T_trip - T_trip_sig)
     return J, dict(limit_penalty=lim, window_late_s=win["late"], window_shortfall=win["shortfall"],

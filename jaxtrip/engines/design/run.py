@@ -26,7 +26,8 @@ def run_design(cfg, out_dir: str | os.PathLike | None = None, *, spec: DesignSpe
       (:func:`jaxtrip.model.reference_file.write_reference`), readable by
       :func:`~jaxtrip.model.reference_file.read_reference`.
 
-    Returns the tuned.json dict. (Held-out evaluation on ``heldout_seeds`` is not run here yet.)"""
+    The design written is the lowest-loss evaluated iterate that passes the reference file's
+    validation. Returns the tuned.json dict. (Held-out evaluation on ``heldout_seeds`` is not run here yet.)"""
     from ... import io
     final = io.default_out_dir(cfg, out_dir)
     with io.staged_dir(final) as stage:
@@ -38,7 +39,9 @@ def _run_design(cfg, out: Path, *, spec, progress, stream) -> dict:
 
     from ... import io
     from ...config import resolved_toml
-    from ...model.reference_file import write_reference
+    import jax.numpy as jnp
+
+    from ...model.reference_file import reference_from_dict, reference_to_dict, write_reference
 
     T0 = time.perf_counter()
     stream = (stream or sys.stderr) if progress else None
@@ -60,15 +63,29 @@ def _run_design(cfg, out: Path, *, spec, progress, stream) -> dict:
                          f"ramps {r['ramp_up_s']:.2f}/{r['ramp_down_s']:.2f} s  ({r['wall_s']:.1f} s)\n")
             stream.flush()
 
-    x_best, hist = optimise_design(designer, batch, x0, steps=spec.steps, callback=cb)
-    ref = box.reference(np.asarray(x_best, np.float64), base.trip)
+    _, hist = optimise_design(designer, batch, x0, steps=spec.steps, callback=cb)
+    # the design written is the lowest-loss iterate whose reference passes the reference file's
+    # validation (limits, speed in [0, v_peak], hold); step 0 (the sigmoid) always does
+    best, ref = None, None
+    for r in sorted((r for r in hist if r["accepted"]), key=lambda r: r["loss_bar"]):
+        cand = box.reference(jnp.asarray(r["x"], designer.dtype()), base.trip)
+        try:
+            reference_from_dict(reference_to_dict(cand), base.trip)
+        except ValueError as e:
+            r["infeasible"] = str(e)
+            continue
+        best, ref = r, cand
+        break
+    if best is None:
+        raise ValueError("design: no evaluated design passes the reference limits")
+    for r in hist:
+        r["best"] = r is best
     write_reference(out / "reference.json", ref)
-    best = next(r for r in hist if r["best"])
     pd.DataFrame([{k: v for k, v in r.items() if not isinstance(v, list)} for r in hist]).to_csv(
         out / "history.csv", index=False)
     t1f, t2f = fixed_window(base.trip)
     res = {"train_seeds": list(spec.seeds), "heldout_seeds": list(spec.heldout_seeds), "train_Hs": list(spec.Hs),
-           "train_Tp": list(spec.Tp), "fixed_window_s": [t1f, t2f], "design": box.physical(x_best),
+           "train_Tp": list(spec.Tp), "fixed_window_s": [t1f, t2f], "design": box.physical(best["x"]),
            "knots": [float(v) for v in np.asarray(ref.design.knots)], "width": float(ref.design.width),
            "loss_before_bar": hist[0]["loss_bar"], "loss_after_bar": best["loss_bar"], "best_step": best["step"],
            "loss_history_bar": [r["loss_bar"] for r in hist], "history": hist, "spec": spec.as_dict(),
