@@ -473,7 +473,7 @@ def test_readme_seeds_example_works():
     assert load_config(ROOT / "sweeps" / "operability.toml", ["seeds=7"], check=False).table("operability")["seeds"] == 7
     assert load_config(ROOT / "sweeps" / "table_8_2.toml", ["Hs=[2.0, 4.0]"]).table("sweep")["Hs"] == [2.0, 4.0]
     assert float(load_config(ROOT / "sweeps" / "table_8_2.toml", ["Hs=4"]).params.waves.Hs) == 4.0   # scalar: base
-    assert cfg_err({}, ["seeds=5"]).startswith("'seeds' = 5: is an option of a [sweep], [tune] or [operability]")
+    assert cfg_err({}, ["seeds=5"]).startswith("'seeds' = 5: is an option of a [sweep], [tune], [operability] or [design] table")
 
 
 def test_help_and_readme_name_configs_that_exist(capsys):
