@@ -7,7 +7,7 @@ grad), :func:`sweep` (the summary DataFrame), :func:`tune`, :func:`operability`,
 """
 from __future__ import annotations
 
-__version__ = "0.1.0"
+from ._version import __version__
 
 from .api import (config_from_dict, load_config, operability, simulate, simulate_trip, stack,  # noqa: E402
                   sweep, tune)

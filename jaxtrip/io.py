@@ -226,7 +226,7 @@ def manifest(extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Provenance of a run: jaxtrip / JAX / Python versions, git commit (and whether tracked
     files differ from it), devices, default dtype, platform, command line and a UTC timestamp;
     ``extra`` entries (made JSON-able) are added on top."""
-    from . import __version__
+    from ._version import __version__
 
     commit, dirty = git_info()
     out: dict[str, Any] = {

@@ -1,7 +1,10 @@
 """Issue 13 [Architecture]: the layers import one way only (model <- config <- stats/report <-
 engines <- cli, the Python face on top), there is no import circle, and no module is over 600
 lines. Read from the source with ``ast`` (nothing is imported), so it also sees imports made
-inside functions; imports under ``if TYPE_CHECKING:`` (annotations only) are not counted."""
+inside functions; imports under ``if TYPE_CHECKING:`` (annotations only) do not count for the
+layer order but do for circles (two modules that name each other are one job split in two).
+Importing the package face ``jaxtrip`` itself (``from .. import __version__``) counts too: only
+its submodules may be imported from below it."""
 from __future__ import annotations
 
 import ast
@@ -11,7 +14,7 @@ from pathlib import Path
 PKG = Path(__file__).resolve().parents[1] / "jaxtrip"
 
 #: Layer of a module by its path under jaxtrip/ (lower layers never import higher ones).
-LAYERS = {"model": 0, "config": 1, "stats": 2, "report": 2, "io": 2, "cache": 2, "engines": 3, "cli": 4,
+LAYERS = {"_version": 0, "model": 0, "config": 1, "stats": 2, "report": 2, "io": 2, "cache": 2, "engines": 3, "cli": 4,
           "api": 5, "__init__": 5}
 
 
@@ -31,10 +34,14 @@ def _layer(module: str) -> int:
     return LAYERS[parts[1]]
 
 
-def _imports(module: str, path: Path, known: set[str]) -> set[str]:
+def _imports(module: str, path: Path, known: set[str], *, typing: bool = False) -> set[str]:
+    """The jaxtrip modules ``module`` imports (``typing``: also those under ``if TYPE_CHECKING:``).
+    ``from X import a`` imports ``X.a`` when that is a module, and ``X`` (its ``__init__``) for
+    any other name; it always runs the ``__init__`` of a subpackage ``X``, so that counts too,
+    except for the root package, whose face is imported only for a name taken from it."""
     tree = ast.parse(path.read_text())
     pkg = module if path.name == "__init__.py" else module.rsplit(".", 1)[0]
-    typing_only = {id(n) for node in ast.walk(tree)
+    typing_only = set() if typing else {id(n) for node in ast.walk(tree)
                    if isinstance(node, ast.If) and getattr(node.test, "id", getattr(node.test, "attr", "")) == "TYPE_CHECKING"
                    for n in ast.walk(node)}                # annotations only: never imported at run time
     found = set()
@@ -50,7 +57,8 @@ def _imports(module: str, path: Path, known: set[str]) -> set[str]:
                 stem = ".".join(base + ([node.module] if node.module else []))
             else:
                 stem = node.module or ""
-            names = [stem] + [f"{stem}.{a.name}" for a in node.names]
+            subs = [f"{stem}.{a.name}" for a in node.names]
+            names = subs if stem == "jaxtrip" and all(s in known for s in subs) else [stem] + subs
         else:
             continue
         for n in names:
@@ -67,7 +75,7 @@ def test_imports_go_one_way_down_the_layers():
     bad = []
     for m, p in mods.items():
         for dep in _imports(m, p, known):
-            if dep != "jaxtrip" and _layer(dep) > _layer(m):
+            if _layer(dep) > _layer(m):
                 bad.append(f"{m} (layer {_layer(m)}) imports {dep} (layer {_layer(dep)})")
     assert not bad, "\n".join(sorted(bad))
 
@@ -75,7 +83,7 @@ def test_imports_go_one_way_down_the_layers():
 def test_no_import_circle():
     mods = _modules()
     known = set(mods)
-    graph = {m: {d for d in _imports(m, p, known) if d != "jaxtrip"} for m, p in mods.items()}
+    graph = {m: _imports(m, p, known, typing=True) for m, p in mods.items()}
     # a package's __init__ re-exporting its own submodules is not a circle of two jobs
     for m in graph:
         graph[m] = {d for d in graph[m] if not d.startswith(m + ".")}
@@ -109,7 +117,7 @@ def test_the_model_knows_nothing_above_it():
     known = set(mods)
     for m, p in mods.items():
         if m.startswith("jaxtrip.model"):
-            assert all(d.startswith("jaxtrip.model") for d in _imports(m, p, known) if d != "jaxtrip"), m
+            assert all(d.startswith("jaxtrip.model") for d in _imports(m, p, known)), m
 
 
 #: The engines' table names, which the config layer must not spell (issue 13: "config knows no

@@ -61,7 +61,7 @@ CACHED_COMMANDS = ("simulate", "sweep", "tune", "design", "operability")
 
 def build_parser() -> argparse.ArgumentParser:
     """The top-level parser with every registered subcommand."""
-    from .. import __version__
+    from .._version import __version__
 
     parser = argparse.ArgumentParser(
         prog="jaxtrip", formatter_class=argparse.RawDescriptionHelpFormatter, description=DESCRIPTION,

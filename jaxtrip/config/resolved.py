@@ -57,7 +57,7 @@ def resolved_toml(cfg: RunConfig) -> str:
     ``control.active`` / ``control.cmc_free``), the ``[run]`` options and the engine tables
     (raw, in the order of ``cfg.specs``). Loading it back, with the same ``tables``, gives equal
     ``params``, name, kind, seed, title, description and engine tables."""
-    from .. import __version__
+    from .._version import __version__
 
     doc: dict[str, Any] = {
         "run": {"name": cfg.name, "kind": cfg.kind, "seed": cfg.seed,

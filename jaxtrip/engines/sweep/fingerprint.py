@@ -5,15 +5,11 @@ from __future__ import annotations
 import hashlib
 import json
 import re
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from .columns import _RAW
-
-if TYPE_CHECKING:
-    from .plan import SweepPlan, _Group
-
 
 _FP_BLOCK = 1 << 16
 _FP_SLOT = re.compile(r'"\\u0000jaxtrip-slot-(\d+)\\u0000"')
@@ -33,16 +29,18 @@ def _json_list(blocks) -> Any:
     yield "]"
 
 
-def _fingerprint(plan: SweepPlan) -> str:
-    """sha256 of the plan's JSON description: the grid column by column, the axes, each group's
-    parameters and scenario indices, twin, chi gammas, chunk size, lanes and the outputs. It is
-    the run's identity, stored with its chunks so that ``--resume`` refuses a changed sweep.
+def _fingerprint(plan: Any) -> str:
+    """sha256 of the JSON description of ``plan`` (a :class:`~jaxtrip.engines.sweep.plan.SweepPlan`,
+    read through its attributes only, so this module imports nothing of the plan's): the grid
+    column by column, the axes, each group's parameters and scenario indices, twin, chi gammas,
+    chunk size, lanes and the outputs. It is the run's identity, stored with its chunks so that
+    ``--resume`` refuses a changed sweep.
 
     The text is exactly ``json.dumps(doc, sort_keys=True, default=str)`` of that document (the
     form of earlier versions, so the fingerprints of existing runs stay valid), but streamed
     into the hash: the grid's columns and the groups' indices are written block by block
     where the document holds a placeholder, so the grid is never built for it."""
-    from ... import __version__
+    from ..._version import __version__
     from ...config import params_to_dict
     from ...io import to_jsonable
 
@@ -58,7 +56,7 @@ def _fingerprint(plan: SweepPlan) -> str:
             vals = index.column(c, np.arange(a, min(a + _FP_BLOCK, index.n), dtype=np.int64))
             yield to_jsonable(vals.tolist() if isinstance(vals, np.ndarray) else list(vals.tolist()))
 
-    def rows(g: _Group):
+    def rows(g):
         for a in range(0, g.n, _FP_BLOCK):
             yield g.rows_slice(a, min(a + _FP_BLOCK, g.n)).tolist()
 
