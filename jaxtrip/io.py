@@ -213,7 +213,9 @@ def git_info(path: str | os.PathLike | None = None) -> tuple[str, bool | None]:
         st = subprocess.run(["git", "--no-optional-locks", "status", "--porcelain", "--untracked-files=no"],
                             cwd=where, capture_output=True, text=True, timeout=5, env=env)
         return commit, (bool(st.stdout.strip()) if st.returncode == 0 else None)
-    except Exception:  # noqa: BLE001
+    except (OSError, subprocess.SubprocessError, UnicodeDecodeError):
+        # no git on the machine or no such folder (OSError), git hung (TimeoutExpired), output
+        # that is not text: the manifest records the commit as "unknown"
         return "unknown", None
 
 
@@ -246,16 +248,16 @@ def manifest(extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
             import jaxlib
 
             out["jaxlib_version"] = getattr(jaxlib, "__version__", "unknown")
-        except Exception:  # noqa: BLE001
+        except ImportError:
             out["jaxlib_version"] = "unknown"
         try:
             out["default_backend"] = jax.default_backend()
             out["devices"] = [f"{d.platform}:{d.id} {getattr(d, 'device_kind', '')}".strip() for d in jax.devices()]
-        except Exception as e:  # noqa: BLE001
+        except RuntimeError as e:       # no backend could be initialised: recorded, not fatal
             out["default_backend"] = "unknown"
             out["devices"] = [f"unavailable ({type(e).__name__})"]
         out["default_dtype"] = "float64" if jax.config.jax_enable_x64 else "float32"
-    except Exception:  # noqa: BLE001
+    except ImportError:                 # no JAX in this environment: recorded as unknown
         out.update(jax_version="unknown", devices=[], default_dtype="unknown")
     if extra:
         out.update(to_jsonable(dict(extra)))
@@ -269,7 +271,7 @@ def peak_rss_mb() -> float:
 
         r = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
         return r / 1024.0 if sys.platform != "darwin" else r / 2 ** 20
-    except Exception:  # noqa: BLE001
+    except (ImportError, OSError):      # no resource module (Windows) or getrusage refused
         return float("nan")
 
 

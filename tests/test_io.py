@@ -85,6 +85,36 @@ def test_manifest(tmp_path):
     assert jio.git_info(tmp_path) == ("unknown", None)  # not a git checkout: no failure
 
 
+def test_provenance_falls_back_only_on_what_can_happen(tmp_path, monkeypatch):
+    """No git on the machine (OSError), or no such folder: the commit is "unknown"; the
+    version comes from the leaf module the package face re-exports."""
+    import jaxtrip
+    from jaxtrip._version import __version__
+
+    monkeypatch.setenv("PATH", str(tmp_path))          # no git executable to be found
+    assert jio.git_info() == ("unknown", None)
+    assert jio.git_info(tmp_path / "missing") == ("unknown", None)
+    assert jio.manifest()["jaxtrip_version"] == __version__ == jaxtrip.__version__
+    assert jio.peak_rss_mb() > 0
+
+
+def test_format_value_never_fails():
+    """A value with no TOML spelling is shown as its repr; other errors are not swallowed."""
+    from jaxtrip.config.errors import format_value
+
+    class Thing:
+        def __repr__(self):
+            return "<thing>"
+
+    looped: list = [1]
+    looped.append(looped)
+    assert format_value(None) == "None"
+    assert format_value(Thing()) == "<thing>"
+    assert format_value([1, None]) == "[1, None]"
+    assert format_value(looped) == "[1, [...]]"
+    assert format_value(np.float64(2.5)) == "2.5"
+
+
 def test_plot_panels(tmp_path):
     t = np.linspace(0.0, 10.0, 501)
     panels = [

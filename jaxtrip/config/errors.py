@@ -25,7 +25,10 @@ def format_value(value: Any, limit: int = 60) -> str:
             if hasattr(value, "item") and not isinstance(value, (str, bytes)):
                 value = value.item()
             text = _toml_value(value)
-    except Exception:  # noqa: BLE001 - a message must never fail to format
+    except (TypeError, ValueError, OverflowError, RecursionError):
+        # no TOML spelling (None, an object: TypeError), an array that is not one value or a
+        # ragged list (ValueError), a number too large for a float, a list that holds itself:
+        # a message must never fail to format, so the value is shown as its repr
         text = repr(value)
     if len(text) > limit:
         text = text[: limit - 3] + "..."
