@@ -4,18 +4,25 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .common import EXIT_OK, add_command, example
+from .common import EXIT_OK, add_command
 
 
 def setup(sub: Any) -> None:
-    p = add_command(
-        sub, "cache", _cmd_cache, help="report or clear the persistent compilation cache",
-        description=("simulate, sweep, tune and operability keep their compiled programs in a persistent\n"
-                     "cache ($JAXTRIP_CACHE_DIR, else $XDG_CACHE_HOME/jaxtrip, else ~/.cache/jaxtrip): any\n"
-                     "config with the same compiled shapes (lanes, cells, dtype, switches) reuses them,\n"
-                     "whatever its parameter values. --no-cache on those commands compiles afresh."),
-        epilog=example("jaxtrip cache info", "jaxtrip cache clear"))
+    p = add_command(sub, "cache", _cmd_cache, help=_HELP, description=_DESCRIPTION, examples=_EXAMPLES)
     p.add_argument("action", choices=("info", "clear"), help="info: where and how big; clear: delete every entry")
+
+
+#: ``jaxtrip cache --help``: its one line in the command list, its description and examples.
+_HELP = "report or clear the persistent compilation cache"
+_DESCRIPTION = (
+    "simulate, sweep, tune and operability keep their compiled programs in a persistent\n"
+    "cache ($JAXTRIP_CACHE_DIR, else $XDG_CACHE_HOME/jaxtrip, else ~/.cache/jaxtrip): any\n"
+    "config with the same compiled shapes (lanes, cells, dtype, switches) reuses them,\n"
+    "whatever its parameter values. --no-cache on those commands compiles afresh.")
+_EXAMPLES = (
+    "jaxtrip cache info",
+    "jaxtrip cache clear",
+)
 
 
 def _cmd_cache(args: argparse.Namespace) -> int:

@@ -6,24 +6,30 @@ import argparse
 import sys
 from typing import Any
 
-from .common import (EXIT_OK, add_command, add_config_arguments, config_stage, example,  # noqa: F401
+from .common import (EXIT_OK, add_command, add_config_arguments, add_switches, config_stage,  # noqa: F401
                      geometry_warnings, load_cli_config, _say)
 
 
 def setup(sub: Any) -> None:
-    p = add_command(
-        sub, "check", _cmd_check, help="validate a config without running it",
-        description=("Load and validate CONFIG.toml with its --set overrides, exactly as `simulate` would,\n"
-                     "and its [sweep], [tune] and [operability] tables as `sweep`, `tune` and `operability`\n"
-                     "would (every scenario, input files included), but run nothing. Exit status 0 when\n"
-                     "valid, 2 (with a one-line error) when not.\n"
-                     "--print writes the fully resolved config (every parameter, in SI) to stdout, then\n"
-                     "the derived values (annulus areas, static bottom-hole pressure and EMW, buoyed hook\n"
-                     "load, wave speeds, Courant numbers, annulus quarter-wave period) as # comments."),
-        epilog=example("jaxtrip check sweeps/ch7_active.toml",
-                       "jaxtrip check sweeps/own_well.toml --print > resolved.toml"))
+    p = add_command(sub, "check", _cmd_check, help=_HELP, description=_DESCRIPTION, examples=_EXAMPLES)
     add_config_arguments(p, out=False)
-    p.add_argument("--print", action="store_true", help="print the resolved config as TOML")
+    add_switches(p, {"--print": "print the resolved config as TOML"})
+
+
+#: ``jaxtrip check --help``: its one line in the command list, its description and examples.
+_HELP = "validate a config without running it"
+_DESCRIPTION = (
+    "Load and validate CONFIG.toml with its --set overrides, exactly as `simulate` would,\n"
+    "and its [sweep], [tune] and [operability] tables as `sweep`, `tune` and `operability`\n"
+    "would (every scenario, input files included), but run nothing. Exit status 0 when\n"
+    "valid, 2 (with a one-line error) when not.\n"
+    "--print writes the fully resolved config (every parameter, in SI) to stdout, then\n"
+    "the derived values (annulus areas, static bottom-hole pressure and EMW, buoyed hook\n"
+    "load, wave speeds, Courant numbers, annulus quarter-wave period) as # comments.")
+_EXAMPLES = (
+    "jaxtrip check sweeps/ch7_active.toml",
+    "jaxtrip check sweeps/own_well.toml --print > resolved.toml",
+)
 
 
 def check_tables(cfg) -> list[str]:

@@ -1,20 +1,24 @@
-"""Helpers shared by the subcommands: exit codes, the help formatter and examples, the
-config arguments (``CONFIG``, ``--set``, ``--out``, ``--force``, ``--no-cache``, ``--strict``,
-``--quiet``), loading a config with its warnings, checking ``--out`` before compute, and the
-config stage in which a ``ValueError`` is a one-line configuration error (exit 2)."""
+"""Helpers shared by the subcommands: exit codes, the help formatter and examples, adding a
+subcommand and its on/off switches, the config arguments (``CONFIG``, ``--set``, ``--out``,
+``--force``, ``--no-cache``, ``--strict``, ``--quiet``), loading a config with its warnings,
+checking ``--out`` before compute, loading an engine's config with its table
+(:func:`engine_config`), and the config stage in which a ``ValueError`` is a one-line
+configuration error (exit 2)."""
 from __future__ import annotations
 
 import argparse
 import contextlib
 import os
 import sys
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from ..io import RESULTS_DIR, default_out_dir  # noqa: F401  (the commands' default folder)
 
-__all__ = ["EXIT_OK", "EXIT_USAGE", "HelpFormatter", "example", "add_command", "add_config_arguments", "load_cli_config",
-           "prepare_out", "config_stage", "geometry_warnings", "default_out_dir", "RESULTS_DIR"]
+__all__ = ["EXIT_OK", "EXIT_USAGE", "HelpFormatter", "example", "add_command", "add_switches", "add_config_arguments",
+           "load_cli_config", "prepare_out", "engine_config", "run_engine", "config_stage", "geometry_warnings", "default_out_dir",
+           "RESULTS_DIR"]
 
 EXIT_OK = 0
 #: Exit status for invalid configurations and command-line usage errors (as argparse).
@@ -30,13 +34,23 @@ def example(*lines: str) -> str:
     return "examples:\n" + "\n".join(f"  {ln}" for ln in lines)
 
 
-def add_command(sub: Any, name: str, run: Any, **kwargs: Any) -> argparse.ArgumentParser:
-    """Add the subcommand ``name`` (help, description, epilog in ``kwargs``, laid out by
-    :class:`HelpFormatter`) whose handler is ``run(args) -> exit status``; returns its parser
-    for the command's own arguments."""
+def add_command(sub: Any, name: str, run: Any, *, examples: Sequence[str] = (), **kwargs: Any
+                ) -> argparse.ArgumentParser:
+    """Add the subcommand ``name`` (help, description in ``kwargs``, laid out by
+    :class:`HelpFormatter`; ``examples``: the command lines of its epilog, :func:`example`)
+    whose handler is ``run(args) -> exit status``; returns its parser for the command's own
+    arguments."""
+    if examples:
+        kwargs["epilog"] = example(*examples)
     p = sub.add_parser(name, formatter_class=HelpFormatter, **kwargs)
     p.set_defaults(func=run)
     return p
+
+
+def add_switches(p: argparse.ArgumentParser, switches: Mapping[str, str]) -> None:
+    """On/off options of ``p`` (``store_true``): option -> help."""
+    for flag, text in switches.items():
+        p.add_argument(flag, action="store_true", help=text)
 
 
 def add_config_arguments(p: argparse.ArgumentParser, *, out: bool = True) -> None:
@@ -51,15 +65,13 @@ def add_config_arguments(p: argparse.ArgumentParser, *, out: bool = True) -> Non
     if out:
         p.add_argument("--out", metavar="DIR", default=None,
                        help="output folder (default: results/<config name>/)")
-        p.add_argument("--force", action="store_true",
-                       help="replace a finished result already in the output folder (refused without it); "
-                            "the folder is swapped only when the new run succeeds")
-    p.add_argument("--no-cache", action="store_true",
-                   help="compile without the persistent compilation cache (default: on, in $JAXTRIP_CACHE_DIR, "
-                        "else $XDG_CACHE_HOME/jaxtrip, else ~/.cache/jaxtrip; `jaxtrip cache info`)")
-    p.add_argument("--strict", action="store_true",
-                   help="refuse (exit 2) an input outside its plausible range instead of warning "
-                        "(`jaxtrip params` lists both ranges of every parameter)")
+        add_switches(p, {"--force": "replace a finished result already in the output folder (refused without it); "
+                                    "the folder is swapped only when the new run succeeds"})
+    add_switches(p, {
+        "--no-cache": "compile without the persistent compilation cache (default: on, in $JAXTRIP_CACHE_DIR, "
+                      "else $XDG_CACHE_HOME/jaxtrip, else ~/.cache/jaxtrip; `jaxtrip cache info`)",
+        "--strict": "refuse (exit 2) an input outside its plausible range instead of warning "
+                    "(`jaxtrip params` lists both ranges of every parameter)"})
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
 
 
@@ -105,6 +117,37 @@ def prepare_out(args: argparse.Namespace, out: str | os.PathLike, *, resumable: 
               + (" or --resume" if resumable else ""), file=sys.stderr)
         return out
     raise ConfigError("--out", str(out), f"already holds {what}; {how}")
+
+
+def run_engine(args: argparse.Namespace, table: Any, parse: Callable[[Any], Any], run: Callable[..., Any], *,
+               missing: str, start: Callable[[Any, Any, Path], str]) -> tuple[Any, Any, Path, Any]:
+    """``(cfg, spec, out, result)`` of a command that runs one engine on its table:
+    :func:`engine_config`, then (unless ``--quiet``) the line ``start(cfg, spec, out)`` and
+    ``result = run(cfg, out, spec=spec, progress=...)``, with progress lines on stderr unless
+    ``--no-progress`` or ``--quiet``."""
+    cfg, spec, out = engine_config(args, table, parse, missing)
+    _say(args, start(cfg, spec, out))
+    return cfg, spec, out, run(cfg, out, spec=spec, progress=not (args.no_progress or args.quiet))
+
+
+def engine_config(args: argparse.Namespace, table: Any, parse: Callable[[Any], Any], missing: str
+                  ) -> tuple[Any, Any, Path]:
+    """``(cfg, spec, out)`` of a command that runs one engine on its table: load the config,
+    refuse one without the engine's ``table`` (:class:`~jaxtrip.config.EngineTable`;
+    ``missing``: the message, what such a table holds and where to look), validate it, parse
+    the table (``parse(cfg) -> spec``), then check ``--out`` (default ``results/<config
+    name>/``) before any compute. Errors are one-line configuration errors (exit 2)."""
+    from ..config import ConfigError, validate
+
+    with config_stage():
+        cfg = load_cli_config(args)
+        if cfg.table(table.name) is None:
+            raise ConfigError(table.name, None, missing)
+    with config_stage():
+        validate(cfg)
+        spec = parse(cfg)
+    # --out before any compute: creatable, and a finished result only with --force
+    return cfg, spec, prepare_out(args, default_out_dir(cfg, args.out))
 
 
 class _ConfigStage(Exception):

@@ -8,46 +8,50 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from .common import (EXIT_OK, add_command, add_config_arguments, config_stage, default_out_dir, example,
+from .common import (EXIT_OK, add_command, add_config_arguments, add_switches, config_stage, default_out_dir,
                      load_cli_config, prepare_out)
 
 
 def setup(sub: Any) -> None:
     """Add the ``operability`` subparser to ``sub``."""
-    p = add_command(
-        sub, "operability", _cmd_operability,
-        help="safe tripping speed per sea state (Monte Carlo, Clopper-Pearson) and the weather downtime it implies",
-        description=(
-            "For each mode and simulated sea state (Hs x Tp) of the [operability] table of CONFIG.toml, run\n"
-            "`seeds` Monte Carlo trips at each candidate speed (one sweep per speed, in --out/runs/v_<speed>/,\n"
-            "resumable), count the realisations whose bottom-hole pressure leaves the window [p_static -\n"
-            "dp_below_bar, p_static + dp_above_bar] (or the pore / fracture EMW window) or that diverge, and\n"
-            "take as the safe speed the fastest candidate that passes, with every slower one passing too:\n"
-            "one-sided Clopper-Pearson upper bound <= epsilon at `confidence` (criterion = \"upper_bound\";\n"
-            "with 0 exceedances that needs n >= ln(1-confidence)/ln(1-epsilon), 299 for 1 % at 95 %) or\n"
-            "k/n <= epsilon (\"estimate\"). A wave scatter diagram (Tz converted to Tp with the JONSWAP\n"
-            "gamma = tz_gamma relation of DNV-RP-C205) weights the envelope: a bin uses the cell with the\n"
-            "smallest simulated Hs >= its Hs and the nearest Tp; above the largest Hs it is not operable.\n"
-            "Per mode: the fraction of time tripping is possible at >= each threshold speed, the fraction\n"
-            "operable, the expected trip time and the expected weather downtime per trip E[T|op] (1/f - 1)\n"
-            "(no persistence statistics). Writes envelope.csv, counts.csv, downtime.csv, scatter_mapped.csv,\n"
-            "tables.md, safe_speed.png, downtime.png, config.resolved.toml, manifest.json to --out\n"
-            "(default results/<config name>/), together, through a temporary sibling folder swapped in\n"
-            "on success; a folder holding a finished result needs --force (or --resume).\n\n" + _keys_help()),
-        epilog=example(
-            "jaxtrip operability sweeps/operability.toml --force   # regenerate results/operability/",
-            "jaxtrip operability sweeps/operability.toml --resume",
-            "jaxtrip operability sweeps/operability.toml --dry-run",
-            "jaxtrip operability sweeps/operability.toml --set operability.seeds=20 "
-            "--set operability.criterion=estimate --out /tmp/op",
-            "jaxtrip operability sweeps/operability.toml --set operability.scatter=my_site.csv"))
+    p = add_command(sub, "operability", _cmd_operability, help=_HELP, description=_DESCRIPTION + _keys_help(),
+                    examples=_EXAMPLES)
     add_config_arguments(p)
-    p.add_argument("--resume", action="store_true",
-                   help="keep the finished chunks of an interrupted run (each speed's sweep) and compute the rest; "
-                        "the interrupted run's --set overrides are reused when none are given (others are refused)")
-    p.add_argument("--dry-run", action="store_true",
-                   help="validate and print the plan (with --resume: the chunks done per speed); compute nothing")
-    p.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
+    add_switches(p, {
+        "--resume": "keep the finished chunks of an interrupted run (each speed's sweep) and compute the rest; "
+                    "the interrupted run's --set overrides are reused when none are given (others are refused)",
+        "--dry-run": "validate and print the plan (with --resume: the chunks done per speed); compute nothing",
+        "--no-progress": "no progress lines on stderr",
+    })
+
+
+#: ``jaxtrip operability --help``: its one line in the command list, its description and examples.
+_HELP = "safe tripping speed per sea state (Monte Carlo, Clopper-Pearson) and the weather downtime it implies"
+_DESCRIPTION = (
+    "For each mode and simulated sea state (Hs x Tp) of the [operability] table of CONFIG.toml, run\n"
+    "`seeds` Monte Carlo trips at each candidate speed (one sweep per speed, in --out/runs/v_<speed>/,\n"
+    "resumable), count the realisations whose bottom-hole pressure leaves the window [p_static -\n"
+    "dp_below_bar, p_static + dp_above_bar] (or the pore / fracture EMW window) or that diverge, and\n"
+    "take as the safe speed the fastest candidate that passes, with every slower one passing too:\n"
+    "one-sided Clopper-Pearson upper bound <= epsilon at `confidence` (criterion = \"upper_bound\";\n"
+    "with 0 exceedances that needs n >= ln(1-confidence)/ln(1-epsilon), 299 for 1 % at 95 %) or\n"
+    "k/n <= epsilon (\"estimate\"). A wave scatter diagram (Tz converted to Tp with the JONSWAP\n"
+    "gamma = tz_gamma relation of DNV-RP-C205) weights the envelope: a bin uses the cell with the\n"
+    "smallest simulated Hs >= its Hs and the nearest Tp; above the largest Hs it is not operable.\n"
+    "Per mode: the fraction of time tripping is possible at >= each threshold speed, the fraction\n"
+    "operable, the expected trip time and the expected weather downtime per trip E[T|op] (1/f - 1)\n"
+    "(no persistence statistics). Writes envelope.csv, counts.csv, downtime.csv, scatter_mapped.csv,\n"
+    "tables.md, safe_speed.png, downtime.png, config.resolved.toml, manifest.json to --out\n"
+    "(default results/<config name>/), together, through a temporary sibling folder swapped in\n"
+    "on success; a folder holding a finished result needs --force (or --resume).\n\n")
+_EXAMPLES = (
+    "jaxtrip operability sweeps/operability.toml --force   # regenerate results/operability/",
+    "jaxtrip operability sweeps/operability.toml --resume",
+    "jaxtrip operability sweeps/operability.toml --dry-run",
+    "jaxtrip operability sweeps/operability.toml --set operability.seeds=20 "
+        "--set operability.criterion=estimate --out /tmp/op",
+    "jaxtrip operability sweeps/operability.toml --set operability.scatter=my_site.csv",
+)
 
 
 def _run_docs(out: Path) -> list:

@@ -6,23 +6,31 @@ import argparse
 import sys
 from typing import Any
 
-from .common import EXIT_OK, add_command, example  # noqa: F401
+from .common import EXIT_OK, add_command
 
 
 def setup(sub: Any) -> None:
-    p = add_command(
-        sub, "params", _cmd_params, help="list every parameter with its default, unit, symbol and meaning",
-        description=("List every parameter a config can set, by its dotted name (group.field), with its\n"
-                     "default, SI unit, thesis symbol, valid range (refused outside), plausible range (warned\n"
-                     "outside) and meaning; then the drilling-terms keys ([well] hole_diameter, pipe_od, ...),\n"
-                     "the units a value may be given in (\"5000 ft\"), the top-level keys (mode, aliases) and\n"
-                     "the [run] options. PATTERN keeps the parameters whose name or description contains it."),
-        epilog=example("jaxtrip params", "jaxtrip params well.", "jaxtrip params mud",
-                       "jaxtrip params --format markdown > PARAMS.md"))
+    p = add_command(sub, "params", _cmd_params, help=_HELP, description=_DESCRIPTION, examples=_EXAMPLES)
     p.add_argument("pattern", nargs="?", default=None,
                    help="only parameters whose name or description contains this text (case-insensitive), "
                         "e.g. `mud`")
     p.add_argument("--format", choices=("text", "markdown"), default="text", help="output format")
+
+
+#: ``jaxtrip params --help``: its one line in the command list, its description and examples.
+_HELP = "list every parameter with its default, unit, symbol and meaning"
+_DESCRIPTION = (
+    "List every parameter a config can set, by its dotted name (group.field), with its\n"
+    "default, SI unit, thesis symbol, valid range (refused outside), plausible range (warned\n"
+    "outside) and meaning; then the drilling-terms keys ([well] hole_diameter, pipe_od, ...),\n"
+    "the units a value may be given in (\"5000 ft\"), the top-level keys (mode, aliases) and\n"
+    "the [run] options. PATTERN keeps the parameters whose name or description contains it.")
+_EXAMPLES = (
+    "jaxtrip params",
+    "jaxtrip params well.",
+    "jaxtrip params mud",
+    "jaxtrip params --format markdown > PARAMS.md",
+)
 
 
 def _short(v: Any) -> str:

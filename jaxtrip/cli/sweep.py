@@ -13,41 +13,18 @@ from typing import Any
 
 from ..config import ConfigError, option_int
 from ..engines.sweep.spec import DEFAULT_CHUNK, DEFAULT_MAX_SCENARIOS
-from .common import (EXIT_OK, add_command, add_config_arguments, config_stage, default_out_dir, example,
+from .common import (EXIT_OK, add_command, add_config_arguments, add_switches, config_stage, default_out_dir,
                      load_cli_config, prepare_out)
 
 
 def setup(sub: Any) -> None:
-    p = add_command(
-        sub, "sweep", _cmd_sweep,
-        help="run a batch of trips over scenario axes (compiled once, vmapped, chunked, resumable)",
-        description=(
-            "Expand the [sweep] table of CONFIG.toml (axes mode, v_peak, a_peak, Hs, Tp, zeta, omega_b,\n"
-            "any parameter by dotted name, seeds as a list or a count; zip = [[...]] for axes that vary\n"
-            "together) into scenarios, validate them all, then run them in chunks on every local device.\n"
-            "Writes summary.csv (+ .parquet), tables.md, figures, config.resolved.toml and manifest.json to\n"
-            "--out (default results/<config name>/); chunks/ keeps one file per finished chunk so that\n"
-            "--resume finishes an interrupted sweep. The result files are written together into a\n"
-            "temporary sibling folder swapped in when the sweep finishes; a folder that already holds a\n"
-            "finished result is refused unless --force (recompute, replace) or --resume (reuse its chunks).\n"
-            "Multi-host: run the same command on every host with --coordinator/--num-processes/--process-id\n"
-            "and an --out on a shared file system.\n"
-            "--dry-run prints the plan with an estimate of its time (from the earlier run in --out, or the\n"
-            "committed benchmark; --probe measures one chunk) and memory, without building the scenario grid.\n"
-            f"A sweep of more than [sweep] max_scenarios / --max-scenarios scenarios (default {DEFAULT_MAX_SCENARIOS})\n"
-            "is refused before any compute unless --yes."),
-        epilog=example(
-            "jaxtrip sweep sweeps/table_8_2.toml --force     # regenerate results/table_8_2/",
-            "jaxtrip sweep sweeps/table_8_2_mc.toml --resume",
-            "jaxtrip sweep sweeps/modes.toml --set sweep.seeds=5 --out results/modes_quick",
-            "jaxtrip sweep sweeps/table_8_2.toml --dry-run",
-            "jaxtrip sweep sweeps/table_8_2_mc.toml --set seeds=100000 --dry-run --probe",
-            "jaxtrip sweep big.toml --coordinator 10.0.0.1:1234 --num-processes 4 --process-id 0"))
+    p = add_command(sub, "sweep", _cmd_sweep, help=_HELP, description=_DESCRIPTION, examples=_EXAMPLES)
     add_config_arguments(p)
-    p.add_argument("--resume", action="store_true",
-                   help="keep the finished chunks of an interrupted run of the same sweep and compute the rest; "
-                        "the interrupted run's --chunk-size, --lanes and --set are reused where not given (other "
-                        "values are refused)")
+    add_switches(p, {
+        "--resume": "keep the finished chunks of an interrupted run of the same sweep and compute the rest; "
+                    "the interrupted run's --chunk-size, --lanes and --set are reused where not given (other "
+                    "values are refused)",
+    })
     p.add_argument("--chunk-size", type=int, default=None, metavar="N",
                    help=f"scenarios per chunk file (default [sweep] chunk_size or {DEFAULT_CHUNK})")
     p.add_argument("--lanes", type=int, default=None, metavar="N",
@@ -55,23 +32,52 @@ def setup(sub: Any) -> None:
                         "quarter of the largest group as a power of two in [8, 128]; 256 on GPU)")
     p.add_argument("--max-chunks", type=int, default=None, metavar="N",
                    help="compute at most N new chunks, then stop (finish later with --resume)")
-    p.add_argument("--dry-run", action="store_true",
-                   help="validate and print the plan with its estimated time and memory (with --resume: the "
-                        "chunks already done); compute nothing. Costs the number of axis values, not of scenarios")
-    p.add_argument("--probe", action="store_true",
-                   help="with --dry-run: compile and compute one chunk to measure this machine's rate (else the "
-                        "estimate uses the earlier run in --out, or the committed benchmark)")
+    add_switches(p, {
+        "--dry-run": "validate and print the plan with its estimated time and memory (with --resume: the "
+                     "chunks already done); compute nothing. Costs the number of axis values, not of scenarios",
+        "--probe": "with --dry-run: compile and compute one chunk to measure this machine's rate (else the "
+                   "estimate uses the earlier run in --out, or the committed benchmark)",
+    })
     p.add_argument("--max-scenarios", type=int, default=None, metavar="N",
                    help=f"refuse a sweep of more than N scenarios (default [sweep] max_scenarios or "
                         f"{DEFAULT_MAX_SCENARIOS}), before any compute")
-    p.add_argument("--yes", action="store_true", help="run a sweep over the scenario cap anyway")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_switches(p, {
+        "--yes": "run a sweep over the scenario cap anyway",
+        "--no-progress": "no progress bar on stderr",
+    })
     p.add_argument("--coordinator", metavar="HOST:PORT", default=None,
                    help="jax.distributed coordinator address (multi-host sweeps)")
     p.add_argument("--num-processes", type=int, default=None, metavar="N", help="number of processes (multi-host)")
     p.add_argument("--process-id", type=int, default=None, metavar="I", help="this process's index (multi-host)")
     p.add_argument("--wait-timeout", type=float, default=24 * 3600.0, metavar="S",
                    help="multi-host: how long process 0 waits for the others' chunks (default 1 day)")
+
+
+#: ``jaxtrip sweep --help``: its one line in the command list, its description and examples.
+_HELP = "run a batch of trips over scenario axes (compiled once, vmapped, chunked, resumable)"
+_DESCRIPTION = (
+    "Expand the [sweep] table of CONFIG.toml (axes mode, v_peak, a_peak, Hs, Tp, zeta, omega_b,\n"
+    "any parameter by dotted name, seeds as a list or a count; zip = [[...]] for axes that vary\n"
+    "together) into scenarios, validate them all, then run them in chunks on every local device.\n"
+    "Writes summary.csv (+ .parquet), tables.md, figures, config.resolved.toml and manifest.json to\n"
+    "--out (default results/<config name>/); chunks/ keeps one file per finished chunk so that\n"
+    "--resume finishes an interrupted sweep. The result files are written together into a\n"
+    "temporary sibling folder swapped in when the sweep finishes; a folder that already holds a\n"
+    "finished result is refused unless --force (recompute, replace) or --resume (reuse its chunks).\n"
+    "Multi-host: run the same command on every host with --coordinator/--num-processes/--process-id\n"
+    "and an --out on a shared file system.\n"
+    "--dry-run prints the plan with an estimate of its time (from the earlier run in --out, or the\n"
+    "committed benchmark; --probe measures one chunk) and memory, without building the scenario grid.\n"
+    f"A sweep of more than [sweep] max_scenarios / --max-scenarios scenarios (default {DEFAULT_MAX_SCENARIOS})\n"
+    "is refused before any compute unless --yes.")
+_EXAMPLES = (
+    "jaxtrip sweep sweeps/table_8_2.toml --force     # regenerate results/table_8_2/",
+    "jaxtrip sweep sweeps/table_8_2_mc.toml --resume",
+    "jaxtrip sweep sweeps/modes.toml --set sweep.seeds=5 --out results/modes_quick",
+    "jaxtrip sweep sweeps/table_8_2.toml --dry-run",
+    "jaxtrip sweep sweeps/table_8_2_mc.toml --set seeds=100000 --dry-run --probe",
+    "jaxtrip sweep big.toml --coordinator 10.0.0.1:1234 --num-processes 4 --process-id 0",
+)
 
 
 __all__ = ["setup"]

@@ -5,54 +5,49 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .common import (EXIT_OK, add_command, add_config_arguments, config_stage, default_out_dir, example,
-                     load_cli_config, prepare_out)
+from .common import EXIT_OK, add_command, add_config_arguments, add_switches, run_engine
 
 
 def setup(sub: Any) -> None:
     """Add the ``tune`` subparser to ``sub`` (the argparse subparsers object)."""
-    p = add_command(
-        sub, "tune", _cmd_tune,
-        help="tune zeta, omega_b and a_peak by gradient descent through the simulation",
-        description=(
-            "Minimise a smooth delta-p objective (soft delta p in bar + lambda_T * trip time + lambda_sat *\n"
-            "saturation^2) over a training batch of sea states (the [tune] table of CONFIG.toml: Hs x Tp x\n"
-            "seeds, common random numbers) with optax Adam, gradients through the whole coupled simulation.\n"
-            "Optionally one fit per Hs band (a gain schedule, one config per band). Then evaluates the\n"
-            "real delta p (8.3), rms persistence (8.4) and trip time on fresh held-out seeds, default vs\n"
-            "tuned vs scheduled. Writes tuned.json, history.csv, tuning.png, tables.md, heldout.csv,\n"
-            "gain_schedule.csv, schedule_Hs_*.toml to --out (default results/<config name>/), through a\n"
-            "temporary sibling folder swapped in on success; a folder holding a finished result needs\n"
-            "--force. A config without a [tune] table is refused."),
-        epilog=example("jaxtrip tune sweeps/tune.toml --out results/tuning --force   # regenerate results/tuning/",
-                       "jaxtrip tune sweeps/tune.toml --set tune.steps=5 --set tune.seeds=4 --out /tmp/tune",
-                       "jaxtrip tune sweeps/tune.toml --set tune.lambda_T=0.5"))
+    p = add_command(sub, "tune", _cmd_tune, help=_HELP, description=_DESCRIPTION, examples=_EXAMPLES)
     add_config_arguments(p)
-    p.add_argument("--no-progress", action="store_true", help="no per-step progress lines on stderr")
+    add_switches(p, {"--no-progress": "no per-step progress lines on stderr"})
+
+
+#: ``jaxtrip tune --help``: its one line in the command list, its description and examples.
+_HELP = "tune zeta, omega_b and a_peak by gradient descent through the simulation"
+_DESCRIPTION = (
+    "Minimise a smooth delta-p objective (soft delta p in bar + lambda_T * trip time + lambda_sat *\n"
+    "saturation^2) over a training batch of sea states (the [tune] table of CONFIG.toml: Hs x Tp x\n"
+    "seeds, common random numbers) with optax Adam, gradients through the whole coupled simulation.\n"
+    "Optionally one fit per Hs band (a gain schedule, one config per band). Then evaluates the\n"
+    "real delta p (8.3), rms persistence (8.4) and trip time on fresh held-out seeds, default vs\n"
+    "tuned vs scheduled. Writes tuned.json, history.csv, tuning.png, tables.md, heldout.csv,\n"
+    "gain_schedule.csv, schedule_Hs_*.toml to --out (default results/<config name>/), through a\n"
+    "temporary sibling folder swapped in on success; a folder holding a finished result needs\n"
+    "--force. A config without a [tune] table is refused.")
+_EXAMPLES = (
+    "jaxtrip tune sweeps/tune.toml --out results/tuning --force   # regenerate results/tuning/",
+    "jaxtrip tune sweeps/tune.toml --set tune.steps=5 --set tune.seeds=4 --out /tmp/tune",
+    "jaxtrip tune sweeps/tune.toml --set tune.lambda_T=0.5",
+)
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
     """``jaxtrip tune``: refuse a config without a [tune] table (as sweep and operability
     refuse theirs: tuning with every default is never what a config meant), validate, check
     ``--out`` (default ``results/<config name>/``), then tune, evaluate and write."""
-    from ..config import ConfigError, validate
     from ..engines import tuning   # the package: run_tuning is looked up there (tests replace it)
     from ..engines.specs import TUNE
     from ..engines.tuning.labels import _col, _short
 
-    with config_stage():
-        cfg = load_cli_config(args)
-        if cfg.table(TUNE.name) is None:
-            raise ConfigError(TUNE.name, None, "a tuning config needs a [tune] table (params, Hs, Tp, seeds, steps, "
-                              "...): see `jaxtrip tune --help` and sweeps/tune.toml")
-    with config_stage():
-        validate(cfg)
-        spec = tuning.parse_tune(cfg)
-    # --out before any compute: creatable, and a finished result only with --force
-    out = prepare_out(args, default_out_dir(cfg, args.out))
-    if not args.quiet:
-        print(f"jaxtrip: tuning {', '.join(_short(n) for n in spec.names)} for '{cfg.name}' -> {out}/")
-    res = tuning.run_tuning(cfg, out, spec=spec, progress=not (args.no_progress or args.quiet))
+    def start(cfg, spec, out) -> str:
+        return f"jaxtrip: tuning {', '.join(_short(n) for n in spec.names)} for '{cfg.name}' -> {out}/"
+
+    cfg, spec, out, res = run_engine(args, TUNE, tuning.parse_tune, tuning.run_tuning, start=start,
+                                     missing="a tuning config needs a [tune] table (params, Hs, Tp, seeds, steps, "
+                                             "...): see `jaxtrip tune --help` and sweeps/tune.toml")
     if not args.quiet:
         if res["tuned"] is not None:
             print("  tuned: " + ", ".join(f"{k} = {v:.4g}" for k, v in res["tuned"].items())

@@ -1,14 +1,18 @@
 """Option helpers for the tables an engine parses itself (``[sweep]``, ``[tune]``,
-``[operability]``): a number, an integer, a list of numbers or of seeds, each refused with a
-one-line :class:`~jaxtrip.config.errors.ConfigError` naming the full dotted key.
+``[operability]``, ``[design]``): a number, an integer, a list of numbers or of seeds, a flag,
+a choice, each refused with a one-line :class:`~jaxtrip.config.errors.ConfigError` naming the
+full dotted key; and, per table (:class:`TableOptions`), its keys read against their defaults
+and the training batch (sea states, training and held-out seeds) of the gradient engines.
 """
 from __future__ import annotations
 
+import difflib
 import math
 import numbers
+from collections.abc import Mapping
 from typing import Any
 
-from .errors import ConfigError
+from .errors import ConfigError, UnknownKeyError
 
 __all__ = ["is_number", "option_float", "option_int", "option_floats", "seed_list", "TableOptions"]
 
@@ -108,3 +112,48 @@ class TableOptions:
     def nums(self, key: str, v: Any, **kw) -> tuple[float, ...]:
         """:func:`option_floats` of ``<table>.<key>``."""
         return option_floats(f"{self.table}.{key}", v, **kw)
+
+    def flag(self, key: str, v: Any) -> bool:
+        """``<table>.<key>`` as ``true`` or ``false`` (nothing else)."""
+        if not isinstance(v, bool):
+            raise self.err(key, v, "expected true or false")
+        return v
+
+    def choice(self, key: str, v: Any, choices: tuple[str, ...]) -> str:
+        """``<table>.<key>`` as one of ``choices``."""
+        if v not in choices:
+            raise self.err(key, v, "must be one of " + ", ".join(f'"{c}"' for c in choices))
+        return v
+
+    def read(self, cfg: Any, keys: Mapping[str, tuple[Any, str]]) -> dict[str, Any]:
+        """The table of ``cfg`` (absent: empty) against ``keys`` (name -> (default, meaning)):
+        every key given, else its default; an unknown key is refused (``UnknownKeyError``,
+        with the closest known key)."""
+        raw = dict(cfg.table(self.table) or {})
+        for k, v in raw.items():
+            if k not in keys:
+                close = difflib.get_close_matches(k, list(keys), n=1, cutoff=0.6)
+                hint = f"did you mean '{self.table}.{close[0]}'?" if close else "valid keys: " + ", ".join(keys)
+                raise UnknownKeyError(f"{self.table}.{k}", v, hint)
+        return {k: raw.get(k, d) for k, (d, _) in keys.items()}
+
+    def need_trip(self, cfg: Any, command: str) -> None:
+        """Refuse a config whose ``run.kind`` is not a closed-loop trip (``command`` names the
+        subcommand in the message)."""
+        if cfg.kind != "trip":
+            raise ConfigError("run.kind", cfg.kind, f"{command} needs a closed-loop trip config (kind = \"trip\")")
+
+    def training_batch(self, opt: Mapping[str, Any], cfg: Any) -> tuple[tuple[float, ...], ...]:
+        """``(Hs, Tp, seeds, heldout_seeds)`` of a gradient engine's table ``opt`` (read by
+        :meth:`read`): the training sea states (``Hs`` >= 0 m, ``Tp`` > 0 s, default the
+        config's Tp), the training seeds (a count from ``run.seed`` or a list) and the held-out
+        seeds (a count after the largest training seed or a list), which must be disjoint."""
+        Hs = self.nums("Hs", opt["Hs"], nonneg=True)
+        Tp = self.nums("Tp", opt["Tp"] if opt["Tp"] is not None else float(cfg.params.waves.Tp), positive=True)
+        seeds = seed_list(f"{self.table}.seeds", opt["seeds"], int(cfg.seed))
+        hold = seed_list(f"{self.table}.heldout_seeds", opt["heldout_seeds"], max(seeds) + 1)
+        common = sorted(set(seeds) & set(hold))
+        if common:
+            raise self.err("heldout_seeds", opt["heldout_seeds"],
+                           f"must be disjoint from the training seeds (both contain {common[:5]})")
+        return Hs, Tp, seeds, hold

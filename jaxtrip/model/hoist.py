@@ -112,13 +112,13 @@ class HoistInputs:
     load the CMC bottles are charged for (preload, see :func:`crown_preload`); ``g`` gravity.
     """
 
-    u: Any
-    F_hl: Any
-    z_wt: Any = 0.0
-    v_wt: Any = 0.0
-    a_wt: Any = 0.0
-    F_hl0: Any = 0.0
-    g: Any = _G
+    u: Any              # V
+    F_hl: Any           # N
+    z_wt: Any = 0.0     # m
+    v_wt: Any = 0.0     # m/s
+    a_wt: Any = 0.0     # m/s^2
+    F_hl0: Any = 0.0    # N
+    g: Any = _G         # m/s^2
 
 
 def hoist_inputs(u, F_hl, z_wt=0.0, v_wt=0.0, a_wt=0.0, F_hl0=None, g=_G) -> HoistInputs:

@@ -9,11 +9,10 @@ config's sigmoid (its [t1, t2]); see :mod:`jaxtrip.engines.design.designer` for 
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 from typing import Any
 
-from ...config import EngineTable, option_float, option_floats, option_int
+from ...config import EngineTable, TableOptions, option_float, option_floats, option_int
 
 #: [design] keys: name -> (default, meaning).
 DESIGN_KEYS: dict[str, tuple[Any, str]] = {
@@ -80,24 +79,16 @@ class DesignSpec:
         return dataclasses.asdict(self)
 
 
-def _err(key: str, value: Any, msg: str):
-    from ...config import ConfigError
-    return ConfigError(f"design.{key}", value, msg)
+_OPT = TableOptions(TABLE.name)
+_err = _OPT.err
 
 
 def parse_design(cfg) -> DesignSpec:
     """Validate the raw [design] table of ``cfg`` against ``cfg``; raises ``ConfigError``."""
-    from ...config import ConfigError, UnknownKeyError, seed_list, set_params
+    from ...config import ConfigError, set_params
 
-    raw = dict(cfg.table(TABLE.name) or {})
-    for k in raw:
-        if k not in DESIGN_KEYS:
-            close = difflib.get_close_matches(k, list(DESIGN_KEYS), n=1, cutoff=0.6)
-            hint = f"did you mean 'design.{close[0]}'?" if close else "valid keys: " + ", ".join(DESIGN_KEYS)
-            raise UnknownKeyError(f"design.{k}", raw[k], hint)
-    o = {k: raw.get(k, d) for k, (d, _) in DESIGN_KEYS.items()}
-    if cfg.kind != "trip":
-        raise ConfigError("run.kind", cfg.kind, "jaxtrip design needs a closed-loop trip config (kind = \"trip\")")
+    o = _OPT.read(cfg, DESIGN_KEYS)
+    _OPT.need_trip(cfg, "jaxtrip design")
     p = cfg.params
     knots = option_int("design.knots", o["knots"], 1)
     width = None if o["width"] is None else option_float("design.width", o["width"], positive=True)
@@ -116,17 +107,7 @@ def parse_design(cfg) -> DesignSpec:
         control.append(c)
     if len(set(control)) != len(control):
         raise _err("control", o["control"], "a gain is listed twice")
-    seeds = seed_list("design.seeds", o["seeds"], int(cfg.seed))
-    hold = seed_list("design.heldout_seeds", o["heldout_seeds"], max(seeds) + 1)
-    common = sorted(set(seeds) & set(hold))
-    if common:
-        raise _err("heldout_seeds", o["heldout_seeds"], f"must be disjoint from the training seeds (both contain "
-                   f"{common[:5]})")
-    Hs = option_floats("design.Hs", o["Hs"], nonneg=True)
-    Tp = option_floats("design.Tp", o["Tp"] if o["Tp"] is not None else float(p.waves.Tp), positive=True)
-    for k in ("checkpoint",):
-        if not isinstance(o[k], bool):
-            raise _err(k, o[k], "expected true or false")
+    Hs, Tp, seeds, hold = _OPT.training_batch(o, cfg)
     # the sigmoid's window must lie inside the run
     from ...model.reference import check_reference, make_reference
     try:
@@ -149,7 +130,7 @@ def parse_design(cfg) -> DesignSpec:
         w_limits=num("w_limits", nonneg=True), w_window=num("w_window", nonneg=True),
         w_trip_time=num("w_trip_time", nonneg=True), soft_tau=num("soft_tau", positive=True),
         swab_tau=num("swab_tau", positive=True), record_every=option_int("design.record_every", o["record_every"], 1),
-        checkpoint=o["checkpoint"])
+        checkpoint=_OPT.flag("checkpoint", o["checkpoint"]))
 
 
 def _finite(x: float) -> bool:

@@ -4,7 +4,6 @@ the scatter file is read here)."""
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import itertools
 import math
 from pathlib import Path
@@ -13,7 +12,7 @@ from typing import Any
 from ...config import EngineTable, find_file
 from ..sweep.spec import TABLE as SWEEP_TABLE
 from .bounds import clopper_pearson_upper, n_needed
-from .keys import CRITERIA, OPERABILITY_KEYS, _err, _int, _num, _num_list
+from .keys import _OPT, CRITERIA, OPERABILITY_KEYS, _err, _int, _num, _num_list
 from .scatter import DEFAULT_SCATTER, Scatter, load_scatter
 from .window import pressure_window
 
@@ -28,11 +27,11 @@ class OperabilitySpec:
     """The validated ``[operability]`` table (see :data:`OPERABILITY_KEYS`)."""
 
     modes: tuple[str, ...]
-    Hs: tuple[float, ...]
-    Tp: tuple[float, ...]
-    speeds: tuple[float, ...]
-    seeds: tuple[int, ...]
-    epsilon: float
+    Hs: tuple[float, ...]         # m, ascending: the simulated sea states are Hs x Tp
+    Tp: tuple[float, ...]         # s, ascending
+    speeds: tuple[float, ...]     # m/s, the candidate v_peak, slowest first
+    seeds: tuple[int, ...]        # realisations per (mode, Hs, Tp, speed)
+    epsilon: float                # allowed exceedance probability per trip
     confidence: float
     criterion: str
     dp_below_bar: float
@@ -83,7 +82,7 @@ def parse_operability(cfg) -> OperabilitySpec:
     """Validate the raw [operability] table of ``cfg`` (``cfg.table("operability")``) against
     ``cfg``, before any compute (the scatter file is read here); raises ``ConfigError`` naming
     the key."""
-    from ...config import ConfigError, UnknownKeyError, check_param, seed_list
+    from ...config import ConfigError, check_param, seed_list
     from ...model.params import MODES
     from ...model.reference import check_reference
 
@@ -95,14 +94,7 @@ def parse_operability(cfg) -> OperabilitySpec:
                           "remove the [sweep] table")
     if cfg.kind != "trip":
         raise ConfigError("run.kind", cfg.kind, 'jaxtrip operability runs closed-loop trips (kind = "trip")')
-    raw = dict(cfg.table(TABLE.name))
-    for k, val in raw.items():
-        if k not in OPERABILITY_KEYS:
-            close = difflib.get_close_matches(k, list(OPERABILITY_KEYS), n=1, cutoff=0.6)
-            hint = (f"did you mean 'operability.{close[0]}'?" if close
-                    else "valid keys: " + ", ".join(OPERABILITY_KEYS))
-            raise UnknownKeyError(f"operability.{k}", val, hint)
-    opt = {k: raw.get(k, d) for k, (d, _) in OPERABILITY_KEYS.items()}
+    opt = _OPT.read(cfg, OPERABILITY_KEYS)
     p = cfg.params
 
     modes_in = opt["modes"] if isinstance(opt["modes"], (list, tuple)) else [opt["modes"]]
@@ -146,9 +138,7 @@ def parse_operability(cfg) -> OperabilitySpec:
     confidence = _num("confidence", conf_v)
     if not 0.0 < confidence < 1.0:
         raise _err("confidence", conf_v, "must lie strictly between 0 and 1 (e.g. 0.95)")
-    criterion = opt["criterion"]
-    if criterion not in CRITERIA:
-        raise _err("criterion", criterion, "must be one of " + ", ".join(f'"{c}"' for c in CRITERIA))
+    criterion = _OPT.choice("criterion", opt["criterion"], CRITERIA)
 
     dp_below, dp_above, window = pressure_window(opt, p)
 

@@ -13,6 +13,19 @@ from .keys import _err, _num
 BAR = 1e5
 #: Density of water for specific gravities [kg/m^3].
 RHO_WATER = 1000.0
+#: The two ways to give the window: deviations [bar] or equivalent mud weights [sg].
+BAR_KEYS = ("dp_below_bar", "dp_above_bar")
+EMW_KEYS = ("pore_emw_sg", "frac_emw_sg")
+
+
+def _pair(opt: Mapping[str, Any], keys: tuple[str, str], note: str = "", **kw) -> tuple[float, float]:
+    """The two numbers of one way to give the window (``keys``: lower, upper), both given
+    once either is (``note`` ends that message); ``kw`` as for :func:`option_float`."""
+    for k, other in (keys, keys[::-1]):
+        if opt.get(k) is None:
+            raise _err(k, None, f"missing: operability.{other} is given, so give {k} too{note}")
+    lower, upper = (_num(k, opt[k], **kw) for k in keys)
+    return lower, upper
 
 
 def _static_bh_gauge(params) -> tuple[float, float]:
@@ -35,8 +48,8 @@ def pressure_window(opt: Mapping[str, Any], params) -> tuple[float, float, dict]
     """(dp_below_bar, dp_above_bar, description) from the window keys of ``opt``
     (dp_below_bar / dp_above_bar, or pore_emw_sg / frac_emw_sg with the well of ``params``);
     raises ``ConfigError`` naming the key."""
-    bar_keys = [k for k in ("dp_below_bar", "dp_above_bar") if opt.get(k) is not None]
-    emw_keys = [k for k in ("pore_emw_sg", "frac_emw_sg") if opt.get(k) is not None]
+    bar_keys = [k for k in BAR_KEYS if opt.get(k) is not None]
+    emw_keys = [k for k in EMW_KEYS if opt.get(k) is not None]
     gauge, tvd = _static_bh_gauge(params)
     g = float(params.well.g)
     p_static_bar = (float(params.well.p_atm) + gauge) / BAR
@@ -49,12 +62,7 @@ def pressure_window(opt: Mapping[str, Any], params) -> tuple[float, float, dict]
         raise _err("dp_below_bar", None, "no pressure window: give dp_below_bar and dp_above_bar [bar], or "
                    "pore_emw_sg and frac_emw_sg [sg]")
     if bar_keys:
-        for k in ("dp_below_bar", "dp_above_bar"):
-            if opt.get(k) is None:
-                other = "dp_above_bar" if k == "dp_below_bar" else "dp_below_bar"
-                raise _err(k, None, f"missing: operability.{other} is given, so give {k} too (inf for no limit)")
-        lo = _num("dp_below_bar", opt["dp_below_bar"], allow_inf=True)
-        hi = _num("dp_above_bar", opt["dp_above_bar"], allow_inf=True)
+        lo, hi = _pair(opt, BAR_KEYS, " (inf for no limit)", allow_inf=True)
         if lo <= 0:
             raise _err("dp_below_bar", opt["dp_below_bar"],
                        "must be > 0 bar: the allowed drop below the static pressure, written as a positive number "
@@ -68,12 +76,7 @@ def pressure_window(opt: Mapping[str, Any], params) -> tuple[float, float, dict]
                        "nothing to exceed")
         info.update(source="bar", lower_bar=p_static_bar - lo, upper_bar=p_static_bar + hi)
         return lo, hi, info
-    for k in ("pore_emw_sg", "frac_emw_sg"):
-        if opt.get(k) is None:
-            other = "frac_emw_sg" if k == "pore_emw_sg" else "pore_emw_sg"
-            raise _err(k, None, f"missing: operability.{other} is given, so give {k} too")
-    pore = _num("pore_emw_sg", opt["pore_emw_sg"], positive=True)
-    frac = _num("frac_emw_sg", opt["frac_emw_sg"], positive=True)
+    pore, frac = _pair(opt, EMW_KEYS, positive=True)
     if pore >= frac:
         raise _err("frac_emw_sg", opt["frac_emw_sg"], f"the fracture EMW must exceed the pore EMW "
                    f"operability.pore_emw_sg = {pore:g} sg (lower bound above the upper)")

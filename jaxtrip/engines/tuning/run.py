@@ -21,6 +21,10 @@ from .report import heldout_summary, tables_markdown
 from .schedule import _in_band, band_index, band_label, schedule_toml
 from .spec import TuneSpec, parse_tune
 
+#: The held-out metrics of tuned.json: (name, column of the held-out table; its unit ends it).
+_HELDOUT_METRICS = (("dp", "dp_bh_bar"), ("dp_common", "dp_common_bar"), ("rms_persist", "rms_persist_bar"),
+                    ("trip_time", "trip_time_s"))
+
 
 def run_tuning(cfg, out_dir: str | os.PathLike | None = None, *, spec: TuneSpec | None = None,
                progress: bool = True, stream=None) -> dict:
@@ -131,6 +135,10 @@ def _run_tuning(cfg, out: Path, *, spec: TuneSpec | None, progress: bool, stream
     timing = {"fit_s": t_fit, "heldout_s": t_eval, "total_s": wall, "peak_rss_fit_mb": rss_fit,
               "peak_rss_mb": peak_rss_mb()}
     g = fits.get("global")
+    # held-out means per metric: heldout_<name>_<design>_<unit> for the designs that were run
+    ran = {"default": True, "tuned": bool(g), "scheduled": bool(spec.bands)}
+    heldout = {f"heldout_{name}_{d}_{col.rsplit('_', 1)[1]}": hmean(d, col) if on else None
+               for name, col in _HELDOUT_METRICS for d, on in ran.items()}
     result: dict[str, Any] = {
         "params": [_short(n) for n in names],
         "units": {_short(n): _unit(n) or "-" for n in names},
@@ -141,18 +149,7 @@ def _run_tuning(cfg, out: Path, *, spec: TuneSpec | None, progress: bool, stream
         "train_loss_after_bar": g["best"]["loss_bar"] if g else None,
         "train_soft_dp_before_bar": g["history"][0]["soft_dp_bar"] if g else None,
         "train_soft_dp_after_bar": g["best"]["soft_dp_bar"] if g else None,
-        "heldout_dp_default_bar": hmean("default", "dp_bh_bar"),
-        "heldout_dp_tuned_bar": hmean("tuned", "dp_bh_bar") if g else None,
-        "heldout_dp_scheduled_bar": hmean("scheduled", "dp_bh_bar") if spec.bands else None,
-        "heldout_dp_common_default_bar": hmean("default", "dp_common_bar"),
-        "heldout_dp_common_tuned_bar": hmean("tuned", "dp_common_bar") if g else None,
-        "heldout_dp_common_scheduled_bar": hmean("scheduled", "dp_common_bar") if spec.bands else None,
-        "heldout_rms_persist_default_bar": hmean("default", "rms_persist_bar"),
-        "heldout_rms_persist_tuned_bar": hmean("tuned", "rms_persist_bar") if g else None,
-        "heldout_rms_persist_scheduled_bar": hmean("scheduled", "rms_persist_bar") if spec.bands else None,
-        "heldout_trip_time_default_s": hmean("default", "trip_time_s"),
-        "heldout_trip_time_tuned_s": hmean("tuned", "trip_time_s") if g else None,
-        "heldout_trip_time_scheduled_s": hmean("scheduled", "trip_time_s") if spec.bands else None,
+        **heldout,
         "heldout_per_Hs": summary,
         "fits": {k: {"Hs": f["Hs"], "band": f["band"], "n_scenarios": f["n_scenarios"],
                      "start": {_short(n): f["history"][0][_short(n)] for n in names},

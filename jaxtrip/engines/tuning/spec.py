@@ -66,12 +66,12 @@ TABLE = EngineTable("tune", doc="gradient tuning of `jaxtrip tune`", takes_seeds
 class Objective:
     """Weights of the objective (see :mod:`jaxtrip.engines.tuning`); the loss is in bar."""
 
-    w_soft_dp: float = 1.0
-    w_std: float = 0.0
-    w_rms_persist: float = 0.0
-    lambda_T: float = 0.1
-    lambda_sat: float = 100.0
-    soft_tau: float = 1e4
+    w_soft_dp: float = 1.0        # per bar of soft delta p
+    w_std: float = 0.0            # per bar of p_win_std
+    w_rms_persist: float = 0.0    # per bar of rms persistence (> 0: the no-wave twin runs in training)
+    lambda_T: float = 0.1         # bar per second of trip time
+    lambda_sat: float = 100.0     # bar per unit sat_excess_rms^2
+    soft_tau: float = 1e4         # Pa, temperature of the soft range
     window: str = "smooth"        # "smooth": sigmoid-edged window from the trace; "hard": simulate_trip's
     window_edge: float = 0.01     # s, width of the sigmoid edges of the smooth window
 
@@ -89,12 +89,12 @@ class TuneSpec:
     hi: tuple[float, ...]
     init: tuple[float, ...]
     base: tuple[float, ...]                 # the config's values (the held-out base line)
-    Hs: tuple[float, ...]
-    Tp: tuple[float, ...]
-    seeds: tuple[int, ...]
-    heldout_seeds: tuple[int, ...]
-    heldout_Hs: tuple[float, ...]
-    heldout_Tp: tuple[float, ...]
+    Hs: tuple[float, ...]                   # m, the training sea states are Hs x Tp
+    Tp: tuple[float, ...]                   # s
+    seeds: tuple[int, ...]                  # training seeds (common random numbers)
+    heldout_seeds: tuple[int, ...]          # disjoint from the training seeds
+    heldout_Hs: tuple[float, ...]           # m, the held-out sea states
+    heldout_Tp: tuple[float, ...]           # s
     heldout_twin: bool
     bands: tuple[tuple[float, float], ...]
     global_fit: bool
@@ -112,14 +112,8 @@ class TuneSpec:
         return d
 
 
-_OPT = TableOptions("tune")
-_err, _num, _int, _num_list = _OPT.err, _OPT.num, _OPT.int, _OPT.nums
-
-
-def _choice(key: str, v: Any, choices: tuple[str, ...]) -> str:
-    if v not in choices:
-        raise _err(key, v, "must be one of " + ", ".join(f'"{c}"' for c in choices))
-    return v
+_OPT = TableOptions(TABLE.name)
+_err, _num, _int, _num_list, _choice = _OPT.err, _OPT.num, _OPT.int, _OPT.nums, _OPT.choice
 
 
 def _canonical(key: str, name: Any) -> str:
@@ -165,19 +159,11 @@ def _zeta_max_for(omega_b: float, f_c: float, lo: float, hi: float) -> float:
 def parse_tune(cfg) -> TuneSpec:
     """Validate the raw [tune] table of ``cfg`` (``cfg.table("tune")``) against ``cfg``; raises
     ``ConfigError``."""
-    from ...config import ConfigError, check_param, get_param, seed_list, set_params
+    from ...config import ConfigError, check_param, get_param, set_params
     from ...model.reference import check_reference, make_reference
 
-    raw = dict(cfg.table(TABLE.name) or {})
-    for k in raw:
-        if k not in TUNE_KEYS:
-            close = difflib.get_close_matches(k, list(TUNE_KEYS), n=1, cutoff=0.6)
-            hint = f"did you mean 'tune.{close[0]}'?" if close else "valid keys: " + ", ".join(TUNE_KEYS)
-            from ...config import UnknownKeyError
-            raise UnknownKeyError(f"tune.{k}", raw[k], hint)
-    opt = {k: raw.get(k, d) for k, (d, _) in TUNE_KEYS.items()}
-    if cfg.kind != "trip":
-        raise ConfigError("run.kind", cfg.kind, "jaxtrip tune needs a closed-loop trip config (kind = \"trip\")")
+    opt = _OPT.read(cfg, TUNE_KEYS)
+    _OPT.need_trip(cfg, "jaxtrip tune")
     p = cfg.params
 
     names_in = opt["params"] if isinstance(opt["params"], (list, tuple)) else [opt["params"]]
@@ -269,14 +255,7 @@ def parse_tune(cfg) -> TuneSpec:
                        f"at a_peak = {a_lo:g} m/s^2 the trip ends at t3 = {t3:.4g} s, after sim.duration = "
                        f"{float(p.sim.duration):g} s; raise the lower bound or the duration")
 
-    Hs = _num_list("Hs", opt["Hs"], nonneg=True)
-    Tp = _num_list("Tp", opt["Tp"] if opt["Tp"] is not None else float(p.waves.Tp), positive=True)
-    seeds = seed_list("tune.seeds", opt["seeds"], int(cfg.seed))
-    hold = seed_list("tune.heldout_seeds", opt["heldout_seeds"], max(seeds) + 1)
-    common = sorted(set(seeds) & set(hold))
-    if common:
-        raise _err("heldout_seeds", opt["heldout_seeds"],
-                   f"must be disjoint from the training seeds (both contain {common[:5]})")
+    Hs, Tp, seeds, hold = _OPT.training_batch(opt, cfg)
     heldout_Hs = _num_list("heldout_Hs", opt["heldout_Hs"] if opt["heldout_Hs"] is not None else list(Hs), nonneg=True)
     heldout_Tp = _num_list("heldout_Tp", opt["heldout_Tp"] if opt["heldout_Tp"] is not None else list(Tp), positive=True)
 
@@ -295,17 +274,11 @@ def parse_tune(cfg) -> TuneSpec:
     for i, (a, b) in enumerate(bands):
         if not [h for h in Hs if _in_band(h, a, b, i == len(bands) - 1)]:
             raise _err("bands", bands_raw, f"no training Hs (tune.Hs = {list(Hs)}) lies in the band [{a:g}, {b:g})")
-    global_fit = opt["global_fit"]
-    if not isinstance(global_fit, bool):
-        raise _err("global_fit", global_fit, "expected true or false")
+    global_fit = _OPT.flag("global_fit", opt["global_fit"])
     if not global_fit and not bands:
         raise _err("global_fit", global_fit, "with no bands there is nothing to fit; set global_fit = true")
-    twin = opt["heldout_twin"]
-    if not isinstance(twin, bool):
-        raise _err("heldout_twin", twin, "expected true or false")
-    ckpt = opt["checkpoint"]
-    if not isinstance(ckpt, bool):
-        raise _err("checkpoint", ckpt, "expected true or false")
+    twin = _OPT.flag("heldout_twin", opt["heldout_twin"])
+    ckpt = _OPT.flag("checkpoint", opt["checkpoint"])
     optimizer = _choice("optimizer", opt["optimizer"], ("adam", "sgd"))
     objective = Objective(
         w_soft_dp=_num("w_soft_dp", opt["w_soft_dp"], nonneg=True),
