@@ -16,6 +16,7 @@ Inside the layer, each module imports only those above it in this list (no circl
 * :mod:`.describe`: the parameters documented (:func:`describe_params`, :func:`param_plausible`);
 * :mod:`.options`: option helpers for the tables engines parse (:func:`option_float`, :func:`seed_list`);
 * :mod:`.layers`: one layer of settings (the file, one ``--set``), :func:`parse_override`;
+* :mod:`.reference_input`: the designed reference of ``trip.reference_file`` (:func:`trip_reference`);
 * :mod:`.checks`: the built-in cross-field checks, :func:`validate`, :func:`register_check`;
 * :mod:`.load`: the layered loader (:func:`load_config`, :func:`config_from_dict`), given the
   engine tables it accepts (``tables=``);
@@ -40,6 +41,7 @@ from .options import TableOptions, is_number, option_float, option_floats, optio
 from .plausible import param_axes
 from .registry import (_FIELDS, ALIASES, check_param, get_param, param_names, param_rule,  # noqa: F401
                        params_to_dict, set_params)
+from .reference_input import trip_reference
 from .resolved import resolved_toml
 from .runconfig import KINDS, RUN_KEYS, RunConfig
 from .tables import EngineTable
@@ -51,5 +53,5 @@ __all__ = [
     "params_to_dict", "resolved_toml", "to_toml", "describe_params", "ParamRow", "param_rule",
     "param_names", "get_param", "set_params", "check_param", "format_value",
     "seed_list", "TableOptions", "find_file", "is_number", "option_float", "option_int", "option_floats",
-    "InputFileError", "CATEGORICAL", "GeometryWarning", "param_plausible", "matches",
+    "InputFileError", "CATEGORICAL", "GeometryWarning", "param_plausible", "matches", "trip_reference",
 ]

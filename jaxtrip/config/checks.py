@@ -27,6 +27,7 @@ from .tables import table_names
 from .values import _type_name
 
 from .model_checks import check_numerics, check_trip_duration
+from .reference_input import check_reference_file
 
 __all__ = ["validate", "extra_checks", "register_check", "CATEGORICAL", "BUILTIN_CHECKS"]
 
@@ -255,7 +256,8 @@ def _check_stands(cfg: RunConfig) -> None:
 BUILTIN_CHECKS: list[Callable[[RunConfig], None]] = [
     _check_fields, _check_run, _check_categorical, _check_annulus, _check_bha, _check_casing, _check_sheave,
     _check_wave_band,
-    _check_time, _check_sample_rates, _check_preroll, _check_rao_file, _check_stands, check_numerics,
+    _check_time, _check_sample_rates, _check_preroll, _check_rao_file, check_reference_file, _check_stands,
+    check_numerics,
     check_trip_duration,
 ]
 

@@ -44,7 +44,7 @@ turned into the parameters they set before validation (:mod:`jaxtrip.config.geom
 parameter it sets together are refused; what the model cannot represent exactly is a
 :class:`GeometryWarning`).
 
-Input files named by the config (``waves.rao_file``) are read and parsed at validation time
+Input files named by the config (``waves.rao_file``, ``trip.reference_file``) are read and parsed at validation time
 with the loader the run uses, so a missing or corrupt file stops ``jaxtrip check`` and
 ``--dry-run`` too (:class:`InputFileError`, one line naming the key and the full path).
 
@@ -118,11 +118,13 @@ def find_file(raw: str | os.PathLike, base_dir: str | os.PathLike | None) -> Pat
 
 
 def _resolve_rao_file(params: Params, base_dir: Path | None) -> Params:
-    rao = params.waves.rao_file
-    if rao:
-        found = find_file(rao, base_dir)
-        if found != Path(rao):
-            return set_params(params, {"waves.rao_file": str(found)}, check=False)
+    """Input files named by the config (``waves.rao_file``, ``trip.reference_file``) found
+    relative to the config's folder (:func:`find_file`)."""
+    for key, raw in (("waves.rao_file", params.waves.rao_file), ("trip.reference_file", params.trip.reference_file)):
+        if raw:
+            found = find_file(raw, base_dir)
+            if found != Path(raw):
+                params = set_params(params, {key: str(found)}, check=False)
     return params
 
 
@@ -131,7 +133,7 @@ def config_from_dict(d: Mapping, name: str = "config", overrides: Iterable[str] 
                      check: bool = True, tables: Iterable[EngineTable] = ()) -> RunConfig:
     """Resolve a config dict (as parsed from TOML) plus ``KEY=VALUE`` overrides.
 
-    ``name`` is the default run name (``[run] name`` wins). A relative ``waves.rao_file`` is
+    ``name`` is the default run name (``[run] name`` wins). A relative ``waves.rao_file`` (or ``trip.reference_file``) is
     looked up relative to ``base_dir`` when it does not exist relative to the working
     directory. ``tables``: the engine tables accepted (:class:`EngineTable` specs, stored raw;
     any other table is refused). With ``check`` (default) the result is :func:`validate`-d.

@@ -1,5 +1,6 @@
 """Config checks that ask the model: the CFL limit of the plant scheme, the controller's
-sampling, the feasibility of the trip reference and a run long enough for its trip. Built-in
+sampling, the feasibility of the trip reference (the sigmoid's; a ``trip.reference_file`` is
+checked by :mod:`.reference_input`) and a run long enough for its trip. Built-in
 checks of :func:`jaxtrip.config.validate` (they need only :mod:`jaxtrip.model`), so every
 config is checked the same way whichever modules were imported before."""
 from __future__ import annotations
@@ -28,7 +29,7 @@ def check_numerics(cfg: RunConfig) -> None:
             check_sampling(float(np.max(p.control.zeta)), float(np.max(p.control.omega_b)), p.control.f_c)
         except ValueError as e:
             raise ConfigError("control.omega_b", p.control.omega_b, str(e).split(": ", 1)[-1]) from None
-    if cfg.kind in ("trip", "string_well") and float(np.max(p.trip.v_peak)) > 0:
+    if cfg.kind in ("trip", "string_well") and float(np.max(p.trip.v_peak)) > 0 and not p.trip.reference_file:
         from ..model.reference import check_reference
         try:
             check_reference(p.trip)
@@ -37,13 +38,15 @@ def check_numerics(cfg: RunConfig) -> None:
 
 
 def trip_end(p: Params) -> float:
-    """End of the whole trip [s]: the reference start t0 (``trip.t_start``) plus
+    """End of the whole trip [s]: the reference start t0 (``trip.t_start``, or the reference file's) plus
     ``trip.n_stands`` stands, each followed by its ``trip.t_connection`` s in slips
     (:func:`jaxtrip.model.reference.make_reference`, :func:`~jaxtrip.model.reference.trip_duration`, on
     the concrete values; the largest over a batch)."""
     from ..model.reference import make_reference, trip_duration
+    from .reference_input import trip_reference
 
-    ref = make_reference(p.trip)
+    ref = trip_reference(p) if p.trip.reference_file else None
+    ref = make_reference(p.trip) if ref is None else ref
     end = np.asarray(ref.t0, float) + np.asarray(
         trip_duration(ref, int(p.trip.n_stands), np.asarray(p.trip.t_connection, float)), float)
     return float(np.max(end))

@@ -209,10 +209,16 @@ def _coupled_run(cfg: RunConfig):
 
 
 def _trip_run(cfg: RunConfig):
+    from ..config import trip_reference
     from ..model.trip import simulate_trip
     p = cfg.params
     key = jax.random.PRNGKey(cfg.seed)
-    metrics, trace = jax.jit(lambda q, k: simulate_trip(q, k, record_every=2, twin=True))(p, key)
+    ref = trip_reference(p)       # trip.reference_file, built in this run's precision; None: the sigmoid
+    if ref is None:
+        metrics, trace = jax.jit(lambda q, k: simulate_trip(q, k, record_every=2, twin=True))(p, key)
+    else:
+        metrics, trace = jax.jit(lambda q, k, r: simulate_trip(q, k, record_every=2, twin=True, reference=r))(
+            p, key, ref)
     rec = _np(trace)
     m = {k: float(v) for k, v in metrics.items()}
     status, flags = status_and_flags(
@@ -256,7 +262,9 @@ def trip_figure(rec: dict, cfg: RunConfig) -> tuple[list[dict], str]:
                     ("true", rec["hook_load_kN"], {"lw": 0.8})]},
     ]
     title = (f"Trip, mode {mode}: Hs {float(p.waves.Hs):g} m, Tp {float(p.waves.Tp):g} s, "
-             f"v_peak {float(p.trip.v_peak):g} m/s, a_peak {float(p.trip.a_peak):g} m/s^2, seed {cfg.seed}")
+             + (f"v_peak {float(p.trip.v_peak):g} m/s, a_peak {float(p.trip.a_peak):g} m/s^2" if not p.trip.reference_file
+                else f"v_peak {float(p.trip.v_peak):g} m/s, reference {Path(p.trip.reference_file).name}")
+             + f", seed {cfg.seed}")
     return figure, title
 
 

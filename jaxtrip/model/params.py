@@ -229,6 +229,9 @@ class TripParams:
                          doc="largest |acceleration| a designed tripping reference may use")
     j_max: float = param(0.5, plausible=(0.01, 20.0), symbol="j_r^max", unit="m/s^3", positive=True,
                          doc="largest |jerk| a designed tripping reference may use")
+    reference_file: str = static_field("", doc="designed tripping reference (a JSON reference file of "
+                                              "jaxtrip.model.reference_file, e.g. from `jaxtrip design`) instead "
+                                              "of the sigmoid; empty = the sigmoid (6.13-6.14)")
 
 
 @pytree_dataclass

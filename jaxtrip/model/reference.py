@@ -147,23 +147,32 @@ def _ramp(x, eps, X, s1, D):
     return S, dS, d2S, I
 
 
+def _ramp_phase(ref, t, k_up, k_dn):
+    """The ramp coordinate of a reference with break points t0..t3 and logistic rates ``k_up``,
+    ``k_dn`` at ``t``: ``(t, first, x, (S, S', S'', integral of S), in_up, in_dn, X)``, ``first``
+    the half before the hold's midpoint (up-ramp side), ``x in [-X, X]`` (6.13); shared by the
+    sigmoid and the spline family (:mod:`jaxtrip.model.reference_family`)."""
+    X, s1, D, _ = ramp_constants(ref.tail)
+    t = jnp.asarray(t)
+    mid = 0.5 * (ref.t1 + ref.t2)
+    first = t <= mid
+    x_up = jnp.clip(k_up * (t - ref.t0), 0.0, 2.0 * X) - X
+    x_dn = jnp.clip(k_dn * (ref.t3 - t), 0.0, 2.0 * X) - X
+    x = jnp.where(first, x_up, x_dn)
+    ramp = _ramp(x, ref.tail, X, s1, D)
+    in_up = (t > ref.t0) & (t < ref.t1)
+    in_dn = (t > ref.t2) & (t < ref.t3)
+    return t, first, x, ramp, in_up, in_dn, X
+
+
 def reference(ref: TripReference, t) -> ReferenceSample:
     """Evaluate the reference (6.13) at time(s) ``t`` with analytic derivatives.
 
     Returns :class:`ReferenceSample` (position, velocity, acceleration, jerk); position is 0
     before t0 and ``direction * stand_length`` after t3.
     """
-    X, s1, D, _ = ramp_constants(ref.tail)
-    t = jnp.asarray(t)
     v, k = ref.v_peak, ref.k
-    mid = 0.5 * (ref.t1 + ref.t2)
-    first = t <= mid
-    x_up = jnp.clip(k * (t - ref.t0), 0.0, 2.0 * X) - X
-    x_dn = jnp.clip(k * (ref.t3 - t), 0.0, 2.0 * X) - X
-    x = jnp.where(first, x_up, x_dn)
-    S, dS, d2S, I = _ramp(x, ref.tail, X, s1, D)
-    in_up = (t > ref.t0) & (t < ref.t1)
-    in_dn = (t > ref.t2) & (t < ref.t3)
+    t, first, x, (S, dS, d2S, I), in_up, in_dn, X = _ramp_phase(ref, t, k, k)
     d_ramp = v / k * X                        # distance of one ramp, = v T_r / 2
     L_eff = 2.0 * d_ramp + v * (ref.t2 - ref.t1)
     vel = jnp.where(in_up | in_dn, v * S, jnp.where((t >= ref.t1) & (t <= ref.t2), v, 0.0))

@@ -60,6 +60,7 @@ position, velocity, acceleration and jerk, as in :mod:`jaxtrip.model.reference`.
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from typing import Any
@@ -70,7 +71,7 @@ import numpy as np
 
 from .params import TripParams
 from .pytree import pytree_dataclass, static_field
-from .reference import (DEFAULT_TAIL, ReferenceSample, TripReference, _ramp, make_reference, ramp_constants,
+from .reference import (DEFAULT_TAIL, ReferenceSample, TripReference, _ramp_phase, make_reference, ramp_constants,
                         reference)
 
 __all__ = ["SplineDesign", "SplineReference", "Shaper", "ShapedReference", "sigmoid_design",
@@ -102,10 +103,10 @@ class SplineDesign:
     c_dn: jax.Array
 
 
-@pytree_dataclass
-class SplineReference:
-    """A reference of the spline family (see the module docstring); break points t0..t3 [s],
-    the peak velocity [m/s] and the design's leaves; ``tail`` the sigmoid base's static tail."""
+@dataclasses.dataclass(frozen=True)
+class _Breaks:
+    """The leaves every designed reference starts with (the trip loop reads them): break points
+    t0..t3 [s], the peak velocity [m/s], the stand length [m], the direction (+1 out / -1 in)."""
 
     t0: jax.Array
     t1: jax.Array
@@ -114,6 +115,13 @@ class SplineReference:
     v_peak: jax.Array
     stand_length: jax.Array
     direction: jax.Array
+
+
+@pytree_dataclass
+class SplineReference(_Breaks):
+    """A reference of the spline family (see the module docstring); break points t0..t3 [s],
+    the peak velocity [m/s] and the design's leaves; ``tail`` the sigmoid base's static tail."""
+
     design: SplineDesign
     tail: float = static_field(DEFAULT_TAIL)
 
@@ -206,27 +214,19 @@ def _bump_terms(s, knots, width):
 
 
 def _spline_sample(ref: SplineReference, t) -> ReferenceSample:
-    X, s1, D, _ = ramp_constants(ref.tail)
     des = ref.design
-    t = jnp.asarray(t)
     v = ref.v_peak
     T_up, T_dn, d_up, d_dn, _ = _ramps(v, ref.stand_length, des, ref.tail)
     k_up, k_dn = des.k_up, des.k_dn
-    mid = 0.5 * (ref.t1 + ref.t2)
-    first = t <= mid
-    x_up = jnp.clip(k_up * (t - ref.t0), 0.0, 2.0 * X) - X
-    x_dn = jnp.clip(k_dn * (ref.t3 - t), 0.0, 2.0 * X) - X
-    x = jnp.where(first, x_up, x_dn)
+    # the sigmoid's ramp coordinate and S, S', S'', its integral (the same operations)
+    t, first, x, (S, dS, d2S, I), in_up, in_dn, X = _ramp_phase(ref, t, k_up, k_dn)
     k = jnp.where(first, k_up, k_dn)
     T = jnp.where(first, T_up, T_dn)
-    S, dS, d2S, I = _ramp(x, ref.tail, X, s1, D)
     s = (x + X) / (2.0 * X)
     B, dB, d2B, IB = _bump_terms(s, des.knots, des.width)
     c = jnp.where(first[..., None], des.c_up, des.c_dn)
     # each line is the sigmoid's expression (jaxtrip.model.reference.reference) plus the bumps'
     # term, which is exactly 0 at c = 0
-    in_up = (t > ref.t0) & (t < ref.t1)
-    in_dn = (t > ref.t2) & (t < ref.t3)
     L_eff = d_up + d_dn + v * (ref.t2 - ref.t1)
     pos_ramp = v / k * I + v * T * jnp.sum(c * IB, axis=-1)
     vel = jnp.where(in_up | in_dn, v * S + v * jnp.sum(c * B, axis=-1),
@@ -278,17 +278,10 @@ def zvd_shaper(period, zeta) -> Shaper:
 
 
 @pytree_dataclass
-class ShapedReference:
+class ShapedReference(_Breaks):
     """A base reference convolved with a :class:`Shaper` (module docstring): break points
     ``t0 = base.t0``, ``t1 = base.t1 + tau_n``, ``t2 = base.t2``, ``t3 = base.t3 + tau_n``."""
 
-    t0: jax.Array
-    t1: jax.Array
-    t2: jax.Array
-    t3: jax.Array
-    v_peak: jax.Array
-    stand_length: jax.Array
-    direction: jax.Array
     base: Any
     shaper: Shaper
 

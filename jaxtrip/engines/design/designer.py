@@ -26,6 +26,13 @@ parameter scales (stick/slip switching events move with the reference). The desi
 of hard max/min), (ii) averaging over a batch of sea states x seeds (common random numbers, so
 the same noise every step), (iii) gradient clipping and Adam's normalised steps, and (iv) the
 best evaluated iterate returned, not the last.
+Measured (tests/test_reference_design.py, test_reference_family.py): a single scenario's soft
+delta p agrees with central finite differences at h = 0.1-0.4 (omega_b) but not at 0.05, where
+the FD quotient sees individual stick/slip switches; the AD gradient is the gradient of the
+smooth envelope that the batch average approximates, and Adam's step of ``learning_rate`` in the
+unconstrained coordinates (0.05 by default) is far above that roughness scale, so the designer
+follows the envelope. Whether a gain is real is then decided on held-out seeds
+(:mod:`.heldout`), not on the training loss.
 """
 from __future__ import annotations
 

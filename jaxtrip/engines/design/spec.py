@@ -39,6 +39,12 @@ DESIGN_KEYS: dict[str, tuple[Any, str]] = {
     "swab_tau": (2e3, "temperature of the soft worst swab, Pa"),
     "record_every": (14, "plant steps per pressure sample of the soft swab"),
     "checkpoint": (True, "rematerialise each 1 s block in the backward pass"),
+    "bands": ([], "Hs bands [[lo, hi], ...] [m]: one design per band, trained on the training Hs inside it "
+                  "([lo, hi), the last closed); [] = one design over all training Hs"),
+    "heldout_Hs": ([0.0, 2.0, 4.0, 6.0, 8.0, 10.0], "held-out evaluation Hs, m (each in a band)"),
+    "heldout_Tp": (None, "held-out evaluation Tp, s (default: the training Tp)"),
+    "mode_period": (None, "the hydraulic mode's damped period for ZV/ZVD, s (default: identified from an Hs-0 trip)"),
+    "mode_damping": (None, "the mode's damping ratio for ZV/ZVD (default: identified with the period)"),
 }
 
 #: The ``[design]`` table as the config layer sees it.
@@ -75,6 +81,25 @@ class DesignSpec:
     swab_tau: float = 2e3
     record_every: int = 14
     checkpoint: bool = True
+    bands: tuple[tuple[float, float], ...] = ()
+    heldout_Hs: tuple[float, ...] = (0.0, 2.0, 4.0, 6.0, 8.0, 10.0)
+    heldout_Tp: tuple[float, ...] = ()
+    mode_period: float | None = None
+    mode_damping: float | None = None
+
+    def band_list(self) -> list[tuple[float, float]]:
+        """The bands (lo, hi) [m]; without ``bands`` one band over every training and held-out Hs."""
+        if self.bands:
+            return [tuple(b) for b in self.bands]
+        hs = list(self.Hs) + list(self.heldout_Hs)
+        return [(min(hs), max(hs))]
+
+    def band_Hs(self, i: int) -> tuple[float, ...]:
+        """The training Hs of band ``i`` ([lo, hi), the last band closed)."""
+        bl = self.band_list()
+        lo, hi = bl[i]
+        last = i == len(bl) - 1
+        return tuple(h for h in self.Hs if lo <= h < hi or (last and h == hi))
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -98,6 +123,9 @@ def parse_design(cfg) -> DesignSpec:
     o = {k: raw.get(k, d) for k, (d, _) in DESIGN_KEYS.items()}
     if cfg.kind != "trip":
         raise ConfigError("run.kind", cfg.kind, "jaxtrip design needs a closed-loop trip config (kind = \"trip\")")
+    if cfg.params.trip.reference_file:
+        raise ConfigError("trip.reference_file", cfg.params.trip.reference_file,
+                          "jaxtrip design runs the sigmoid reference; a reference file is for simulate and sweep")
     p = cfg.params
     knots = option_int("design.knots", o["knots"], 1)
     width = None if o["width"] is None else option_float("design.width", o["width"], positive=True)
@@ -139,7 +167,8 @@ def parse_design(cfg) -> DesignSpec:
                           f"shorter than the sigmoid's window end t2 = {float(ref.t2):.4g} s")
     set_params(p, {"waves.Hs": max(Hs), "waves.Tp": min(Tp)})
     num = lambda k, **kw: option_float(f"design.{k}", o[k], **kw)  # noqa: E731
-    return DesignSpec(
+    extra = _parse_bands(o, Hs, Tp)
+    return DesignSpec(**extra,
         knots=knots, width=width, c_max=num("c_max", positive=True), ramp_range=(rr[0], rr[1]),
         control=tuple(control), control_lo=tuple(CONTROL_RANGES[c][0] for c in control),
         control_hi=tuple(CONTROL_RANGES[c][1] for c in control), Hs=Hs, Tp=Tp, seeds=seeds, heldout_seeds=hold,
@@ -150,6 +179,47 @@ def parse_design(cfg) -> DesignSpec:
         w_trip_time=num("w_trip_time", nonneg=True), soft_tau=num("soft_tau", positive=True),
         swab_tau=num("swab_tau", positive=True), record_every=option_int("design.record_every", o["record_every"], 1),
         checkpoint=o["checkpoint"])
+
+
+def _parse_bands(o: dict, Hs, Tp) -> dict:
+    """bands, heldout_Hs, heldout_Tp, mode_period, mode_damping of the raw table ``o``."""
+    bands_in = o["bands"]
+    if not isinstance(bands_in, (list, tuple)):
+        raise _err("bands", bands_in, "expected a list of [lo, hi] pairs in m, e.g. [[0, 3], [3, 7], [7, 10]]")
+    bands = []
+    for b in bands_in:
+        pair = option_floats("design.bands", b, nonneg=True)
+        if len(pair) != 2 or not pair[0] < pair[1]:
+            raise _err("bands", bands_in, f"each band is [lo, hi] with lo < hi, got {list(b)}")
+        bands.append((pair[0], pair[1]))
+    bands.sort()
+    for (a0, a1), (b0, _) in zip(bands, bands[1:]):
+        if b0 < a1:
+            raise _err("bands", bands_in, f"bands overlap: [{a0:g}, {a1:g}] and one from {b0:g}")
+    hold = option_floats("design.heldout_Hs", o["heldout_Hs"], nonneg=True)
+    out = dict(bands=tuple(bands), heldout_Hs=hold,
+               heldout_Tp=option_floats("design.heldout_Tp", o["heldout_Tp"], positive=True)
+               if o["heldout_Tp"] is not None else tuple(Tp),
+               mode_period=None if o["mode_period"] is None else option_float("design.mode_period", o["mode_period"],
+                                                                             positive=True),
+               mode_damping=None if o["mode_damping"] is None else option_float("design.mode_damping",
+                                                                                o["mode_damping"], nonneg=True))
+    if (out["mode_period"] is None) != (out["mode_damping"] is None):
+        raise _err("mode_period", o["mode_period"], "give design.mode_period and design.mode_damping together")
+    if out["mode_damping"] is not None and not out["mode_damping"] < 1.0:
+        raise _err("mode_damping", out["mode_damping"], "must be < 1")
+    if bands:
+        probe = DesignSpec(knots=1, width=None, c_max=1.0, ramp_range=(0.5, 1.5), control=(), control_lo=(),
+                           control_hi=(), Hs=tuple(Hs), Tp=tuple(Tp), seeds=(0,), heldout_seeds=(1,), steps=0,
+                           learning_rate=1.0, clip_norm=0.0, bands=tuple(bands), heldout_Hs=hold)
+        for i, (lo, hi) in enumerate(bands):
+            if not probe.band_Hs(i):
+                raise _err("bands", bands_in, f"band [{lo:g}, {hi:g}] holds none of the training design.Hs {list(Hs)}")
+        last = len(bands) - 1
+        for h in hold:
+            if not any(lo <= h < hi or (i == last and h == hi) for i, (lo, hi) in enumerate(bands)):
+                raise _err("heldout_Hs", list(hold), f"Hs {h:g} m lies in no band of design.bands")
+    return out
 
 
 def _finite(x: float) -> bool:

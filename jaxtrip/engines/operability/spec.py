@@ -95,6 +95,9 @@ def parse_operability(cfg) -> OperabilitySpec:
                           "remove the [sweep] table")
     if cfg.kind != "trip":
         raise ConfigError("run.kind", cfg.kind, 'jaxtrip operability runs closed-loop trips (kind = "trip")')
+    if cfg.params.trip.reference_file:
+        raise ConfigError("trip.reference_file", cfg.params.trip.reference_file,
+                          "jaxtrip operability runs the sigmoid reference; a reference file is for simulate and sweep")
     raw = dict(cfg.table(TABLE.name))
     for k, val in raw.items():
         if k not in OPERABILITY_KEYS:

@@ -50,6 +50,9 @@ Definitions and conventions
   on the other scenarios in its batch. Results are bit-identical for any chunk size, device
   count or process count at the same ``lanes``; they can differ from a single
   ``jaxtrip simulate`` run in the last float32 digits (different compiled graph).
+* ``trip.reference_file``: every scenario runs that designed reference
+  (:func:`jaxtrip.config.trip_reference`, compiled in as constants, one program per file; the
+  file's text is part of the fingerprint); the trip parameters it replaces cannot be swept.
 * Structural (static) parameters (``sim.dt``, ``sim.n_cells``, ``sim.dtype``, sensor rates,
   ``waves.n_freq``, ...) may be swept too: the scenarios are grouped by their static values
   and each group is compiled once. The simulated duration of a group is

@@ -51,8 +51,10 @@ def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devic
 
     from ...model.trip import precision, simulate_trip
 
+    from ...config import trip_reference
+
     treedef = jax.tree_util.tree_structure(params)
-    sig = (treedef, bool(twin), tuple(chi_gammas), int(n_lanes), tuple(d.id for d in devices))
+    sig = _signature(params, twin, chi_gammas, n_lanes, devices)
     if sig in _COMPILED:
         return (*_COMPILED[sig], 0.0)
     t0 = time.perf_counter()
@@ -61,9 +63,12 @@ def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devic
     i_v = leaf_keys.index("trip.v_peak")
     dtype = jnp.float64 if params.sim.dtype == "float64" else jnp.float32
 
+    designed = []      # trip.reference_file: the reference, built below in the run's precision
+
     def one(leaves, seed):
         p = jax.tree_util.tree_unflatten(treedef, [leaves[i] for i in range(leaves.shape[0])])
-        m, _ = simulate_trip(p, jax.random.key(seed), twin=twin, chi_gammas=tuple(chi_gammas))
+        kw = {"reference": designed[0]} if designed else {}
+        m, _ = simulate_trip(p, jax.random.key(seed), twin=twin, chi_gammas=tuple(chi_gammas), **kw)
         hold = leaves[i_v] <= 0
         m = dict(m)
         # position hold: no constant-velocity window; dp over the whole recorded run
@@ -80,6 +85,8 @@ def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devic
         return fn.lower(x_spec, s_spec).compile()
 
     with precision(params.sim.dtype):   # float64 in its own scope, never process-wide
+        if params.trip.reference_file:
+            designed.append(trip_reference(params))
         if len(devices) == 1:
             exes = [build(devices[0])]
         else:
@@ -90,12 +97,22 @@ def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devic
     return (*entry, time.perf_counter() - t0)
 
 
-def _is_compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devices: tuple) -> bool:
+def _signature(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devices: tuple) -> tuple:
+    """The cache key of a compiled program: the parameters' structure (static values included),
+    the options and the devices; with a ``trip.reference_file``, also its text (a changed file
+    compiles anew)."""
     import jax
+
+    from ...config.reference_input import reference_identity
 
     sig = (jax.tree_util.tree_structure(params), bool(twin), tuple(chi_gammas), int(n_lanes),
            tuple(d.id for d in devices))
-    return sig in _COMPILED
+    ident = reference_identity(params)
+    return sig if ident is None else (*sig, ident)
+
+
+def _is_compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devices: tuple) -> bool:
+    return _signature(params, twin, chi_gammas, n_lanes, devices) in _COMPILED
 
 
 def _chunk_inputs(plan: SweepPlan, grp: _Group, rows: np.ndarray, leaf_keys: list[str], np_dtype):

@@ -33,6 +33,20 @@ def _json_list(blocks) -> Any:
     yield "]"
 
 
+def _params_doc(params) -> dict:
+    """``params_to_dict`` (which leaves an empty ``trip.reference_file`` out, so existing runs
+    keep their fingerprints); a reference file enters with its text, so ``--resume`` refuses a
+    sweep whose reference file changed."""
+    from ...config import params_to_dict
+    from ...config.reference_input import reference_identity
+
+    d = params_to_dict(params)
+    ident = reference_identity(params)
+    if ident is not None:
+        d["trip"]["reference_file"] = {"path": str(ident[0]), "text": ident[1]}
+    return d
+
+
 def _fingerprint(plan: SweepPlan) -> str:
     """sha256 of the plan's JSON description: the grid column by column, the axes, each group's
     parameters and scenario indices, twin, chi gammas, chunk size, lanes and the outputs. It is
@@ -43,7 +57,6 @@ def _fingerprint(plan: SweepPlan) -> str:
     into the hash: the grid's columns and the groups' indices are written block by block
     where the document holds a placeholder, so the grid is never built for it."""
     from ... import __version__
-    from ...config import params_to_dict
     from ...io import to_jsonable
 
     index = plan.index
@@ -66,7 +79,7 @@ def _fingerprint(plan: SweepPlan) -> str:
         "jaxtrip": __version__,
         "grid": {c: slot(column(c)) for c in index.columns},
         "axes": [(a.column, a.key) for a in plan.axes],
-        "groups": [{"params": params_to_dict(g.params), "rows": slot(rows(g))} for g in plan.groups],
+        "groups": [{"params": _params_doc(g.params), "rows": slot(rows(g))} for g in plan.groups],
         "twin": plan.twin, "chi_gammas": list(plan.chi_gammas), "chunk_size": plan.chunk_size,
         "lanes": plan.lanes, "outputs": list(_RAW),
     }

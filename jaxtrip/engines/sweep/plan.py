@@ -271,11 +271,14 @@ def _plan_groups(cfg: RunConfig, index: _Index, axes: Sequence[_Axis], margin: f
             fi = index.where[c]
             return np.asarray(index.factors[fi].take(c, mesh[fi]), dtype=float)
 
-        trip_vals = {}
-        for f in ("v_peak", "a_peak", "stand_length", "t_start", "direction"):
-            v = column(f)
-            trip_vals[f] = v if v is not None else np.full(m, float(getattr(p.trip, f)))
-        ref = make_reference(dataclasses.replace(p.trip, **trip_vals))
+        if p.trip.reference_file:        # a designed reference fixes the trip it replaces
+            ref = _designed_reference(p, axes)
+        else:
+            trip_vals = {}
+            for f in ("v_peak", "a_peak", "stand_length", "t_start", "direction"):
+                v = column(f)
+                trip_vals[f] = v if v is not None else np.full(m, float(getattr(p.trip, f)))
+            ref = make_reference(dataclasses.replace(p.trip, **trip_vals))
         t_conn = column("t_connection")
         t_conn = t_conn if t_conn is not None else float(p.trip.t_connection)
         # end of the whole trip: n_stands stands, each followed by its connection in slips
@@ -287,6 +290,20 @@ def _plan_groups(cfg: RunConfig, index: _Index, axes: Sequence[_Axis], margin: f
         p = set_params(p, {"sim.duration": dur}, check=False)
         groups.append(_Group(statics=statics, params=p, duration=dur, index=index, allowed=allowed))
     return groups
+
+
+def _designed_reference(p, axes: Sequence[_Axis]):
+    """The reference of ``trip.reference_file`` (:func:`jaxtrip.config.trip_reference`); a sweep
+    axis over a trip parameter the file replaces is refused (one line naming it)."""
+    from ...config import trip_reference
+    from ...config.reference_input import KEY, REPLACED
+
+    for a in axes:
+        if a.key in REPLACED and len(set(map(str, a.values))) > 1:
+            raise ConfigError(a.key, list(a.values), f"cannot be swept with {KEY} set: the reference file "
+                              f"fixes the trip it replaces ({', '.join(REPLACED)}); sweep several reference "
+                              "files as separate configs")
+    return trip_reference(p)
 
 
 def _validate_cells(cfg: RunConfig, index: _Index, axes: Sequence[_Axis], groups: Sequence[_Group],
@@ -327,7 +344,7 @@ def _validate_cells(cfg: RunConfig, index: _Index, axes: Sequence[_Axis], groups
                     downhole.check_cfl(p.well, p.sim.n_cells, float(p.sim.dt), n_bha_cells=p.sim.n_bha_cells)
                 except ValueError as e:
                     raise ConfigError("sim.dt", p.sim.dt, str(e).split(": ", 1)[-1] + ctx) from None
-            if float(p.trip.v_peak) > 0:
+            if float(p.trip.v_peak) > 0 and not p.trip.reference_file:   # a reference file: validate() checked it
                 try:
                     check_reference(p.trip)
                 except ValueError as e:

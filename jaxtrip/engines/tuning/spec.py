@@ -178,6 +178,9 @@ def parse_tune(cfg) -> TuneSpec:
     opt = {k: raw.get(k, d) for k, (d, _) in TUNE_KEYS.items()}
     if cfg.kind != "trip":
         raise ConfigError("run.kind", cfg.kind, "jaxtrip tune needs a closed-loop trip config (kind = \"trip\")")
+    if cfg.params.trip.reference_file:
+        raise ConfigError("trip.reference_file", cfg.params.trip.reference_file,
+                          "jaxtrip tune runs the sigmoid reference; a reference file is for simulate and sweep")
     p = cfg.params
 
     names_in = opt["params"] if isinstance(opt["params"], (list, tuple)) else [opt["params"]]
