@@ -130,13 +130,14 @@ def run_engine(args: argparse.Namespace, table: Any, parse: Callable[[Any], Any]
     return cfg, spec, out, run(cfg, out, spec=spec, progress=not (args.no_progress or args.quiet))
 
 
-def engine_config(args: argparse.Namespace, table: Any, parse: Callable[[Any], Any], missing: str
-                  ) -> tuple[Any, Any, Path]:
+def engine_config(args: argparse.Namespace, table: Any, parse: Callable[[Any], Any], missing: str, *,
+                  check_out: Callable[[argparse.Namespace, Path], Path] | None = None) -> tuple[Any, Any, Path]:
     """``(cfg, spec, out)`` of a command that runs one engine on its table: load the config,
     refuse one without the engine's ``table`` (:class:`~jaxtrip.config.EngineTable`;
     ``missing``: the message, what such a table holds and where to look), validate it, parse
     the table (``parse(cfg) -> spec``), then check ``--out`` (default ``results/<config
-    name>/``) before any compute. Errors are one-line configuration errors (exit 2)."""
+    name>/``; ``check_out(args, out) -> out``, default :func:`prepare_out`) before any
+    compute. Errors are one-line configuration errors (exit 2)."""
     from ..config import ConfigError, validate
 
     with config_stage():
@@ -147,7 +148,7 @@ def engine_config(args: argparse.Namespace, table: Any, parse: Callable[[Any], A
         validate(cfg)
         spec = parse(cfg)
     # --out before any compute: creatable, and a finished result only with --force
-    return cfg, spec, prepare_out(args, default_out_dir(cfg, args.out))
+    return cfg, spec, (check_out or prepare_out)(args, default_out_dir(cfg, args.out))
 
 
 class _ConfigStage(Exception):

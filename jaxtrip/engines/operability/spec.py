@@ -94,6 +94,9 @@ def parse_operability(cfg) -> OperabilitySpec:
                           "remove the [sweep] table")
     if cfg.kind != "trip":
         raise ConfigError("run.kind", cfg.kind, 'jaxtrip operability runs closed-loop trips (kind = "trip")')
+    if cfg.params.trip.reference_file:
+        raise ConfigError("trip.reference_file", cfg.params.trip.reference_file,
+                          "jaxtrip operability runs the sigmoid reference; a reference file is for simulate and sweep")
     opt = _OPT.read(cfg, OPERABILITY_KEYS)
     p = cfg.params
 
