@@ -13,7 +13,7 @@ from jaxtrip import config as C
 from jaxtrip.config import checks
 from jaxtrip.config import ConfigError, UnknownKeyError, resolved_toml
 from engine_configs import config_from_dict, load_config
-from jaxtrip.model.params import MODES, Params
+from jaxtrip.model.params import MODES, MPD_MODES, Params, mode_mpd
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -72,8 +72,9 @@ def test_aliases():
 
 @pytest.mark.parametrize("mode", list(MODES))
 def test_modes(mode):
-    cfg = config_from_dict({"mode": mode})
+    cfg = config_from_dict({"mode": mode, **({"mpd": {"rcd": True}} if mode in MPD_MODES else {})})
     assert (cfg.params.control.active, cfg.params.control.cmc_free) == tuple(map(float, MODES[mode]))
+    assert cfg.params.mpd.on == mode_mpd(mode)
     assert cfg.mode == mode
 
 
@@ -231,7 +232,8 @@ def test_range_errors(d, expected):
 
 def test_mode_kind_seed_errors():
     assert err({"mode": "activ"}) == ("'mode' = \"activ\": unknown mode; expected one of \"constant\", "
-                                      "\"constant_cmc\", \"active\", \"active_cmc\"; did you mean \"active\"?")
+                                      "\"constant_cmc\", \"active\", \"active_cmc\", \"active_mpd\", \"constant_mpd\"; "
+                                      "did you mean \"active\"?")
     assert err({"mode": 1}).startswith("'mode' = 1: expected a string, got an integer")
     assert err({"run": {"kind": "sim"}}).startswith("'run.kind' = \"sim\": unknown kind; expected one of \"hoist\"")
     assert err({"run": {"seed": -1}}) == "'run.seed' = -1: must be an integer >= 0"

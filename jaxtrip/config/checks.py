@@ -251,11 +251,37 @@ def _check_stands(cfg: RunConfig) -> None:
                           "geometry follows the initial BHA position); simulate fewer stands")
 
 
+def _check_mpd(cfg: RunConfig) -> None:
+    """MPD (:mod:`jaxtrip.model.mpd`): an MPD mode (``mpd.on`` = 1) needs the sealed annulus
+    (``mpd.rcd = true``); with the RCD, the base pump rate within the pump's rating, the
+    static target below the setpoint cap 0.9 ``mpd.p_rcd_max``, and a manifold volume the
+    explicit coupling with the top annulus face can step (``mpd.V_m``). The physical ranges
+    (K_c > 0, rate limits > 0, p_rcd_max > 0) are the fields' own rules."""
+    m = cfg.params.mpd
+    if np.any(np.asarray(m.on) > 0) and not m.rcd:
+        key, value = ("mode", cfg.mode) if cfg.mode is not None else ("mpd.on", m.on)
+        raise ConfigError(key, value, "MPD needs a sealed annulus (a rotating control device): set mpd.rcd = true")
+    if not m.rcd:
+        return
+    if not _all(np.asarray(m.q_bpp0) <= np.asarray(m.q_bpp_max)):
+        raise ConfigError("mpd.q_bpp0", m.q_bpp0, f"must not exceed mpd.q_bpp_max = {format_value(m.q_bpp_max)} m^3/s")
+    if not _all(np.asarray(m.p_sp) < 0.9 * np.asarray(m.p_rcd_max)):
+        raise ConfigError("mpd.p_sp", m.p_sp, f"must be below 0.9 mpd.p_rcd_max = {format_value(0.9 * np.asarray(m.p_rcd_max))} Pa "
+                          "(the controller's setpoint cap)")
+    if cfg.kind == "trip":
+        from ..model.mpd import check_manifold
+        try:
+            check_manifold(m, cfg.params.well, cfg.params.sim.n_cells, cfg.params.sim.n_bha_cells,
+                           float(cfg.params.sim.dt))
+        except ValueError as e:
+            raise ConfigError("mpd.V_m", m.V_m, str(e).split(": ", 1)[-1]) from None
+
+
 #: Built-in checks, run by :func:`validate` before :data:`extra_checks`.
 BUILTIN_CHECKS: list[Callable[[RunConfig], None]] = [
     _check_fields, _check_run, _check_categorical, _check_annulus, _check_bha, _check_casing, _check_sheave,
     _check_wave_band,
-    _check_time, _check_sample_rates, _check_preroll, _check_rao_file, _check_stands, check_numerics,
+    _check_time, _check_sample_rates, _check_preroll, _check_rao_file, _check_stands, _check_mpd, check_numerics,
     check_trip_duration,
 ]
 

@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from .geometry import GEOMETRY_KEYS, REFUSED_KEYS, GeometryError, check_value
-from ..model.params import MODES
+from ..model.params import MODES, mode_mpd
 from .errors import ConfigError, UnknownKeyError, format_value
 from .registry import ALIASES, _FIELDS, _GROUPS, _kind, _suggest, check_param
 from .runconfig import RUN_KEYS, _check_run_option
@@ -131,6 +131,7 @@ def _add_to_layer(layer: _Layer, path: list[str], value: Any, specs: tuple[Engin
             active, cmc_free = MODES[value]
             layer.set_param("control.active", "mode", float(active), value)
             layer.set_param("control.cmc_free", "mode", float(cmc_free), value)
+            layer.set_param("mpd.on", "mode", mode_mpd(value), value)
             return value
         if head in ALIASES:
             canon = ALIASES[head]

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..model.params import MODES, Params
+from ..model.params import MODES, Params, mode_mpd
 from .errors import ConfigError
 from .tables import EngineTable
 from .values import _type_name
@@ -37,7 +37,7 @@ class RunConfig:
     """A resolved, validated run configuration (a plain frozen dataclass, not a pytree).
 
     ``mode`` is the name of the :data:`~jaxtrip.model.params.MODES` entry whose (active, cmc_free)
-    flags the resolved ``params`` carry (so it also reflects ``--set control.active=...``), or
+    flags (and ``mpd.on``) the resolved ``params`` carry (so it also reflects ``--set control.active=...``), or
     ``None`` when the flags match no mode (fractional or batched). ``raw`` is the merged input
     (file, then each override set at its dotted path) as given, aliases unexpanded.
     ``tables`` holds the engine tables present, raw (name -> table; read one with
@@ -81,10 +81,11 @@ class RunConfig:
 def _mode_of(params: Params) -> str | None:
     try:
         flags = (float(params.control.active), float(params.control.cmc_free))
+        on = float(params.mpd.on)
     except (TypeError, ValueError):
         return None
     for name, fl in MODES.items():
-        if (float(fl[0]), float(fl[1])) == flags:
+        if (float(fl[0]), float(fl[1])) == flags and mode_mpd(name) == on:
             return name
     return None
 

@@ -224,6 +224,10 @@ def _trip_run(cfg: RunConfig):
                "peak_power_kW": m["peak_power"] / 1e3, "saturated_frac": m["saturated_frac"],
                "bit_travel_m": m["bit_travel"], "trip_time_s": m["trip_time"],
                "t1_s": m["t1"], "t2_s": m["t2"], "status": str(status[0]), "flags": str(flags[0])}
+    if "choke_p_max" in m:   # the MPD topside (mpd.rcd): in-slips range and the topside's summary columns
+        summary.update({"p_slips_min_rel_bar": m["p_slips_min_rel"] / 1e5, "p_slips_max_rel_bar": m["p_slips_max_rel"] / 1e5,
+                        "choke_p_max_bar": m["choke_p_max"] / 1e5, "choke_p_min_bar": m["choke_p_min"] / 1e5,
+                        "bpp_q_max_m3_s": m["bpp_q_max"], "mpd_saturated_frac": m["mpd_saturated_frac"]})
     if m["diverged"]:   # as in a sweep row: no number from a run that left the model's range
         summary.update({k: float("nan") for k, v in summary.items() if isinstance(v, float)})
     figure, title = trip_figure(rec, cfg)

@@ -238,8 +238,11 @@ def bottom_hole_pressure(state: DownholeState, grid: DownholeGrid):
     return _p_static_bb(grid, x_bottom) + p_bb
 
 
-def downhole_step(state: DownholeState, v_top, grid: DownholeGrid, dt: float):
+def downhole_step(state: DownholeState, v_top, grid: DownholeGrid, dt: float, p_top_dev=None):
     """Advance the string and the mud by ``dt`` with the string top moving at ``v_top``.
+
+    ``p_top_dev``: the annulus-top pressure's deviation from ``grid.p_top`` over the step (the
+    MPD manifold, :mod:`jaxtrip.model.mpd`); None (default) = the constant top, bit for bit.
 
     Returns ``(new_state, info)`` with ``info`` a dict of per-step diagnostics
     (``q_out_top``: annulus outflow at the top, ``q_bit``: flow through the float valve
@@ -265,7 +268,8 @@ def downhole_step(state: DownholeState, v_top, grid: DownholeGrid, dt: float):
     vp_old = _faces_from_nodes(v_old, n_faces)
 
     # 2) annulus flows: Poiseuille part x = u - alpha v_p with implicit HB friction
-    p_above = jnp.concatenate([zero1, p_a])                  # top boundary: p' = 0
+    top = zero1 if p_top_dev is None else jnp.reshape(p_top_dev, (1,)).astype(zero1.dtype)
+    p_above = jnp.concatenate([top, p_a])                    # top boundary: p' = 0 (or the manifold's)
     p_below = jnp.concatenate([p_a, p_bb[None]])
     u_old = state.q_a / grid.A_a
     x_old = u_old - grid.alpha_a * vp_old

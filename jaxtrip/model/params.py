@@ -30,7 +30,7 @@ from .pytree import group, param, pytree_dataclass, static_field
 
 __all__ = [
     "HoistParams", "WellParams", "SensorParams", "ControlParams", "SeaStateParams",
-    "TripParams", "SimParams", "Params", "MODES", "mode_flags",
+    "TripParams", "SimParams", "MPDParams", "Params", "MODES", "MPD_MODES", "mode_flags", "mode_mpd",
 ]
 
 #: Tripping modes: name -> (active heave compensation by the drawworks, CMC free).
@@ -39,7 +39,18 @@ MODES: dict[str, tuple[float, float]] = {
     "constant_cmc": (0.0, 1.0),
     "active": (1.0, 0.0),
     "active_cmc": (1.0, 1.0),
+    "active_mpd": (1.0, 0.0),
+    "constant_mpd": (0.0, 0.0),
 }
+
+#: Modes that also turn managed-pressure drilling on (``mpd.on`` = 1; they need ``mpd.rcd``).
+MPD_MODES: tuple[str, ...] = ("active_mpd", "constant_mpd")
+
+
+def mode_mpd(mode: str) -> float:
+    """``mpd.on`` of a mode name: 1.0 for the MPD modes, else 0.0."""
+    mode_flags(mode)
+    return 1.0 if mode in MPD_MODES else 0.0
 
 
 def mode_flags(mode: str) -> tuple[float, float]:
@@ -251,6 +262,78 @@ class SimParams:
 
 
 @pytree_dataclass
+class MPDParams:
+    """Managed-pressure drilling topside (issue 16; :mod:`jaxtrip.model.mpd`): a rotating
+    control device (RCD) sealing the annulus, a choke manifold volume, a choke valve with an
+    actuator, a back-pressure pump (BPP), and the choke-pressure controller. Off by default:
+    ``rcd`` is a static switch, so a run without it compiles exactly the open annulus top."""
+
+    rcd: bool = static_field(False, doc="a rotating control device is installed: compiles the MPD hardware; it "
+                                        "seals the annulus in the MPD modes (active_mpd, constant_mpd need it)")
+    on: float = param(0.0, symbol="", unit="-", bounds=(0.0, 1.0),
+                      doc="1 = MPD on (annulus sealed, top at the manifold pressure); set by the mode")
+    controller: str = static_field("pi", choices=("pi", "manual"),
+                                   doc="'pi': the choke-pressure controller; 'manual': choke held at "
+                                       "mpd.o_manual, pump at mpd.q_bpp0 (tests, a fixed choke)")
+    backflow: bool = static_field(False, doc="the choke's outlet line is full of mud at p_atm (a trip tank) and "
+                                             "passes back-flow into the manifold; false = it drains (no back-flow)")
+    p_rcd_max: float = param(35e5, plausible=(5e5, 1e8), symbol="p_RCD", unit="Pa", positive=True,
+                             doc="pressure rating of the RCD (gauge); the setpoint stays below 0.9 of it")
+    p_sp: float = param(15e5, plausible=(0.0, 5e6), symbol="p_c,sp", unit="Pa", nonneg=True,
+                        doc="static choke-pressure target (gauge, added to well.p_choke in the MPD modes)")
+    V_m: float = param(0.2, plausible=(0.01, 5.0), symbol="V_m", unit="m^3", positive=True,
+                       doc="mud volume of the choke manifold and the lines from the RCD")
+    beta_m: float = param(1.5e9, plausible=(2e8, 3e9), symbol="beta_m", unit="Pa", positive=True,
+                          doc="effective bulk modulus of the manifold volume (mud, hoses, steel)")
+    K_c: float = param(4e-5, plausible=(1e-6, 1e-2), symbol="K_c", unit="m^3/(s*Pa^0.5)", positive=True,
+                       doc="choke flow coefficient: q = K_c z sqrt(p_c - p_atm) (0.04 m^3/s at 10 bar fully open)")
+    dp_reg: float = param(5e3, plausible=(1.0, 1e5), symbol="dp_r", unit="Pa", positive=True,
+                          doc="pressure scale of the regularised root near zero choke pressure "
+                              "(laminar below it; 0.25 % off the square root at 10 dp_r)")
+    tau_c: float = param(0.3, plausible=(0.01, 10.0), symbol="tau_c", unit="s", positive=True,
+                         doc="first-order lag of the choke actuator")
+    r_c: float = param(0.5, plausible=(0.01, 20.0), symbol="", unit="1/s", positive=True,
+                       doc="stroke-rate limit of the choke (fraction of full stroke per second)")
+    o_manual: float = param(1.0, symbol="", unit="-", bounds=(0.0, 1.0),
+                            doc="choke opening held by mpd.controller = 'manual' (1 = fully open)")
+    q_bpp_max: float = param(0.025, plausible=(0.001, 0.1), symbol="q_bpp^max", unit="m^3/s", positive=True,
+                             doc="back-pressure pump rating")
+    q_bpp0: float = param(0.008, plausible=(0.0, 0.1), symbol="q_bpp,0", unit="m^3/s", nonneg=True,
+                          doc="base pump rate the choke regulates (at most mpd.q_bpp_max); the manual rate")
+    tau_bpp: float = param(0.5, plausible=(0.01, 10.0), symbol="tau_bpp", unit="s", positive=True,
+                           doc="first-order lag of the back-pressure pump's rate (drive and pump inertia)")
+    dq_bpp_max: float = param(0.02, plausible=(1e-4, 1.0), symbol="", unit="m^3/s^2", positive=True,
+                              doc="rate limit of the back-pressure pump")
+    o_min: float = param(0.02, symbol="", unit="-", bounds=(0.0, 1.0),
+                         doc="smallest opening the controller commands before it raises the pump (split range)")
+    f_pc: float = static_field(20.0, plausible=(1.0, 200.0), symbol="", unit="Hz", positive=True,
+                               doc="choke-pressure sensor sample rate")
+    sigma_pc: float = param(5e3, plausible=(0.0, 1e5), symbol="eta_pc", unit="Pa", nonneg=True,
+                            doc="choke-pressure sensor noise std")
+    Kp: float = param(1.5e-8, plausible=(0.0, 1e-6), symbol="K_p,c", unit="m^3/(s*Pa)", nonneg=True,
+                      doc="proportional gain of the choke-pressure loop (flow demand per Pa of error)")
+    Ki: float = param(5e-9, plausible=(0.0, 1e-5), symbol="K_i,c", unit="m^3/(s^2*Pa)", nonneg=True,
+                      doc="integral gain of the choke-pressure loop")
+    k_aw: float = param(2.0, plausible=(0.0, 100.0), symbol="", unit="1/s", nonneg=True,
+                        doc="back-calculation anti-windup rate on the choke and pump limits")
+    k_sw: float = param(2e6, plausible=(0.0, 1e7), symbol="k_sw", unit="Pa*s/m", nonneg=True,
+                        doc="swab/surge model: setpoint raise per m/s of upward string velocity (default: the "
+                            "in-slips slope of p_bh on the string velocity, about 21 bar per m/s, measured at "
+                            "Hs 8 m with the open top)")
+    t_lead: float = param(0.8, plausible=(0.0, 5.0), symbol="t_lead", unit="s", nonneg=True,
+                          doc="phase lead of the setpoint: the pressure travel time down the annulus (L_d / c, "
+                              "1.3 s) less the bottom-hole pressure's own lag behind the string velocity "
+                              "(about 0.5 s, measured with the open top)")
+    A_ff: float = param(3.85e-3, plausible=(0.0, 0.05), symbol="A_ff", unit="m^2", nonneg=True,
+                        doc="flow feed-forward: annulus outflow estimate -A_ff v (the pipe steel area)")
+    C_ff: float = param(0.0, plausible=(0.0, 1e-6), symbol="C_ff", unit="m^3/Pa", nonneg=True,
+                        doc="flow feed-forward: compliance charged at the setpoint's rate (about the "
+                            "annulus and below-bit volumes over their bulk moduli)")
+    f_acc: float = param(1.0, plausible=(0.05, 10.0), symbol="", unit="Hz", positive=True,
+                         doc="cutoff of the low-pass on the hoist acceleration estimate (encoder derivative)")
+
+
+@pytree_dataclass
 class Params:
     """All parameters of one scenario."""
 
@@ -261,3 +344,4 @@ class Params:
     waves: SeaStateParams = group(SeaStateParams)
     trip: TripParams = group(TripParams)
     sim: SimParams = group(SimParams)
+    mpd: MPDParams = group(MPDParams)

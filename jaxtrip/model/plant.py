@@ -8,7 +8,9 @@ control ticks by the quintic Hermite weights of :func:`hermite_weights`.
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import math
 from typing import Any
 
 import jax
@@ -21,12 +23,36 @@ from .controller import power_limited_voltage
 from .params import Params
 from .pytree import pytree_dataclass
 
-__all__ = ["PlantState", "run_dtype", "static_plant", "plant_step", "fade", "faded", "hermite_weights"]
+__all__ = ["PlantState", "run_dtype", "precision", "timeline", "static_plant", "plant_step", "fade", "faded",
+           "hermite_weights"]
 
 
 def run_dtype(params: Params):
     """The run's floating dtype from ``sim.dtype`` ("float32" | "float64")."""
     return jnp.float64 if params.sim.dtype == "float64" else jnp.float32
+
+
+def precision(dtype: str):
+    """The context a run in ``dtype`` ("float32" | "float64") traces, compiles and runs in:
+    float64 inside ``jax.enable_x64(True)``, scoped to the run and never process-wide;
+    float32 as the process is (also under ``JAX_ENABLE_X64=1``: :func:`simulate_trip` casts
+    every input to the run's precision)."""
+    return jax.enable_x64(True) if dtype == "float64" else contextlib.nullcontext()
+
+
+def timeline(params: Params, t_plant_preroll: float = 10.0) -> dict:
+    """Static run geometry of a trip run (Python numbers)."""
+    sim, sp, cp = params.sim, params.sensors, params.control
+    dt = float(sim.dt)
+    steps_per_tick = int(round(1.0 / (cp.f_c * dt)))
+    ticks_per_block = int(round(cp.f_c))
+    n_blocks = int(math.ceil(float(sim.duration) - 1e-9))
+    n_pre = int(math.ceil(t_plant_preroll - 1e-9))
+    hl_every = int(round(1.0 / (sp.f_hl * dt)))
+    n_mru_pre = int(round(float(cp.t_preroll) * sp.f_mru))
+    return dict(dt=dt, steps_per_tick=steps_per_tick, ticks_per_block=ticks_per_block,
+                n_blocks=n_blocks, n_pre=n_pre, t_begin=-float(n_pre), hl_every=hl_every,
+                n_mru_pre=n_mru_pre, t_fade=0.5 * n_pre)
 
 
 @pytree_dataclass
@@ -48,7 +74,7 @@ def static_plant(params: Params, grid, dtype):
 
 
 def plant_step(ps: PlantState, u, rig, params: Params, grid, F_hl0, dt, limit_power: bool = False,
-               slips=None, hoist_parked=None):
+               slips=None, hoist_parked=None, p_top_dev=None):
     """Hoist step with the present hook load, then the string/well with the new block velocity.
 
     ``rig``: (z, v, a) of the rig heave at the end of the step. ``limit_power``: ``u`` is the
@@ -57,7 +83,8 @@ def plant_step(ps: PlantState, u, rig, params: Params, grid, F_hl0, dt, limit_po
     slips, its top locked to the rig floor (top velocity = rig heave), and the hoist is parked
     in ``hoist_parked`` (at rest at its pick-up position, holding the static hook load).
     Returns ``(state, v_block, F_hl, u_applied, info)``; in slips ``v_block`` is the string-top
-    velocity; ``info`` is the string/well step's diagnostics
+    velocity; ``p_top_dev``: the annulus-top pressure deviation (MPD manifold; None = constant
+    top); ``info`` is the string/well step's diagnostics
     (:func:`jaxtrip.model.downhole.downhole_step`).
     """
     hp = params.hoist
@@ -74,7 +101,7 @@ def plant_step(ps: PlantState, u, rig, params: Params, grid, F_hl0, dt, limit_po
     if slips is not None:
         hs = jax.tree_util.tree_map(lambda a, b: jnp.where(slips, a, b), hoist_parked, hs)
         v_block = jnp.where(slips, v, v_block)
-    ds, info = dh.downhole_step(ps.downhole, v_block, grid, dt)
+    ds, info = dh.downhole_step(ps.downhole, v_block, grid, dt, p_top_dev=p_top_dev)
     return PlantState(hoist=hs, downhole=ds), v_block, F_hl, u, info
 
 

@@ -42,7 +42,7 @@ __all__ = ["NoiseStreams", "STREAM_IDS", "sensor_keys", "noise_streams", "normal
            "encoder_from_noise", "lowpass_alpha", "lowpass_step", "lowpass_scan", "sample_times"]
 
 #: fold_in index of each sensor's noise stream.
-STREAM_IDS = {"mru": 0, "hl": 1, "enc": 2}
+STREAM_IDS = {"mru": 0, "hl": 1, "enc": 2, "pc": 3}   # pc: MPD choke pressure (jaxtrip.model.mpd)
 
 
 @pytree_dataclass

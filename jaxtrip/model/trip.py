@@ -39,7 +39,6 @@ hoist in the tests).
 """
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import functools
 import math
@@ -50,12 +49,14 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import downhole as dh
+from . import hoist
 from . import heave_filter as hf
+from . import mpd
 from . import sensors
 from . import waves
 from .controller import control_step, init_controller
 from .params import Params
-from .plant import faded, hermite_weights, plant_step, run_dtype, static_plant
+from .plant import faded, hermite_weights, plant_step, precision, run_dtype, static_plant, timeline
 from .pytree import pytree_dataclass, static_field
 from .reference import make_reference, stand_clock, trip_duration
 from .reference_family import sample_reference
@@ -63,30 +64,6 @@ from .trip_metrics import accumulate, finish_metrics, hold_metrics, metrics_init
 
 __all__ = ["timeline", "precision", "simulate_trip", "TripContext", "plant_substep", "control_tick",
            "run_block"]
-
-
-def precision(dtype: str):
-    """The context a run in ``dtype`` ("float32" | "float64") traces, compiles and runs in:
-    float64 inside ``jax.enable_x64(True)``, scoped to the run and never process-wide;
-    float32 as the process is (also under ``JAX_ENABLE_X64=1``: :func:`simulate_trip` casts
-    every input to the run's precision)."""
-    return jax.enable_x64(True) if dtype == "float64" else contextlib.nullcontext()
-
-
-# --------------------------------------------------------------------------- time line
-def timeline(params: Params, t_plant_preroll: float = 10.0) -> dict:
-    """Static run geometry of a trip run (Python numbers)."""
-    sim, sp, cp = params.sim, params.sensors, params.control
-    dt = float(sim.dt)
-    steps_per_tick = int(round(1.0 / (cp.f_c * dt)))
-    ticks_per_block = int(round(cp.f_c))
-    n_blocks = int(math.ceil(float(sim.duration) - 1e-9))
-    n_pre = int(math.ceil(t_plant_preroll - 1e-9))
-    hl_every = int(round(1.0 / (sp.f_hl * dt)))
-    n_mru_pre = int(round(float(cp.t_preroll) * sp.f_mru))
-    return dict(dt=dt, steps_per_tick=steps_per_tick, ticks_per_block=ticks_per_block,
-                n_blocks=n_blocks, n_pre=n_pre, t_begin=-float(n_pre), hl_every=hl_every,
-                n_mru_pre=n_mru_pre, t_fade=0.5 * n_pre)
 
 
 # --------------------------------------------------------------------------- state
@@ -118,6 +95,9 @@ class TripContext:
     record_every: int = static_field(0, doc="plant steps per trace row (0: no trace)")
     soft_tau: float = static_field(1e4, unit="Pa", doc="temperature of the soft range")
     dtype: Any = static_field(None)
+    mpd: bool = static_field(False, doc="the MPD topside is compiled in (mpd.rcd)")
+    pc_every: int = static_field(1, doc="plant steps per choke-pressure sample")
+    pc_noise: Any = None  # standard-normal noise of the choke-pressure sensor (MPD only)
 
 
 @pytree_dataclass
@@ -131,6 +111,7 @@ class _Loop:
     hl_lp: Any
     v_trip_est: Any   # controller's tripping-velocity estimate (for the trace)
     acc: Any          # online metrics
+    mpd: Any = None   # MPD topside (jaxtrip.model.mpd.MPDLoop) when compiled in
 
 
 def _init_loop(ctx: TripContext, field, mru_pre, n_mru_pre: int, scale):
@@ -155,7 +136,8 @@ def _init_loop(ctx: TripContext, field, mru_pre, n_mru_pre: int, scale):
     return _Loop(plant=ctx.plant0, ctrl=ctx.ctrl0, hfs=hfs,
                  phasor=waves.heave_phasors(fld, jnp.asarray(t_begin, dtype), ctx.steps_per_tick * ctx.dt),
                  u_cmd=ctx.u_hold, hl_raw=F_hl, hl_lp=F_hl,
-                 v_trip_est=jnp.zeros((), dtype), acc=metrics_init(dtype))
+                 v_trip_est=jnp.zeros((), dtype), acc=metrics_init(dtype),
+                 mpd=mpd.init_mpd(params.mpd, ctx.grid.p_top, params.well.p_atm, dtype) if ctx.mpd else None)
 
 
 # --------------------------------------------------------------------------- the three loops
@@ -172,9 +154,15 @@ def plant_substep(ctx: TripContext, lp: _Loop, xs_step, tick_index, z_hl, nodes)
     t_new = ctx.t_begin + (j_global + 1).astype(dtype) * dt   # times in the run's precision
     rig = faded(wz @ nodes, wv @ nodes, wa @ nodes, t_new, ctx.t_begin, ctx.t_fade)
     tau, _, slips = stand_clock(ctx.ref, t_new, ctx.n_stands, ctx.t_conn)
+    p_top_dev = mpd.top_deviation(lp.mpd.hw, grid.p_top, grid.p_vap, params.mpd.on) if ctx.mpd else None
     plant_new, v_block, _, u, step_info = plant_step(lp.plant, lp.u_cmd, rig, params, grid, ctx.F_hl0, dt,
                                                      limit_power=True, slips=slips,
-                                                     hoist_parked=ctx.plant0.hoist)
+                                                     hoist_parked=ctx.plant0.hoist, p_top_dev=p_top_dev)
+    if ctx.mpd:   # the topside with this step's annulus outflow; the choke-pressure sensor
+        ml, q_c = mpd.substep(lp.mpd, step_info["q_out_top"], params.mpd, p_atm=grid.p_atm, p_vap=grid.p_vap,
+                              dt=dt, take=((j_global + 1) % ctx.pc_every) == 0,
+                              z_pc=ctx.pc_noise[(j_global + 1) // ctx.pc_every], recorded=t_new >= 0.0)
+        lp = dataclasses.replace(lp, mpd=ml)
     u = jnp.where(slips, ctx.u_hold, u)   # the parked drive holds the static load
     # load cell: sample and hold at f_hl, low-pass at each new sample
     take = ((j_global + 1) % ctx.hl_every) == 0
@@ -207,6 +195,8 @@ def plant_substep(ctx: TripContext, lp: _Loop, xs_step, tick_index, z_hl, nodes)
                    bore_level_m=dh.bore_level(ds, grid),
                    p_abs_min_bar=step_info["p_abs_min"] / 1e5,
                    in_slips=slips.astype(dtype))
+        if ctx.mpd:
+            rec.update(mpd.trace_row(lp.mpd, step_info["q_out_top"], q_c, grid.p_atm))
     return new, (p_bh, rec)
 
 
@@ -237,6 +227,11 @@ def control_tick(ctx: TripContext, lp: _Loop, xs):
     ctrl = jax.tree_util.tree_map(lambda a, b: jnp.where(slips, a, b), ctx.ctrl0, ctrl)
     u_next = jnp.where(slips, ctx.u_hold, info["u_unlimited"])
     lp = dataclasses.replace(lp, ctrl=ctrl, hfs=hfs, u_cmd=u_next, v_trip_est=info["v_trip_est"])
+    if ctx.mpd:   # MPD controller: held choke pressure, heave filter, encoder (string-top velocity)
+        gam = hoist.gamma_of(hp, hoist.drum_geometry(hp, lp.ctrl.spooled_est)["r_d"])
+        lp = dataclasses.replace(lp, mpd=mpd.tick(lp.mpd, params.mpd, v_rig_hat=v_rig_hat, a_rig_hat=a_rig_hat,
+                                                  v_hoist=gam * w_meas, p_atm=params.well.p_atm, dt_c=h_c,
+                                                  recorded=t_tick >= 0.0))
     # rig heave at this tick and the next, for the Hermite interpolant of the substeps
     z0, v0, a0 = waves.phasor_values(lp.phasor)
     ph1, z1, v1, a1 = waves.advance(lp.phasor)
@@ -301,6 +296,9 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     ``bit_travel``; ``trip_time`` (the whole trip: ``trip.n_stands`` x (t3 - t0 +
     ``trip.t_connection``)); ``t1``, ``t2`` (of the first stand); ``diverged``;
     ``p_slips_min_rel``/``p_slips_max_rel`` over the time in slips (NaN without slips).
+    With ``mpd.rcd`` (static) the MPD topside (:mod:`jaxtrip.model.mpd`) is compiled in and adds
+    ``choke_p_max``, ``choke_p_min`` (gauge, Pa), ``bpp_q_max`` (m^3/s), ``mpd_saturated_frac``
+    (NaN while ``mpd.on`` = 0) and the trace's MPD columns.
 
     Multi-stand trips (:func:`jaxtrip.model.reference.stand_clock`): stand k repeats the reference
     from ``t0 + k (t3 - t0 + t_connection)``. After each stand the string is set in slips for
@@ -322,7 +320,10 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     params = jax.tree_util.tree_unflatten(treedef, [jnp.asarray(x, dtype) for x in leaves])
     tl = timeline(params, t_plant_preroll)
     dt = tl["dt"]
-    grid = dh.make_grid(params.well, params.sim.n_cells, dtype, params.sim.n_bha_cells)
+    well, use_mpd = params.well, bool(params.mpd.rcd)
+    if use_mpd:   # MPD modes hold the static choke target mpd.p_sp on top of well.p_choke
+        well = dataclasses.replace(well, p_choke=well.p_choke + params.mpd.on * params.mpd.p_sp)
+    grid = dh.make_grid(well, params.sim.n_cells, dtype, params.sim.n_bha_cells)
     plant0, F_hl_static, i_hold = static_plant(params, grid, dtype)
     p_static = dh.bottom_hole_pressure(plant0.downhole, grid)
     ref = make_reference(params.trip) if reference is None else reference
@@ -337,6 +338,9 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     n_ticks = n_blocks_total * tpb
     n_hl = int(math.ceil(n_ticks * spt / tl["hl_every"])) + 1
     noise = sensors.noise_streams(k_noise, tl["n_mru_pre"] + n_ticks, n_hl, n_ticks, dtype)
+    pc_every = max(int(round(1.0 / (float(params.mpd.f_pc) * dt))), 1)
+    pc_noise = (sensors.normal_stream(jax.random.fold_in(k_noise, sensors.STREAM_IDS["pc"]),
+                                      n_ticks * spt // pc_every + 1, dtype) if use_mpd else None)
     # metric window: the constant-reference phase [t1, t2]; a position hold (v_peak = 0, so
     # t1 = t2) uses the whole run after the reference start instead
     moving = ref.t2 > ref.t1
@@ -354,7 +358,8 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
         t_conn=t_conn,
         hermite=(jnp.arange(spt), *(jnp.asarray(w, dtype) for w in hermite_weights(spt, spt * dt))),
         dt=dt, t_begin=tl["t_begin"], t_fade=tl["t_fade"], steps_per_tick=spt, hl_every=tl["hl_every"],
-        n_stands=n_stands, record_every=record_every, soft_tau=soft_tau, dtype=dtype)
+        n_stands=n_stands, record_every=record_every, soft_tau=soft_tau, dtype=dtype,
+        mpd=use_mpd, pc_every=pc_every, pc_noise=pc_noise)
 
     # load-cell noise for the (at most one) sample inside each tick
     hl_idx = np.minimum(((np.arange(n_ticks) + 1) * spt) // tl["hl_every"], n_hl - 1)
@@ -388,6 +393,8 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
                              trip_time=trip_duration(ref, n_stands, t_conn),
                              complete=ctx.t2 <= t_end + 0.5 * dt, rms_persist=rms_persist,
                              diverged_twin=diverged_twin, soft_tau=soft_tau)
+    if use_mpd:
+        metrics.update(mpd.finish(final.mpd.acc, params.mpd, params.well.p_atm))
     if chi_gammas:
         t_dec = (tl["t_begin"] + dt * (1 + jnp.arange(n_blocks_total * steps_per_block)).astype(dtype))[::decim]
         metrics.update(hold_metrics(p_dec, t_dec, ref.t0, p_static, chi_gammas, dtype))

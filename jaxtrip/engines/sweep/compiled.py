@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ...model.params import MODES, Params
+from ...model.params import MODES, Params, mode_mpd
 from .columns import _RAW
 
 if TYPE_CHECKING:
@@ -113,6 +113,7 @@ def _chunk_inputs(plan: SweepPlan, grp: _Group, rows: np.ndarray, leaf_keys: lis
             flags = np.array([MODES[m] for m in col("mode", rows)], dtype=np.float64)
             X[:, col_of_leaf["control.active"]] = flags[:, 0]
             X[:, col_of_leaf["control.cmc_free"]] = flags[:, 1]
+            X[:, col_of_leaf["mpd.on"]] = [mode_mpd(m) for m in col("mode", rows)]
         elif a.key in col_of_leaf:
             X[:, col_of_leaf[a.key]] = np.asarray(col(a.column, rows), dtype=np.float64)
     seeds = np.asarray(col("seed", rows), dtype=np.int32)

@@ -11,14 +11,14 @@ from typing import Any
 import numpy as np
 
 from ...config import RunConfig, get_param
-from ...model.params import MODES
+from ...model.params import MODES, mode_mpd
 from .columns import SUMMARY_COLUMNS
 from .spec import NAMED_AXES, _Axis, _parse_sweep
 
 
-def _mode_name(active: float, cmc: float) -> str:
+def _mode_name(active: float, cmc: float, mpd_on: float = 0.0) -> str:
     for name, (a, c) in MODES.items():
-        if float(a) == float(active) and float(c) == float(cmc):
+        if float(a) == float(active) and float(c) == float(cmc) and mode_mpd(name) == float(mpd_on):
             return name
     return "custom"
 
@@ -126,7 +126,8 @@ def _build_index(cfg: RunConfig) -> tuple[_Index, list[_Axis], dict]:
         factors.append(_Factor(("seed",), len(seeds), {"seed": _column_values("seed", list(seeds))}))
     base = cfg.params
     const: dict[str, Any] = {"mode": _mode_name(float(np.asarray(base.control.active)),
-                                                float(np.asarray(base.control.cmc_free)))}
+                                                float(np.asarray(base.control.cmc_free)),
+                                                float(np.asarray(base.mpd.on)))}
     for col, key in NAMED_AXES.items():
         if key:
             const[col] = float(get_param(base, key))

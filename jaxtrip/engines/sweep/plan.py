@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from ...config import ALIASES, ConfigError, RunConfig, option_int, set_params, validate
-from ...model.params import MODES, Params
+from ...model.params import MODES, Params, mode_mpd
 from .fingerprint import _fingerprint
 from .index import _build_index, _Index
 from .spec import DEFAULT_CHUNK, DEFAULT_MARGIN, HOLD_GAMMAS, _COLUMN_OF, _Axis, _derive_kinds, _is_static
@@ -180,6 +180,7 @@ def _row_values(row: Mapping, axes: Sequence[_Axis]) -> dict[str, Any]:
         if a.key is None:
             act, cmc = MODES[v]
             vals["control.active"], vals["control.cmc_free"] = float(act), float(cmc)
+            vals["mpd.on"] = mode_mpd(v)
         else:
             vals[a.key] = v.item() if hasattr(v, "item") else v
     return vals

@@ -1,0 +1,324 @@
+"""Managed-pressure drilling topside (issue 16): RCD, choke manifold, choke, back-pressure pump
+and the choke-pressure controller, as pure, vmappable, differentiable steps.
+
+After Godhavn (MPD on floaters: a sealed annulus, a choke and a back-pressure pump whose
+controller counters the heave-driven surge and swab) and Pavlov, Kaasa and Imsland (2010),
+"Experimental disturbance rejection on a full-scale drilling rig" (choke control of the
+bottom-hole pressure oscillations during connections on floaters).
+
+Hardware (:func:`hardware_step`, one plant step ``dt``)
+-------------------------------------------------------
+* The rotating control device (RCD) seals the annulus when ``mpd.on`` = 1: the annulus
+  outflow ``q_a[0]`` (up-positive) enters the manifold, and the annulus top sees the manifold
+  pressure ``p_c`` instead of the constant ``p_atm + well.p_choke``
+  (:func:`jaxtrip.model.downhole.downhole_step`, ``p_top_dev``). Rating ``mpd.p_rcd_max`` (gauge).
+* Manifold: one lumped volume, compliance ``C_m = V_m / beta_m``::
+
+      C_m dp_c/dt = q_a0 + q_bpp - q_c(p_c, z)
+
+  With the defaults C_m = 1.3e-10 m^3/Pa, against 7.5e-10 for one annulus cell: stiff.
+* Choke: ``q_c = K_c z s(p_c - p_atm)``, ``z`` in [0, 1], no back-flow (the downstream line
+  drains to the mud-gas separator); with the static ``mpd.backflow`` the outlet line is full
+  of mud at p_atm (a trip tank) and passes back-flow, ``-K_c z s(p_atm - p_c)``. ``s`` is the square root, regularised near zero by the
+  pressure scale ``dp_r = mpd.dp_reg``::
+
+      s(x) = max(x, 0) / (x^2 + dp_r^2)^(1/4)
+
+  It is ~sqrt(x) for x >> dp_r (0.25 % low at 10 dp_r), laminar (linear, slope 1/sqrt(dp_r))
+  near 0, strictly increasing and concave on x > 0, with a finite slope everywhere: the
+  step, its Newton solve and its gradient stay finite where sqrt' is infinite.
+* Implicit treatment: the choke's conductance dq_c/dp is large at small dp, so the manifold
+  pressure is stepped by backward Euler in the choke flow, like the implicit valve and wall
+  friction of the downhole step; the annulus face flow enters explicitly (symplectic order:
+  face flows from old pressures, then pressures from the new flows)::
+
+      f(x) = x + (dt/C_m) K_c z s(x) - b = 0,   x = p_c,new - p_atm,
+      b = p_c,old - p_atm + (dt/C_m) (q_a0 + q_bpp)
+
+  f is linear for x <= 0 (the root is b when b <= 0: the choke passes nothing) and increasing
+  and concave for x > 0, where the root lies in (0, b] (with back-flow f is odd-symmetric:
+  convex for x < 0, the root in [b, 0) when b < 0). Newton's iterates clipped to the
+  bracket overshoot at most once past the root and then approach it monotonically. The start is the exact root of the unregularised equation (a quadratic in
+  sqrt(x)), off only by the regularisation, so ``N_NEWTON`` fixed iterations converge to
+  round-off with no branch (tested against bisection). The step's choke flow is then taken
+  from the volume balance, (b - x) / (dt/C_m), so the manifold's volume balance holds to
+  round-off and the pressure stays inside the bracket whatever the iteration error. The
+  face-0 inertance (rho dx/2 / A_a) against C_m is an explicit LC pair: stable for
+  omega dt < 2 (:func:`check_manifold` refuses omega dt > 1.8).
+* A manifold pressure below the vapour pressure is stored like a downhole cell's (the
+  difference is vapour volume), and exerts ``max(p_c, p_vap)``.
+* Actuators: the choke opening follows its command through a first-order lag ``tau_c``
+  (exact for a held command) with the stroke-rate limit ``r_c``; the pump rate follows its
+  command (clipped to [0, q_bpp_max]) with the lag ``tau_bpp`` and at most ``dq_bpp_max`` per
+  second (without the lag the pump side of the loop, whose plant is the annulus' resistive
+  impedance rho c / A ~ 5.5e7 Pa s/m^3, chattered at the 10 Hz tick). Main pumps are off.
+
+Controller (:func:`control_step`, each control tick, topside measurements only)
+-----------------------------------------------------------------------------
+Measured: choke pressure (sampled at ``mpd.f_pc`` with noise ``sigma_pc``, as in
+:mod:`jaxtrip.model.sensors`), the BPP rate (pump stroke counter, exact), the MRU heave velocity
+estimate (heave filter), the hoist encoder (string-top velocity gamma omega relative to the
+rig). Not used: any downhole pressure (no mud-pulse data), the load cell, the CMC stroke.
+
+1. String velocity relative to the well: ``v = v_rig_hat + gamma omega_meas`` (in slips the
+   encoder reads the parked drum, so v is the heave velocity: heave feed-forward), and its
+   acceleration ``a = a_rig_hat +`` low-passed encoder derivative.
+2. Setpoint: the static target minus the model's swab/surge estimate -k_sw v, led by the
+   pressure travel time t_lead down the annulus: ``dp_ref = p_sp + k_sw (v + t_lead a)``,
+   clipped to [0, 0.9 p_rcd_max].
+3. PI on e = dp_ref - dp_meas gives a flow correction ``q_corr = Kp e + I``; with the
+   annulus outflow estimate ``q_a0_hat = -A_ff v - C_ff d(dp_ref)/dt`` (flow feed-forward:
+   the steel displaced and the well's compliance charged at the setpoint rate), the net outflow
+   demand is ``N = q_c - q_bpp = q_a0_hat - q_corr`` (manifold balance at constant pressure).
+4. Split range: the choke takes ``q_c = q_bpp0 + N`` at the base pump rate; below its
+   smallest controlled flow (opening ``o_min``) the pump rises by the deficit. Opening by
+   inverting the characteristic at dp_ref: ``z = q_c / (K_c s(dp_ref))``.
+5. Anti-windup: back-calculation, ``I' = Ki e + k_aw (q_corr,achieved - q_corr)`` where the
+   achieved correction follows from the clipped opening and pump command.
+6. RCD protection: a measured choke pressure above 0.95 ``p_rcd_max`` opens the choke fully
+   and stops the pump for the tick (the setpoint itself is capped at 0.9 ``p_rcd_max``).
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import jax.numpy as jnp
+
+from .params import MPDParams
+from .pytree import pytree_dataclass
+
+__all__ = ["MPDHardware", "MPDController", "MPDLoop", "N_NEWTON", "root_reg", "choke_flow",
+           "manifold_step", "actuator_step", "hardware_step", "control_step", "init_mpd",
+           "top_deviation", "check_manifold", "exerted_pressure"]
+
+#: Newton iterations of the implicit manifold step (see module docstring).
+N_NEWTON = 4
+
+
+@pytree_dataclass
+class MPDHardware:
+    p_c: jnp.ndarray       # stored manifold (choke) pressure, absolute Pa
+    opening: jnp.ndarray   # choke opening z in [0, 1]
+    q_bpp: jnp.ndarray     # back-pressure pump rate, m^3/s
+
+
+@pytree_dataclass
+class MPDController:
+    o_cmd: jnp.ndarray     # choke opening command
+    q_cmd: jnp.ndarray     # pump rate command, m^3/s
+    integ: jnp.ndarray     # integral of the PI (flow, m^3/s)
+    v_h_prev: jnp.ndarray  # previous hoist velocity relative to the rig, m/s
+    a_h: jnp.ndarray       # low-passed hoist acceleration, m/s^2
+    dp_ref: jnp.ndarray    # last setpoint (gauge, Pa)
+    saturated: jnp.ndarray  # last tick's demand was not met (bool as float)
+
+
+@pytree_dataclass
+class MPDLoop:
+    hw: MPDHardware
+    ctrl: MPDController
+    p_meas: jnp.ndarray    # held choke-pressure sample (absolute, Pa)
+    acc: Any               # online metrics (dict)
+
+
+def root_reg(x, dp_reg):
+    """Regularised square root ``max(x, 0) / (x^2 + dp_reg^2)^(1/4)`` (module docstring)."""
+    xp = jnp.maximum(x, 0.0)
+    return xp * jnp.power(x * x + dp_reg * dp_reg, -0.25)
+
+
+def _root_slope(x, dp_reg):
+    """d root_reg / dx for x > 0 (0 below): (x^2/2 + r^2) / (x^2 + r^2)^(5/4)."""
+    r2 = dp_reg * dp_reg
+    return jnp.where(x > 0.0, (0.5 * x * x + r2) * jnp.power(x * x + r2, -1.25), 0.0)
+
+
+def _char(x, mp: MPDParams):
+    """The choke characteristic s(x) (odd, with ``mpd.backflow``) and its slope."""
+    if not mp.backflow:
+        return root_reg(x, mp.dp_reg), _root_slope(x, mp.dp_reg)
+    return (root_reg(x, mp.dp_reg) - root_reg(-x, mp.dp_reg),
+            _root_slope(x, mp.dp_reg) + _root_slope(-x, mp.dp_reg))
+
+
+def choke_flow(p_c, opening, mp: MPDParams, p_atm):
+    """Choke flow ``K_c z s(p_c - p_atm)`` [m^3/s] (no back-flow unless ``mpd.backflow``)."""
+    return mp.K_c * opening * _char(p_c - p_atm, mp)[0]
+
+
+def exerted_pressure(hw: MPDHardware, p_vap):
+    """The pressure the manifold exerts on the annulus top: never below the vapour pressure."""
+    return jnp.maximum(hw.p_c, p_vap)
+
+
+def manifold_step(p_old, q_in, opening, mp: MPDParams, p_atm, dt):
+    """Backward-Euler step of ``C_m dp/dt = q_in - q_c(p)`` (``q_in`` = annulus outflow plus
+    pump). Returns ``(p_new, q_c)`` with the balance ``C_m (p_new - p_old) = dt (q_in - q_c)``
+    exact (module docstring)."""
+    a = dt * mp.beta_m / mp.V_m
+    g = mp.K_c * opening
+    b = p_old - p_atm + a * q_in
+    lo, hi = (jnp.minimum(b, 0.0) if mp.backflow else 0.0), jnp.maximum(b, 0.0)
+    # start: the exact root of the unregularised x + a g sqrt(x) = |b|, a quadratic in sqrt(x)
+    bb = jnp.abs(b) if mp.backflow else hi
+    y = 2.0 * bb / (a * g + jnp.sqrt((a * g) ** 2 + 4.0 * bb))
+    x = jnp.sign(b) * y * y if mp.backflow else y * y
+    for _ in range(N_NEWTON):
+        s, ds = _char(x, mp)
+        x = jnp.clip(x - (x + a * g * s - b) / (1.0 + a * g * ds), lo, hi)
+    if not mp.backflow:
+        x = jnp.where(b > 0.0, x, b)
+    # the choke flow from the balance: exact volume balance, the pressure inside the bracket
+    return p_atm + x, (b - x) / a
+
+
+def actuator_step(hw: MPDHardware, o_cmd, q_cmd, mp: MPDParams, dt):
+    """Choke: first-order lag (exact for a held command) with the stroke-rate limit; pump:
+    command clipped to [0, q_bpp_max], followed with the lag tau_bpp and at most dq_bpp_max
+    per second."""
+    lag = -jnp.expm1(-dt / mp.tau_c)
+    dz = jnp.clip(lag * (jnp.clip(o_cmd, 0.0, 1.0) - hw.opening), -mp.r_c * dt, mp.r_c * dt)
+    opening = jnp.clip(hw.opening + dz, 0.0, 1.0)
+    lag_q = -jnp.expm1(-dt / mp.tau_bpp)
+    dq = jnp.clip(lag_q * (jnp.clip(q_cmd, 0.0, mp.q_bpp_max) - hw.q_bpp), -mp.dq_bpp_max * dt, mp.dq_bpp_max * dt)
+    return opening, jnp.clip(hw.q_bpp + dq, 0.0, mp.q_bpp_max)
+
+
+def hardware_step(hw: MPDHardware, q_a0, o_cmd, q_cmd, mp: MPDParams, p_atm, dt):
+    """One plant step of the topside: actuators, then the implicit manifold step with the
+    annulus outflow ``q_a0`` of the same step. Returns ``(hw, q_c)``."""
+    opening, q_bpp = actuator_step(hw, o_cmd, q_cmd, mp, dt)
+    p_c, q_c = manifold_step(hw.p_c, q_a0 + q_bpp, opening, mp, p_atm, dt)
+    return MPDHardware(p_c=p_c, opening=opening, q_bpp=q_bpp), q_c
+
+
+def top_deviation(hw: MPDHardware, p_top, p_vap, on):
+    """Deviation of the annulus-top pressure from the grid's static top ``p_top``: the
+    manifold's exerted pressure when MPD is on, exactly 0 when off."""
+    return jnp.where(on > 0.5, exerted_pressure(hw, p_vap) - p_top, 0.0)
+
+
+def _opening_for(q, dp, mp: MPDParams):
+    return q / (mp.K_c * jnp.maximum(root_reg(jnp.maximum(dp, mp.dp_reg), mp.dp_reg), 1e-30))
+
+
+def control_step(cs: MPDController, mp: MPDParams, *, p_meas, v_rig_hat, a_rig_hat, v_hoist, p_atm, dt_c):
+    """One MPD controller tick (module docstring, steps 1-5). ``v_hoist``: the string-top
+    velocity relative to the rig from the encoder (gamma omega_meas). Returns the new state
+    (with the commands ``o_cmd``, ``q_cmd``)."""
+    if mp.controller == "manual":
+        return MPDController(o_cmd=jnp.full_like(cs.o_cmd, mp.o_manual), q_cmd=jnp.full_like(cs.q_cmd, mp.q_bpp0),
+                             integ=cs.integ, v_h_prev=v_hoist, a_h=cs.a_h, dp_ref=cs.dp_ref,
+                             saturated=jnp.zeros_like(cs.saturated))
+    alpha = -jnp.expm1(-2.0 * jnp.pi * mp.f_acc * dt_c)
+    a_h = cs.a_h + alpha * ((v_hoist - cs.v_h_prev) / dt_c - cs.a_h)
+    v = v_rig_hat + v_hoist
+    a = a_rig_hat + a_h
+    dp_ref = jnp.clip(mp.p_sp + mp.k_sw * (v + mp.t_lead * a), 0.0, 0.9 * mp.p_rcd_max)
+    e = dp_ref - (p_meas - p_atm)
+    q_corr = mp.Kp * e + cs.integ
+    q_a0_hat = -mp.A_ff * v - mp.C_ff * (dp_ref - cs.dp_ref) / dt_c
+    net = q_a0_hat - q_corr                                  # demanded q_c - q_bpp
+    q_c_lo = mp.K_c * mp.o_min * root_reg(jnp.maximum(dp_ref, mp.dp_reg), mp.dp_reg)
+    q_c_des = mp.q_bpp0 + net
+    q_cmd = mp.q_bpp0 + jnp.maximum(q_c_lo - q_c_des, 0.0)
+    q_c_des = jnp.maximum(q_c_des, q_c_lo)
+    o_cmd = jnp.clip(_opening_for(q_c_des, dp_ref, mp), 0.0, 1.0)
+    q_cmd = jnp.clip(q_cmd, 0.0, mp.q_bpp_max)
+    # RCD protection: above 0.95 of the rating, open the choke fully and stop the pump
+    relief = (p_meas - p_atm) > 0.95 * mp.p_rcd_max
+    o_cmd = jnp.where(relief, 1.0, o_cmd)
+    q_cmd = jnp.where(relief, 0.0, q_cmd)
+    net_ach = mp.K_c * o_cmd * root_reg(jnp.maximum(dp_ref, mp.dp_reg), mp.dp_reg) - q_cmd
+    diff = (q_a0_hat - net_ach) - q_corr                     # achieved minus demanded correction
+    sat = relief | (jnp.abs(diff) > 1e-5)                    # m^3/s (0.6 L/min) not delivered
+    integ = cs.integ + dt_c * (mp.Ki * e + mp.k_aw * diff)
+    return MPDController(o_cmd=o_cmd, q_cmd=q_cmd, integ=integ, v_h_prev=v_hoist, a_h=a_h, dp_ref=dp_ref,
+                         saturated=sat.astype(cs.saturated.dtype))
+
+
+def init_mpd(mp: MPDParams, p_top, p_atm, dtype) -> MPDLoop:
+    """The topside in its static equilibrium at the annulus top pressure ``p_top``: the base
+    pump rate through the choke at the opening that passes it (manual: the held opening)."""
+    z = jnp.zeros((), dtype)
+    dp = p_top - p_atm
+    if mp.controller == "manual":
+        o0, q0 = jnp.asarray(mp.o_manual, dtype), jnp.asarray(mp.q_bpp0, dtype)
+    else:
+        o0 = jnp.clip(_opening_for(mp.q_bpp0, dp, mp), 0.0, 1.0)
+        q0 = jnp.asarray(mp.q_bpp0, dtype)
+    hw = MPDHardware(p_c=jnp.asarray(p_top, dtype), opening=o0.astype(dtype), q_bpp=q0)
+    ctrl = MPDController(o_cmd=o0.astype(dtype), q_cmd=q0, integ=z, v_h_prev=z, a_h=z,
+                         dp_ref=jnp.asarray(dp, dtype), saturated=z)
+    big = jnp.asarray(1e30, dtype)
+    acc = dict(p_max=-big, p_min=big, q_max=z, sat_ticks=z, n_ticks=z)
+    return MPDLoop(hw=hw, ctrl=ctrl, p_meas=jnp.asarray(p_top, dtype), acc=acc)
+
+
+def check_manifold(mp: MPDParams, well, n_cells: int, n_bha_cells: int, dt: float) -> None:
+    """Refuse a manifold too small for the explicit coupling with the top annulus face: the
+    LC pair (face-0 inertance rho_a (dx_p/2) / A_a, compliance V_m / beta_m) needs omega dt <= 1.8
+    (ValueError naming mpd.V_m). Concrete values (config time)."""
+    import math
+
+    import numpy as np
+
+    from .well_grid import grid_sizes, zone_lengths
+    lo = lambda x: float(np.min(np.asarray(x, float)))   # noqa: E731  (the worst case of a batch)
+    hi = lambda x: float(np.max(np.asarray(x, float)))   # noqa: E731
+    _, n_p, n_b = grid_sizes(n_cells, n_bha_cells)
+    dx_p, _ = zone_lengths(lo(well.L_d), hi(well.L_bha), n_p, n_b)
+    A_top = (hi(well.A_c) if well.casing else hi(well.A_w)) - (lo(well.A_d) + lo(well.lambda_d) / hi(well.rho_p))
+    inert = lo(well.rho_a) * 0.5 * dx_p / A_top
+    omega = 1.0 / math.sqrt(inert * lo(mp.V_m) / hi(mp.beta_m))
+    if omega * dt > 1.8:
+        v_ok = hi(mp.beta_m) / (inert * (1.8 / dt) ** 2)
+        raise ValueError(f"mpd.V_m = {lo(mp.V_m):g} m^3 is too small for sim.dt = {dt:g} s: the manifold "
+                         f"against the top annulus face rings at {omega:.0f} rad/s (omega dt = {omega * dt:.2f} "
+                         f"> 1.8); use mpd.V_m >= {v_ok:.3g} m^3 or a smaller sim.dt")
+
+
+# ---------------------------------------------------------------- loop glue (jaxtrip.model.trip)
+def substep(ml: MPDLoop, q_a0, mp: MPDParams, *, p_atm, p_vap, dt, take, z_pc, recorded):
+    """One plant step of the topside inside the trip loop: the hardware on the held commands
+    with the step's annulus outflow (nothing enters while MPD is off), the choke-pressure
+    sensor sampled and held when ``take``, the online metrics. Returns ``(loop, q_c)``."""
+    hw, q_c = hardware_step(ml.hw, jnp.where(mp.on > 0.5, q_a0, 0.0), ml.ctrl.o_cmd, ml.ctrl.q_cmd,
+                            mp, p_atm, dt)
+    p_ex = exerted_pressure(hw, p_vap)
+    p_meas = jnp.where(take, p_ex + mp.sigma_pc * z_pc, ml.p_meas)
+    a = ml.acc
+    acc = dict(a, p_max=jnp.where(recorded, jnp.maximum(a["p_max"], p_ex), a["p_max"]),
+               p_min=jnp.where(recorded, jnp.minimum(a["p_min"], p_ex), a["p_min"]),
+               q_max=jnp.where(recorded, jnp.maximum(a["q_max"], hw.q_bpp), a["q_max"]))
+    return MPDLoop(hw=hw, ctrl=ml.ctrl, p_meas=p_meas, acc=acc), q_c
+
+
+def tick(ml: MPDLoop, mp: MPDParams, *, v_rig_hat, a_rig_hat, v_hoist, p_atm, dt_c, recorded):
+    """One control tick of the MPD controller on the held measurements (:func:`control_step`)."""
+    ctrl = control_step(ml.ctrl, mp, p_meas=ml.p_meas, v_rig_hat=v_rig_hat, a_rig_hat=a_rig_hat,
+                        v_hoist=v_hoist, p_atm=p_atm, dt_c=dt_c)
+    a = ml.acc
+    acc = dict(a, sat_ticks=a["sat_ticks"] + jnp.where(recorded, ctrl.saturated, 0.0),
+               n_ticks=a["n_ticks"] + jnp.where(recorded, 1.0, 0.0))
+    return MPDLoop(hw=ml.hw, ctrl=ctrl, p_meas=ml.p_meas, acc=acc)
+
+
+def trace_row(ml: MPDLoop, q_a0, q_c, p_atm) -> dict:
+    """The MPD columns of a trace row (SI but bar for pressures)."""
+    return dict(p_choke_bar=(ml.hw.p_c - p_atm) / 1e5, p_choke_meas_bar=(ml.p_meas - p_atm) / 1e5,
+                p_choke_sp_bar=ml.ctrl.dp_ref / 1e5, choke_opening=ml.hw.opening,
+                choke_opening_cmd=ml.ctrl.o_cmd, q_bpp_m3_s=ml.hw.q_bpp, q_choke_m3_s=q_c,
+                q_ann_top_m3_s=q_a0)
+
+
+def finish(acc, mp: MPDParams, p_atm) -> dict:
+    """The MPD summary metrics (SI; NaN while MPD is off): ``choke_p_max``/``choke_p_min``
+    (gauge, Pa), ``bpp_q_max`` (m^3/s) over the recorded run, ``mpd_saturated_frac`` of the
+    recorded controller ticks whose demand the choke and pump limits cut."""
+    on = mp.on > 0.5
+    nan = jnp.nan
+    return {"choke_p_max": jnp.where(on, acc["p_max"] - p_atm, nan),
+            "choke_p_min": jnp.where(on, acc["p_min"] - p_atm, nan),
+            "bpp_q_max": jnp.where(on, acc["q_max"], nan),
+            "mpd_saturated_frac": jnp.where(on, acc["sat_ticks"] / jnp.maximum(acc["n_ticks"], 1.0), nan)}
