@@ -360,6 +360,7 @@ def test_too_few_seeds_warns(scatter_file):
     (["operability.epsilon=1.5"], "operability.epsilon", "strictly between 0 and 1"),
     (["operability.confidence=1.0"], "operability.confidence", "strictly between 0 and 1"),
     (['operability.modes=["active", "passive"]'], "operability.modes", "unknown mode"),
+    (['operability.modes=["active", "active_mpd"]', "mpd.rcd=true"], "operability.modes", "not yet supported"),
     (['operability.criterion="mean"'], "operability.criterion", '"upper_bound", "estimate"'),
     (["operability.speeds=[]"], "operability.speeds", "empty"),
     (["operability.speeds=[0.5, 0.25]"], "operability.speeds", "strictly increasing"),
