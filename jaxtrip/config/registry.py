@@ -237,21 +237,10 @@ def set_params(params: Params, values: Mapping[str, Any], *, check: bool = True)
     return dataclasses.replace(params, **changes) if changes else params
 
 
-#: Fields left out of :func:`params_to_dict` while they hold their (empty) default: keys added
-#: after results were committed, so resolved configs and sweep fingerprints of runs without
-#: them stay what they were.
-_OMIT_WHEN_EMPTY = frozenset({"trip.reference_file"})
-
-
 def params_to_dict(params: Params) -> dict[str, dict[str, Any]]:
-    """``{group: {field: value}}`` with plain Python values (arrays as lists); an empty
-    ``trip.reference_file`` (the default) is left out."""
-    out = {}
-    for g, cls in _GROUPS.items():
-        grp = getattr(params, g)
-        out[g] = {f.name: _py(getattr(grp, f.name)) for f in dataclasses.fields(cls)
-                  if not (f"{g}.{f.name}" in _OMIT_WHEN_EMPTY and getattr(grp, f.name) == "")}
-    return out
+    """``{group: {field: value}}`` with plain Python values (arrays as lists)."""
+    return {g: {f.name: _py(getattr(getattr(params, g), f.name)) for f in dataclasses.fields(cls)}
+            for g, cls in _GROUPS.items()}
 
 
 def _valid_keys(tables: tuple[str, ...] = ()) -> list[str]:

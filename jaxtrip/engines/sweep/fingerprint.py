@@ -30,9 +30,8 @@ def _json_list(blocks) -> Any:
 
 
 def _params_doc(params) -> dict:
-    """``params_to_dict`` (which leaves an empty ``trip.reference_file`` out, so existing runs
-    keep their fingerprints); a reference file enters with its text, so ``--resume`` refuses a
-    sweep whose reference file changed."""
+    """``params_to_dict``, with a reference file's text in place of its path, so ``--resume``
+    refuses a sweep whose reference file changed."""
     from ...config import params_to_dict
     from ...config.reference_input import reference_identity
 
