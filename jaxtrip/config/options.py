@@ -138,10 +138,14 @@ class TableOptions:
         return {k: raw.get(k, d) for k, (d, _) in keys.items()}
 
     def need_trip(self, cfg: Any, command: str) -> None:
-        """Refuse a config whose ``run.kind`` is not a closed-loop trip (``command`` names the
+        """Refuse a config whose ``run.kind`` is not a closed-loop trip, or one that names a
+        ``trip.reference_file`` (the engines run the sigmoid reference; ``command`` names the
         subcommand in the message)."""
         if cfg.kind != "trip":
             raise ConfigError("run.kind", cfg.kind, f"{command} needs a closed-loop trip config (kind = \"trip\")")
+        if cfg.params.trip.reference_file:
+            raise ConfigError("trip.reference_file", cfg.params.trip.reference_file,
+                              f"{command} runs the sigmoid reference; a reference file is for simulate and sweep")
 
     def training_batch(self, opt: Mapping[str, Any], cfg: Any) -> tuple[tuple[float, ...], ...]:
         """``(Hs, Tp, seeds, heldout_seeds)`` of a gradient engine's table ``opt`` (read by

@@ -114,9 +114,6 @@ def parse_design(cfg) -> DesignSpec:
 
     o = _OPT.read(cfg, DESIGN_KEYS)
     _OPT.need_trip(cfg, "jaxtrip design")
-    if cfg.params.trip.reference_file:
-        raise ConfigError("trip.reference_file", cfg.params.trip.reference_file,
-                          "jaxtrip design runs the sigmoid reference; a reference file is for simulate and sweep")
     p = cfg.params
     knots = option_int("design.knots", o["knots"], 1)
     width = None if o["width"] is None else option_float("design.width", o["width"], positive=True)

@@ -92,11 +92,7 @@ def parse_operability(cfg) -> OperabilitySpec:
     if cfg.table(SWEEP_TABLE.name) is not None:
         raise ConfigError(SWEEP_TABLE.name, cfg.table(SWEEP_TABLE.name), "an operability config takes its axes from [operability]; "
                           "remove the [sweep] table")
-    if cfg.kind != "trip":
-        raise ConfigError("run.kind", cfg.kind, 'jaxtrip operability runs closed-loop trips (kind = "trip")')
-    if cfg.params.trip.reference_file:
-        raise ConfigError("trip.reference_file", cfg.params.trip.reference_file,
-                          "jaxtrip operability runs the sigmoid reference; a reference file is for simulate and sweep")
+    _OPT.need_trip(cfg, "jaxtrip operability")
     opt = _OPT.read(cfg, OPERABILITY_KEYS)
     p = cfg.params
 

@@ -164,9 +164,6 @@ def parse_tune(cfg) -> TuneSpec:
 
     opt = _OPT.read(cfg, TUNE_KEYS)
     _OPT.need_trip(cfg, "jaxtrip tune")
-    if cfg.params.trip.reference_file:
-        raise ConfigError("trip.reference_file", cfg.params.trip.reference_file,
-                          "jaxtrip tune runs the sigmoid reference; a reference file is for simulate and sweep")
     p = cfg.params
 
     names_in = opt["params"] if isinstance(opt["params"], (list, tuple)) else [opt["params"]]
