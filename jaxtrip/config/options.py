@@ -137,15 +137,15 @@ class TableOptions:
                 raise UnknownKeyError(f"{self.table}.{k}", v, hint)
         return {k: raw.get(k, d) for k, (d, _) in keys.items()}
 
-    def need_trip(self, cfg: Any, command: str) -> None:
-        """Refuse a config whose ``run.kind`` is not a closed-loop trip, or one that names a
-        ``trip.reference_file`` (the engines run the sigmoid reference; ``command`` names the
-        subcommand in the message)."""
+    def need_trip(self, cfg: Any, command: str, *, reference_use: str | None = None) -> None:
+        """Refuse a config whose ``run.kind`` is not a closed-loop trip (``command`` names the
+        subcommand in the message) and, given ``reference_use`` (the commands that do take one),
+        one that names a ``trip.reference_file``: the engine runs the sigmoid reference."""
         if cfg.kind != "trip":
             raise ConfigError("run.kind", cfg.kind, f"{command} needs a closed-loop trip config (kind = \"trip\")")
-        if cfg.params.trip.reference_file:
+        if reference_use is not None and cfg.params.trip.reference_file:
             raise ConfigError("trip.reference_file", cfg.params.trip.reference_file,
-                              f"{command} runs the sigmoid reference; a reference file is for simulate and sweep")
+                              f"{command} runs the sigmoid reference; a reference file is for {reference_use}")
 
     def training_batch(self, opt: Mapping[str, Any], cfg: Any) -> tuple[tuple[float, ...], ...]:
         """``(Hs, Tp, seeds, heldout_seeds)`` of a gradient engine's table ``opt`` (read by

@@ -113,7 +113,7 @@ def parse_design(cfg) -> DesignSpec:
     from ...config import ConfigError, set_params
 
     o = _OPT.read(cfg, DESIGN_KEYS)
-    _OPT.need_trip(cfg, "jaxtrip design")
+    _OPT.need_trip(cfg, "jaxtrip design", reference_use="simulate and sweep")
     p = cfg.params
     knots = option_int("design.knots", o["knots"], 1)
     width = None if o["width"] is None else option_float("design.width", o["width"], positive=True)

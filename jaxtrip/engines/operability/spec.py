@@ -92,7 +92,7 @@ def parse_operability(cfg) -> OperabilitySpec:
     if cfg.table(SWEEP_TABLE.name) is not None:
         raise ConfigError(SWEEP_TABLE.name, cfg.table(SWEEP_TABLE.name), "an operability config takes its axes from [operability]; "
                           "remove the [sweep] table")
-    _OPT.need_trip(cfg, "jaxtrip operability")
+    _OPT.need_trip(cfg, "jaxtrip operability", reference_use="simulate and sweep")
     opt = _OPT.read(cfg, OPERABILITY_KEYS)
     p = cfg.params
 

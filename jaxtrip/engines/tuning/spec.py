@@ -163,7 +163,7 @@ def parse_tune(cfg) -> TuneSpec:
     from ...model.reference import check_reference, make_reference
 
     opt = _OPT.read(cfg, TUNE_KEYS)
-    _OPT.need_trip(cfg, "jaxtrip tune")
+    _OPT.need_trip(cfg, "jaxtrip tune", reference_use="simulate and sweep")
     p = cfg.params
 
     names_in = opt["params"] if isinstance(opt["params"], (list, tuple)) else [opt["params"]]
