@@ -421,7 +421,9 @@ def test_sweep_result_files_are_swapped_in_together(capsys, tmp_path, monkeypatc
     assert main(["sweep", str(p), "--out", str(out), "--dry-run"]) == 0
     assert "a real run needs --force or --resume" in capsys.readouterr().err
     # a rerun that fails while writing its results leaves the old result files untouched
-    monkeypatch.setattr(S, "tables_markdown", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("disk full")))
+    from jaxtrip.engines.sweep import tables as sweep_tables
+
+    monkeypatch.setattr(sweep_tables, "tables_markdown", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("disk full")))
     with pytest.raises(RuntimeError, match="disk full"):
         S.run_sweep(load_config(p, ["run.title=changed"]), out, resume=True, progress=False)
     assert {f: (out / f).read_bytes() for f in snapshot} == snapshot

@@ -26,7 +26,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import io
+from ..io import atomic_write_json, write_manifest, write_trace_csv
 from ..config import RunConfig
 from ..config.plausible import implausible
 from ..model import downhole, hoist, hoist_run
@@ -94,16 +94,16 @@ class Result:
         ``manifest.json`` into ``out_dir`` (created); returns their paths."""
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
-        io.atomic_write_json(out_dir / "metrics.json", self.metrics)
+        atomic_write_json(out_dir / "metrics.json", self.metrics)
         cols = {c: self.trace[c].to_numpy() for c in self.trace.columns}
-        paths = {"metrics": out_dir / "metrics.json", "trace": io.write_trace_csv(out_dir / "trace.csv", cols)}
+        paths = {"metrics": out_dir / "metrics.json", "trace": write_trace_csv(out_dir / "trace.csv", cols)}
         paths["figure"] = self.plot(out_dir / f"{self.cfg.name}.png")
         cfg = self.cfg
         manifest = {"run": cfg.name, "kind": cfg.kind, "mode": cfg.mode, "seed": cfg.seed,
                     "wall_time_s": round(self.wall_time_s, 3),
                     "dtype": cfg.params.sim.dtype, "dt_s": float(cfg.params.sim.dt),
                     "n_cells": int(cfg.params.sim.n_cells), **self.metrics}
-        io.write_manifest(out_dir / "manifest.json", manifest)
+        write_manifest(out_dir / "manifest.json", manifest)
         paths["manifest"] = out_dir / "manifest.json"
         return paths
 

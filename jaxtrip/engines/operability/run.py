@@ -49,7 +49,7 @@ def run_operability(cfg, out_dir: str | os.PathLike | None = None, resume: bool 
     (:func:`jaxtrip.engines.sweep.run_sweep`), so that ``jaxtrip operability --resume`` reuses them."""
     import pandas as pd
 
-    from ... import io
+    from ...io import staged_dir
     from ..sweep import run_sweep
 
     T0 = time.perf_counter()
@@ -93,7 +93,7 @@ def run_operability(cfg, out_dir: str | os.PathLike | None = None, resume: bool 
                 .get("compute_sessions", [])]
     # the result files appear together: written into a temporary sibling folder that replaces
     # ``out`` on success, with the speeds' sweeps (runs/, resumable) moved over
-    with io.staged_dir(out, keep=("runs",)) as stage:
+    with staged_dir(out, keep=("runs",)) as stage:
         _write_results(cfg, spec, stage, summary=summary, counts=counts, envelope=envelope, downtime=downtime,
                        mapped=mapped, sessions=sessions, csv_kw=csv_kw, resume=resume, T0=T0)
     wall = time.perf_counter() - T0
@@ -106,21 +106,21 @@ def run_operability(cfg, out_dir: str | os.PathLike | None = None, resume: bool 
 def _write_results(cfg, spec: OperabilitySpec, out: Path, *, summary, counts, envelope, downtime, mapped,
                    sessions, csv_kw, resume: bool, T0: float) -> None:
     """Every result file of :func:`run_operability` into ``out`` (its staging folder)."""
-    from ... import io
+    from ...io import atomic_write_text, write_manifest
     from ...config import resolved_toml
 
-    io.atomic_write_text(out / "config.resolved.toml", resolved_toml(cfg))
-    io.atomic_write_text(out / "counts.csv", counts.to_csv(**csv_kw))
-    io.atomic_write_text(out / "envelope.csv", envelope.to_csv(**csv_kw))
-    io.atomic_write_text(out / "downtime.csv", downtime.to_csv(**csv_kw))
-    io.atomic_write_text(out / "scatter_mapped.csv", _mapped_frame(mapped).to_csv(**csv_kw))
+    atomic_write_text(out / "config.resolved.toml", resolved_toml(cfg))
+    atomic_write_text(out / "counts.csv", counts.to_csv(**csv_kw))
+    atomic_write_text(out / "envelope.csv", envelope.to_csv(**csv_kw))
+    atomic_write_text(out / "downtime.csv", downtime.to_csv(**csv_kw))
+    atomic_write_text(out / "scatter_mapped.csv", _mapped_frame(mapped).to_csv(**csv_kw))
     title = cfg.title or "Safe tripping speed and weather downtime"
-    io.atomic_write_text(out / "tables.md", tables_markdown(spec, counts, envelope, downtime, title=title,
+    atomic_write_text(out / "tables.md", tables_markdown(spec, counts, envelope, downtime, title=title,
                                                             n_diverged=int((summary["status"] != "ok").sum())))
     figs = [fig_safe_speed(envelope, spec, out / "safe_speed.png", title=title),
             fig_downtime(downtime, spec, out / "downtime.png", title=title)]
     wall = time.perf_counter() - T0
-    io.write_manifest(out / "manifest.json", {
+    write_manifest(out / "manifest.json", {
         "run": cfg.name, "kind": "operability", "modes": list(spec.modes), "Hs": list(spec.Hs), "Tp": list(spec.Tp),
         "speeds": list(spec.speeds), "n_realisations": spec.n, "n_needed": spec.n_needed,
         "epsilon": spec.epsilon, "confidence": spec.confidence, "criterion": spec.criterion,
