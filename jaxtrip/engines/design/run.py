@@ -27,6 +27,7 @@ import numpy as np
 
 from .designer import Designer, fixed_window, make_box, optimise_design
 from .spec import DesignSpec, parse_design
+from ...io import atomic_write_text, default_out_dir, staged_dir, write_manifest
 
 _FIT_FILES = ("tuned.json", "history.csv", "reference.json", "config.resolved.toml")
 
@@ -39,8 +40,7 @@ def run_design(cfg, out_dir: str | os.PathLike | None = None, *, spec: DesignSpe
     ``out_dir`` through a staged sibling swapped in on success. ``evaluate_only``: no fit; the
     designs come from ``tuned`` (default ``out_dir/tuned.json``), whose fit files are kept.
     Returns the tuned.json dict."""
-    from ... import io
-    final = io.default_out_dir(cfg, out_dir)
+    final = default_out_dir(cfg, out_dir)
     keep: tuple = ()
     prior = None
     if evaluate_only:
@@ -52,7 +52,7 @@ def run_design(cfg, out_dir: str | os.PathLike | None = None, *, spec: DesignSpe
         if "bands" not in prior:
             raise ValueError(f"design --evaluate-only: {src} holds no band designs (written by an older jaxtrip)")
         keep = tuple(p.name for p in final.glob("*") if p.name in _FIT_FILES or p.name.startswith("reference_band"))
-    with io.staged_dir(final, keep=keep) as stage:
+    with staged_dir(final, keep=keep) as stage:
         return _run_design(cfg, stage, spec=spec, progress=progress, stream=stream, prior=prior)
 
 
@@ -111,7 +111,6 @@ def _mode(base, spec) -> dict:
 def _run_design(cfg, out: Path, *, spec, progress, stream, prior) -> dict:
     import pandas as pd
 
-    from ... import io
     from ...config import resolved_toml
     from ...model.reference_file import reference_from_dict, reference_to_dict, write_reference
 
@@ -121,7 +120,7 @@ def _run_design(cfg, out: Path, *, spec, progress, stream, prior) -> dict:
     base = cfg.params
     t1f, t2f = fixed_window(base.trip)
     if prior is None:
-        io.atomic_write_text(out / "config.resolved.toml", resolved_toml(cfg))
+        atomic_write_text(out / "config.resolved.toml", resolved_toml(cfg))
         box = make_box(spec, base.trip)
         designer = Designer(base, box, spec)        # one compiled step shared by every band
         bands, hist_all = [], []
@@ -154,8 +153,8 @@ def _run_design(cfg, out: Path, *, spec, progress, stream, prior) -> dict:
     _evaluate(base, spec, res, out, stream, reference_from_dict)
     res["heldout_wall_s"] = time.perf_counter() - T1
     res["wall_s"] = time.perf_counter() - T0
-    io.atomic_write_text(out / "tuned.json", json.dumps(res, indent=2, default=float) + "\n")
-    io.write_manifest(out / "manifest.json", {"run": cfg.name, "kind": "design", "bands": len(res["bands"]),
+    atomic_write_text(out / "tuned.json", json.dumps(res, indent=2, default=float) + "\n")
+    write_manifest(out / "manifest.json", {"run": cfg.name, "kind": "design", "bands": len(res["bands"]),
                                               "heldout_rows": sum(r["n"] for r in res["heldout"]),
                                               "evaluate_only": prior is not None, "wall_time_s": round(res["wall_s"], 3)})
     return res
@@ -187,8 +186,7 @@ def _evaluate(base, spec, res, out: Path, stream, reference_from_dict) -> None:
              f"ZV/ZVD tuned to the mode T_d = {mode['period_s']:.3f} s, damping {mode['damping']:.3f} ({mode['source']}).",
              "Optimised: " + "; ".join(f"band {b['band']} trained on Hs {b['train_Hs']}" for b in res["bands"]) + "."]
     io_text = F.heldout_markdown(summary, title="Reference design: held-out evaluation", notes=notes)
-    from ... import io
-    io.atomic_write_text(out / "tables.md", io_text)
+    atomic_write_text(out / "tables.md", io_text)
     refs = dict(base_refs)
     for b in bands:
         refs["optimised" + (f" {b.label}" if nb > 1 else "")] = b.reference

@@ -20,6 +20,7 @@ from .objective import Tuner, make_box, scenario_batch
 from .report import heldout_summary, tables_markdown
 from .schedule import _in_band, band_index, band_label, schedule_toml
 from .spec import TuneSpec, parse_tune
+from ...io import atomic_write_json, atomic_write_text, staged_dir, write_manifest
 
 #: The held-out metrics of tuned.json: (name, column of the held-out table; its unit ends it).
 _HELDOUT_METRICS = (("dp", "dp_bh_bar"), ("dp_common", "dp_common_bar"), ("rms_persist", "rms_persist_bar"),
@@ -33,11 +34,10 @@ def run_tuning(cfg, out_dir: str | os.PathLike | None = None, *, spec: TuneSpec 
     sibling of ``out_dir`` (default ``results/<cfg.name>/``, as every command: one folder per
     config, not one shared by every tuning config) that replaces it only when the whole run
     succeeds (:func:`jaxtrip.io.staged_dir`): a failed run leaves the folder as it was."""
-    from ... import io
     from .. import tuning   # the body is looked up on the package, where tests may replace it
 
     final = default_out_dir(cfg, out_dir)
-    with io.staged_dir(final) as stage:
+    with staged_dir(final) as stage:
         return tuning._run_tuning(cfg, stage, spec=spec, progress=progress, stream=stream)
 
 
@@ -45,13 +45,12 @@ def _run_tuning(cfg, out: Path, *, spec: TuneSpec | None, progress: bool, stream
     """The body of :func:`run_tuning`, writing into ``out`` (the staging folder)."""
     import pandas as pd
 
-    from ... import io
     from ...config import resolved_toml
 
     T0 = time.perf_counter()
     stream = (stream or sys.stderr) if progress else None
     spec = spec or parse_tune(cfg)
-    io.atomic_write_text(out / "config.resolved.toml", resolved_toml(cfg))
+    atomic_write_text(out / "config.resolved.toml", resolved_toml(cfg))
     base = cfg.params
     box = make_box(spec, base)
     tuner = Tuner(base, box, spec.objective, checkpoint=spec.checkpoint)
@@ -116,7 +115,7 @@ def _run_tuning(cfg, out: Path, *, spec: TuneSpec | None, progress: bool, stream
         fname = f"schedule_Hs_{tag}.toml"
         info = {"Hs": f["Hs"], "seeds": _seed_text(spec.seeds), "loss_start": f["history"][0]["loss_bar"],
                 "loss_tuned": f["best"]["loss_bar"], "last": i == len(spec.bands) - 1}
-        io.atomic_write_text(out / fname, schedule_toml(cfg, names, f["values"], band, info))
+        atomic_write_text(out / fname, schedule_toml(cfg, names, f["values"], band, info))
         schedule.append({"band": band_label(band), "Hs_lo_m": band[0], "Hs_hi_m": band[1],
                          "train_Hs_m": " ".join(f"{h:g}" for h in f["Hs"]),
                          **{_col(n): v for n, v in zip(names, f["values"])},
@@ -162,11 +161,11 @@ def _run_tuning(cfg, out: Path, *, spec: TuneSpec | None, progress: bool, stream
         "spec": spec.as_dict(),
         "timing": timing,
     }
-    io.atomic_write_json(out / "tuned.json", result)
+    atomic_write_json(out / "tuned.json", result)
     title = cfg.title or "Gradient-based tuning of zeta, omega_b and a_peak"
-    io.atomic_write_text(out / "tables.md", tables_markdown(spec=spec, fits=fits, summary=summary, designs=labels,
+    atomic_write_text(out / "tables.md", tables_markdown(spec=spec, fits=fits, summary=summary, designs=labels,
                                                             schedule=schedule, timing=timing, title=title))
-    io.write_manifest(out / "manifest.json", {"run": cfg.name, "kind": "tune", "mode": cfg.mode,
+    write_manifest(out / "manifest.json", {"run": cfg.name, "kind": "tune", "mode": cfg.mode,
                                               "wall_time_s": round(wall, 2), "peak_rss_mb": round(peak_rss_mb(), 1),
                                               "dtype": base.sim.dtype, "dt_s": float(base.sim.dt),
                                               "n_cells": int(base.sim.n_cells), "duration_s": float(base.sim.duration)})
