@@ -115,19 +115,21 @@ def test_controller_holds_setpoint_against_pump_step(q_step):
     """A step in the flow entering the manifold (the rig pump starting, or the annulus drawing
     mud) at t = 5 s; the well's compliance is lumped into the manifold (V_m = 40 m^3, as the
     annulus and below-bit volumes over their bulk moduli). The PI returns the choke pressure to
-    its setpoint; a negative step is taken by the pump (split range). P-only leaves an offset."""
+    its setpoint (the default gains settle in about 35 s on this volume: an overdamped loop,
+    whose slow pole Ki / Kp is 0.17 1/s); a negative step is taken by the pump (split range).
+    P-only leaves an offset."""
     mp = MPDParams(V_m=40.0, sigma_pc=0.0, on=1.0)
     step = lambda t: jnp.where(t >= 5.0, q_step, 0.0)   # noqa: E731
-    t, dp, q, z = _topside_run(mp, step, 400)
+    t, dp, q, z = _topside_run(mp, step, 500)
     sp = float(mp.p_sp)
-    late = t >= 30.0
+    late = t >= 40.0
     assert np.max(np.abs(dp[late] - sp)) < 0.02e5, np.max(np.abs(dp[late] - sp))
     assert np.max(np.abs(dp - sp)) > 0.05e5          # the step did disturb it
     assert np.all((z >= 0) & (z <= 1)) and np.all((q >= 0) & (q <= float(mp.q_bpp_max)))
     if q_step < 0:   # the choke alone cannot take it: the pump rises by about the deficit
         assert np.mean(q[late]) > abs(q_step) and np.allclose(z[late], float(mp.o_min), atol=1e-5)
-    t, dp_p, _, _ = _topside_run(rep(mp, Ki=0.0, k_aw=0.0), step, 400)
-    assert np.min(np.abs(dp_p[t >= 30.0] - sp)) > 0.05e5    # P-only: a standing offset
+    t, dp_p, _, _ = _topside_run(rep(mp, Ki=0.0, k_aw=0.0), step, 500)
+    assert np.min(np.abs(dp_p[t >= 40.0] - sp)) > 0.05e5    # P-only: a standing offset
 
 
 # ------------------------------------------------------------------ coupled runs
@@ -185,38 +187,39 @@ def test_limits_hold_hs10_four_seeds():
     assert np.all(np.isfinite(swing)) and np.all(swing > 1e5)            # the sea is rough in slips
 
 
-def test_swing_gradient_wrt_swab_gain_matches_fd():
-    """d(in-slips swing)/d(mpd.k_sw) by autodiff (float64) at 9 gains over 2.05e6 +- 5e4 Pa s/m,
+def test_swing_gradient_wrt_surge_gain_matches_fd():
+    """d(in-slips swing)/d(mpd.k_sg) by autodiff (float64) at 9 gains over 2.0e6 +- 5e4 Pa s/m,
     against central differences of step 5e4, 2.5e4 and 1.25e4: each difference equals the
-    gradient integrated (trapezoid on the 9 gains) over its interval within 10 %, and the
-    gradient at the centre matches the smallest difference within 30 %. The swing is a max - min
-    of sampled pressures over stick-slip annulus flow: piecewise smooth, its derivative varies
-    by about 20 % between neighbouring gains, and it has a kink near 1.97e6 (measured: the
-    slope jumps from -5.2e-6 to -1e-6 bar per Pa s/m, where the extreme moves to another event),
-    so the interval lies on the smooth piece above it. A broken gradient was off by 100x or
-    exactly 0 while developing."""
+    gradient integrated (trapezoid on the 9 gains) over its interval within 5 %, and the
+    gradient at the centre matches the smallest difference within 10 % (measured: 0.05-0.3 %).
+    The swing is a max - min of sampled pressures: piecewise smooth, with kinks where the
+    extreme moves to another event (the first controller's swab gain had one inside such an
+    interval), so the interval is one measured to lie on a smooth piece. In this short run the
+    swing's extreme is a surge, so the surge slope is the gain that matters (the swab slope
+    k_sw moved it by 4.5e-9 bar per Pa s/m). A broken gradient was off by 100x or exactly 0
+    while developing."""
     p = _trip(16.0, Hs=6.0, dtype="float64", stand_length=2.0, t_connection=8.0,
               mpd_kw=dict(rcd=True, on=1.0, sigma_pc=0.0))
 
-    def swing(k_sw):
-        q = rep(p, mpd=rep(p.mpd, k_sw=k_sw))
+    def swing(k_sg):
+        q = rep(p, mpd=rep(p.mpd, k_sg=k_sg))
         m, _ = simulate_trip(q, jax.random.PRNGKey(4))
         return (m["p_slips_max_rel"] - m["p_slips_min_rel"]) / 1e5
 
-    k0, span = 2.05e6, 5e4
+    k0, span = 2.0e6, 5e4
     with jax.enable_x64(True):
         ks = k0 + span * jnp.linspace(-1.0, 1.0, 9)
         v, g = jax.jit(jax.vmap(jax.value_and_grad(swing)))(ks)
         ks, v, g = (np.asarray(x) for x in (ks, v, g))
     info = np.array2string(np.stack([v, g]), precision=4)
-    assert np.all(np.isfinite(g)) and abs(g[4]) > 1e-8, info     # bar per Pa*s/m: the gain matters
+    assert np.all(np.isfinite(g)) and abs(g[4]) > 1e-7, info     # bar per Pa*s/m: the gain matters
     for i in (0, 2, 3):                                           # steps 5e4, 2.5e4, 1.25e4
         j = 8 - i
         fd = (v[j] - v[i]) / (ks[j] - ks[i])
         integ = np.trapezoid(g[i:j + 1], ks[i:j + 1]) / (ks[j] - ks[i])
-        assert abs(fd - integ) < 0.1 * abs(integ), (i, fd, integ, info)
+        assert abs(fd - integ) < 0.05 * abs(integ), (i, fd, integ, info)
     fd_small = (v[5] - v[3]) / (ks[5] - ks[3])
-    assert abs(fd_small - g[4]) < 0.3 * abs(g[4]), (fd_small, g[4], info)
+    assert abs(fd_small - g[4]) < 0.1 * abs(g[4]), (fd_small, g[4], info)
 
 
 # ------------------------------------------------------------------ bad input

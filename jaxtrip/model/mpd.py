@@ -62,16 +62,34 @@ rig). Not used: any downhole pressure (no mud-pulse data), the load cell, the CM
 
 1. String velocity relative to the well: ``v = v_rig_hat + gamma omega_meas`` (in slips the
    encoder reads the parked drum, so v is the heave velocity: heave feed-forward), and its
-   acceleration ``a = a_rig_hat +`` low-passed encoder derivative.
-2. Setpoint: the static target minus the model's swab/surge estimate -k_sw v, led by the
-   pressure travel time t_lead down the annulus: ``dp_ref = p_sp + k_sw (v + t_lead a)``,
-   clipped to [0, 0.9 p_rcd_max].
+   acceleration ``a = a_rig_hat +`` low-passed encoder derivative (0 in slips).
+2. Setpoint: the static target minus the model's swab/surge estimate, led by the pressure
+   travel time t_lead down the annulus, in two parts because the well answers the slow trip
+   velocity and the wave-frequency motion differently: the trip plan's own velocity ``v_ref``
+   (known topside, 0 in slips) with the steady (viscous) swab slope ``k_st``, about 9 bar per
+   m/s at 1 m/s (calm sea, open top: p_bh 8.3-9.7 bar below static at the constant speed),
+   and the rest of the measured velocity, the heave the string still follows, with the
+   dynamic slope ``k_sw`` (about 21 bar per m/s in slips at Hs 8 m: the mud column's inertia
+   and compliance, not its viscosity)::
+
+       u = (v - v_ref) + t_lead (a - a_ref)
+       dp_ref = p_sp + k_st (v_ref + t_lead a_ref) + (k_sw if u > 0 else k_sg) u
+
+   clipped to [0, 0.9 p_rcd_max]. The dynamic slope is asymmetric: moving down the float valve
+   shuts and the string displaces its whole outer area (surge, ``k_sg``, about 29 bar per m/s),
+   moving up the bore partly drains through it (swab, ``k_sw``, 15-25 bar per m/s; least-squares
+   fits of the open top's in-slips p_bh on the heave velocity 0.4-0.7 s earlier, Hs 8 m,
+   Tp 11 and 14 s). One slope for both (the first design, k_st = k_sw) asked
+   for 35 bar at 1 m/s and sat on the cap while moving.
 3. PI on e = dp_ref - dp_meas gives a flow correction ``q_corr = Kp e + I``; with the
    annulus outflow estimate ``q_a0_hat = -A_ff v - C_ff d(dp_ref)/dt`` (flow feed-forward:
    the steel displaced and the well's compliance charged at the setpoint rate), the net outflow
    demand is ``N = q_c - q_bpp = q_a0_hat - q_corr`` (manifold balance at constant pressure).
 4. Split range: the choke takes ``q_c = q_bpp0 + N`` at the base pump rate; below its
-   smallest controlled flow (opening ``o_min``) the pump rises by the deficit. Opening by
+   smallest controlled flow (opening ``o_min``) the pump rises by the deficit, above its
+   largest (opening ``o_max``) the pump falls by the excess (to 0 at most): at a low
+   setpoint (the surge half of a heave cycle in slips) the fully open choke alone cannot
+   pass the annulus outflow plus the base pump rate. Opening by
    inverting the characteristic at dp_ref: ``z = q_c / (K_c s(dp_ref))``.
 5. Anti-windup: back-calculation, ``I' = Ki e + k_aw (q_corr,achieved - q_corr)`` where the
    achieved correction follows from the clipped opening and pump command.
@@ -107,8 +125,6 @@ class MPDController:
     o_cmd: jnp.ndarray     # choke opening command
     q_cmd: jnp.ndarray     # pump rate command, m^3/s
     integ: jnp.ndarray     # integral of the PI (flow, m^3/s)
-    v_h_prev: jnp.ndarray  # previous hoist velocity relative to the rig, m/s
-    a_h: jnp.ndarray       # low-passed hoist acceleration, m/s^2
     dp_ref: jnp.ndarray    # last setpoint (gauge, Pa)
     saturated: jnp.ndarray  # last tick's demand was not met (bool as float)
 
@@ -202,27 +218,36 @@ def _opening_for(q, dp, mp: MPDParams):
     return q / (mp.K_c * jnp.maximum(root_reg(jnp.maximum(dp, mp.dp_reg), mp.dp_reg), 1e-30))
 
 
-def control_step(cs: MPDController, mp: MPDParams, *, p_meas, v_rig_hat, a_rig_hat, v_hoist, p_atm, dt_c):
-    """One MPD controller tick (module docstring, steps 1-5). ``v_hoist``: the string-top
-    velocity relative to the rig from the encoder (gamma omega_meas). Returns the new state
-    (with the commands ``o_cmd``, ``q_cmd``)."""
+def control_step(cs: MPDController, mp: MPDParams, *, p_meas, v_rig_hat, a_rig_hat, v_hoist, p_atm, dt_c,
+                 v_ref=0.0, v_ref_ahead=0.0, slips=False, slips_ahead=False, active=1.0):
+    """One MPD controller tick (module docstring, steps 1-6). ``v_hoist``: the string-top
+    velocity relative to the rig from the encoder (gamma omega_meas); ``v_ref``: the trip
+    plan's reference velocity now (0 in slips), ``v_ref_ahead`` and ``slips_ahead`` the plan
+    ``mpd.t_lead`` ahead; ``slips``: the string is in the slips now (the drawworks
+    controller's state); ``active``: the hoist compensates the heave (``control.active``).
+    Returns the new state (with the commands ``o_cmd``, ``q_cmd``)."""
     if mp.controller == "manual":
         return MPDController(o_cmd=jnp.full_like(cs.o_cmd, mp.o_manual), q_cmd=jnp.full_like(cs.q_cmd, mp.q_bpp0),
-                             integ=cs.integ, v_h_prev=v_hoist, a_h=cs.a_h, dp_ref=cs.dp_ref,
+                             integ=cs.integ, dp_ref=cs.dp_ref,
                              saturated=jnp.zeros_like(cs.saturated))
-    alpha = -jnp.expm1(-2.0 * jnp.pi * mp.f_acc * dt_c)
-    a_h = cs.a_h + alpha * ((v_hoist - cs.v_h_prev) / dt_c - cs.a_h)
-    v = v_rig_hat + v_hoist
-    a = a_rig_hat + a_h
-    dp_ref = jnp.clip(mp.p_sp + mp.k_sw * (v + mp.t_lead * a), 0.0, 0.9 * mp.p_rcd_max)
+    v = v_rig_hat + v_hoist                                   # string velocity relative to the well
+    heave_ahead = v_rig_hat + mp.t_lead * a_rig_hat           # the rig's heave velocity t_lead ahead
+    # the heave the string will follow t_lead ahead: all of it in slips or without compensation;
+    # with it, what the compensation leaves now (none while the string is parked now)
+    u_moving = (1.0 - active) * heave_ahead + active * jnp.where(slips, 0.0, v - v_ref)
+    u = jnp.where(slips_ahead, heave_ahead, u_moving)
+    swab = mp.k_st * v_ref_ahead + jnp.where(u > 0.0, mp.k_sw, mp.k_sg) * u
+    dp_ref = jnp.clip(mp.p_sp + swab, 0.0, 0.9 * mp.p_rcd_max)
     e = dp_ref - (p_meas - p_atm)
     q_corr = mp.Kp * e + cs.integ
     q_a0_hat = -mp.A_ff * v - mp.C_ff * (dp_ref - cs.dp_ref) / dt_c
     net = q_a0_hat - q_corr                                  # demanded q_c - q_bpp
-    q_c_lo = mp.K_c * mp.o_min * root_reg(jnp.maximum(dp_ref, mp.dp_reg), mp.dp_reg)
+    s_ref = root_reg(jnp.maximum(dp_ref, mp.dp_reg), mp.dp_reg)
+    q_c_lo, q_c_hi = mp.K_c * mp.o_min * s_ref, mp.K_c * mp.o_max * s_ref
     q_c_des = mp.q_bpp0 + net
-    q_cmd = mp.q_bpp0 + jnp.maximum(q_c_lo - q_c_des, 0.0)
-    q_c_des = jnp.maximum(q_c_des, q_c_lo)
+    # split range: outside the choke's range [o_min, o_max] the pump takes the rest
+    q_cmd = mp.q_bpp0 + jnp.maximum(q_c_lo - q_c_des, 0.0) - jnp.maximum(q_c_des - q_c_hi, 0.0)
+    q_c_des = jnp.clip(q_c_des, q_c_lo, jnp.maximum(q_c_hi, q_c_lo))
     o_cmd = jnp.clip(_opening_for(q_c_des, dp_ref, mp), 0.0, 1.0)
     q_cmd = jnp.clip(q_cmd, 0.0, mp.q_bpp_max)
     # RCD protection: above 0.95 of the rating, open the choke fully and stop the pump
@@ -233,7 +258,7 @@ def control_step(cs: MPDController, mp: MPDParams, *, p_meas, v_rig_hat, a_rig_h
     diff = (q_a0_hat - net_ach) - q_corr                     # achieved minus demanded correction
     sat = relief | (jnp.abs(diff) > 1e-5)                    # m^3/s (0.6 L/min) not delivered
     integ = cs.integ + dt_c * (mp.Ki * e + mp.k_aw * diff)
-    return MPDController(o_cmd=o_cmd, q_cmd=q_cmd, integ=integ, v_h_prev=v_hoist, a_h=a_h, dp_ref=dp_ref,
+    return MPDController(o_cmd=o_cmd, q_cmd=q_cmd, integ=integ, dp_ref=dp_ref,
                          saturated=sat.astype(cs.saturated.dtype))
 
 
@@ -248,7 +273,7 @@ def init_mpd(mp: MPDParams, p_top, p_atm, dtype) -> MPDLoop:
         o0 = jnp.clip(_opening_for(mp.q_bpp0, dp, mp), 0.0, 1.0)
         q0 = jnp.asarray(mp.q_bpp0, dtype)
     hw = MPDHardware(p_c=jnp.asarray(p_top, dtype), opening=o0.astype(dtype), q_bpp=q0)
-    ctrl = MPDController(o_cmd=o0.astype(dtype), q_cmd=q0, integ=z, v_h_prev=z, a_h=z,
+    ctrl = MPDController(o_cmd=o0.astype(dtype), q_cmd=q0, integ=z,
                          dp_ref=jnp.asarray(dp, dtype), saturated=z)
     big = jnp.asarray(1e30, dtype)
     acc = dict(p_max=-big, p_min=big, q_max=z, sat_ticks=z, n_ticks=z)
@@ -294,10 +319,12 @@ def substep(ml: MPDLoop, q_a0, mp: MPDParams, *, p_atm, p_vap, dt, take, z_pc, r
     return MPDLoop(hw=hw, ctrl=ml.ctrl, p_meas=p_meas, acc=acc), q_c
 
 
-def tick(ml: MPDLoop, mp: MPDParams, *, v_rig_hat, a_rig_hat, v_hoist, p_atm, dt_c, recorded):
+def tick(ml: MPDLoop, mp: MPDParams, *, v_rig_hat, a_rig_hat, v_hoist, p_atm, dt_c, recorded, v_ref=0.0,
+         v_ref_ahead=0.0, slips=False, slips_ahead=False, active=1.0):
     """One control tick of the MPD controller on the held measurements (:func:`control_step`)."""
     ctrl = control_step(ml.ctrl, mp, p_meas=ml.p_meas, v_rig_hat=v_rig_hat, a_rig_hat=a_rig_hat,
-                        v_hoist=v_hoist, p_atm=p_atm, dt_c=dt_c)
+                        v_hoist=v_hoist, p_atm=p_atm, dt_c=dt_c, v_ref=v_ref,
+                        v_ref_ahead=v_ref_ahead, slips=slips, slips_ahead=slips_ahead, active=active)
     a = ml.acc
     acc = dict(a, sat_ticks=a["sat_ticks"] + jnp.where(recorded, ctrl.saturated, 0.0),
                n_ticks=a["n_ticks"] + jnp.where(recorded, 1.0, 0.0))

@@ -282,7 +282,7 @@ class MPDParams:
                                              "passes back-flow into the manifold; false = it drains (no back-flow)")
     p_rcd_max: float = param(35e5, plausible=(5e5, 1e8), symbol="p_RCD", unit="Pa", positive=True,
                              doc="pressure rating of the RCD (gauge); the setpoint stays below 0.9 of it")
-    p_sp: float = param(15e5, plausible=(0.0, 5e6), symbol="p_c,sp", unit="Pa", nonneg=True,
+    p_sp: float = param(17e5, plausible=(0.0, 5e6), symbol="p_c,sp", unit="Pa", nonneg=True,
                         doc="static choke-pressure target (gauge, added to well.p_choke in the MPD modes)")
     V_m: float = param(0.2, plausible=(0.01, 5.0), symbol="V_m", unit="m^3", positive=True,
                        doc="mud volume of the choke manifold and the lines from the RCD")
@@ -309,31 +309,37 @@ class MPDParams:
                               doc="rate limit of the back-pressure pump")
     o_min: float = param(0.02, symbol="", unit="-", bounds=(0.0, 1.0),
                          doc="smallest opening the controller commands before it raises the pump (split range)")
+    o_max: float = param(0.9, symbol="", unit="-", bounds=(0.0, 1.0),
+                         doc="largest opening the controller commands before it lowers the pump (split range)")
     f_pc: float = static_field(20.0, plausible=(1.0, 200.0), symbol="", unit="Hz", positive=True,
                                doc="choke-pressure sensor sample rate")
     sigma_pc: float = param(5e3, plausible=(0.0, 1e5), symbol="eta_pc", unit="Pa", nonneg=True,
                             doc="choke-pressure sensor noise std")
-    Kp: float = param(1.5e-8, plausible=(0.0, 1e-6), symbol="K_p,c", unit="m^3/(s*Pa)", nonneg=True,
+    Kp: float = param(3e-8, plausible=(0.0, 1e-6), symbol="K_p,c", unit="m^3/(s*Pa)", nonneg=True,
                       doc="proportional gain of the choke-pressure loop (flow demand per Pa of error)")
     Ki: float = param(5e-9, plausible=(0.0, 1e-5), symbol="K_i,c", unit="m^3/(s^2*Pa)", nonneg=True,
                       doc="integral gain of the choke-pressure loop")
     k_aw: float = param(2.0, plausible=(0.0, 100.0), symbol="", unit="1/s", nonneg=True,
                         doc="back-calculation anti-windup rate on the choke and pump limits")
-    k_sw: float = param(2e6, plausible=(0.0, 1e7), symbol="k_sw", unit="Pa*s/m", nonneg=True,
-                        doc="swab/surge model: setpoint raise per m/s of upward string velocity (default: the "
-                            "in-slips slope of p_bh on the string velocity, about 21 bar per m/s, measured at "
-                            "Hs 8 m with the open top)")
-    t_lead: float = param(0.8, plausible=(0.0, 5.0), symbol="t_lead", unit="s", nonneg=True,
-                          doc="phase lead of the setpoint: the pressure travel time down the annulus (L_d / c, "
-                              "1.3 s) less the bottom-hole pressure's own lag behind the string velocity "
-                              "(about 0.5 s, measured with the open top)")
+    k_sw: float = param(2.2e6, plausible=(0.0, 1e7), symbol="k_sw", unit="Pa*s/m", nonneg=True,
+                        doc="swab model: setpoint raise per m/s of upward heave the string follows (in slips, or "
+                            "left by the compensation); the open top's in-slips slope is 15-25 bar per m/s at Hs 8 m")
+    k_sg: float = param(2e6, plausible=(0.0, 1e7), symbol="k_sg", unit="Pa*s/m", nonneg=True,
+                        doc="surge model: setpoint drop per m/s of downward heave the string follows (float "
+                            "valve shut: the whole outer area displaces; the open top's slope is about 29 bar per m/s)")
+    k_st: float = param(9e5, plausible=(0.0, 1e7), symbol="k_st", unit="Pa*s/m", nonneg=True,
+                        doc="steady swab/surge model: setpoint raise per m/s of the trip plan's upward reference "
+                            "velocity (default: the calm-sea steady swab at 1 m/s, 8.3-9.7 bar, open top)")
+    t_lead: float = param(1.4, plausible=(0.0, 5.0), symbol="t_lead", unit="s", nonneg=True,
+                          doc="preview of the setpoint: the plan and the heave are taken this far ahead (the bit "
+                              "sees the choke pressure 1.3 s later with gain 1.07, identified in slips at Hs 8 m, "
+                              "plus the choke's 0.3 s tracking lag, less p_bh's 0.45 s lag behind the heave)")
     A_ff: float = param(3.85e-3, plausible=(0.0, 0.05), symbol="A_ff", unit="m^2", nonneg=True,
-                        doc="flow feed-forward: annulus outflow estimate -A_ff v (the pipe steel area)")
+                        doc="flow feed-forward: annulus outflow estimate -A_ff v (the pipe steel area; the "
+                            "measured outflow is the closed-end area's, 0.013 m^2, but that gain tracked worse)")
     C_ff: float = param(0.0, plausible=(0.0, 1e-6), symbol="C_ff", unit="m^3/Pa", nonneg=True,
                         doc="flow feed-forward: compliance charged at the setpoint's rate (about the "
                             "annulus and below-bit volumes over their bulk moduli)")
-    f_acc: float = param(1.0, plausible=(0.05, 10.0), symbol="", unit="Hz", positive=True,
-                         doc="cutoff of the low-pass on the hoist acceleration estimate (encoder derivative)")
 
 
 @pytree_dataclass

@@ -228,9 +228,13 @@ def control_tick(ctx: TripContext, lp: _Loop, xs):
     u_next = jnp.where(slips, ctx.u_hold, info["u_unlimited"])
     lp = dataclasses.replace(lp, ctrl=ctrl, hfs=hfs, u_cmd=u_next, v_trip_est=info["v_trip_est"])
     if ctx.mpd:   # MPD controller: held choke pressure, heave filter, encoder (string-top velocity)
+        tau_ahead, _, slips_ahead = stand_clock(ctx.ref, t_tick + params.mpd.t_lead, ctx.n_stands, ctx.t_conn)
+        rs_ahead = sample_reference(ctx.ref, tau_ahead)   # the plan t_lead ahead (setpoint preview)
         gam = hoist.gamma_of(hp, hoist.drum_geometry(hp, lp.ctrl.spooled_est)["r_d"])
         lp = dataclasses.replace(lp, mpd=mpd.tick(lp.mpd, params.mpd, v_rig_hat=v_rig_hat, a_rig_hat=a_rig_hat,
-                                                  v_hoist=gam * w_meas, p_atm=params.well.p_atm, dt_c=h_c,
+                                                  v_hoist=gam * w_meas, v_ref=rs.velocity, v_ref_ahead=rs_ahead.velocity,
+                                                  slips=slips, slips_ahead=slips_ahead, active=cp.active,
+                                                  p_atm=params.well.p_atm, dt_c=h_c,
                                                   recorded=t_tick >= 0.0))
     # rig heave at this tick and the next, for the Hermite interpolant of the substeps
     z0, v0, a0 = waves.phasor_values(lp.phasor)

@@ -17,7 +17,9 @@ UNITS = {"v_peak": "m/s", "a_peak": "m/s^2", "Hs": "m", "Tp": "s", "zeta": "-", 
          "p_abs_min_bar": "bar",
          "peak_power_kW": "kW", "saturated_frac": "-", "bit_travel_m": "m", "trip_time_s": "s",
          "t1_s": "s", "t2_s": "s", "rms_hold_bar": "bar", "duration_s": "s",
-         "p_slips_min_rel_bar": "bar", "p_slips_max_rel_bar": "bar"}
+         "p_slips_min_rel_bar": "bar", "p_slips_max_rel_bar": "bar", "p_slips_swing_bar": "bar",
+         "choke_p_max_bar": "bar", "choke_p_min_bar": "bar", "bpp_q_max_m3_s": "m^3/s", "mpd_saturated_frac": "-",
+         "swing_mean_bar": "bar", "swing_ci95_bar": "bar", "swing_ratio": "-"}
 
 
 def _fields():

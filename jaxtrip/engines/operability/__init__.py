@@ -64,6 +64,13 @@ is in :data:`OPERABILITY_KEYS` (and ``jaxtrip operability --help``):
   g TVD`` and ``(rho_frac - rho_mud) g TVD``. The pore EMW must lie below the mud's static
   equivalent density ``(p_static - p_atm) / (g TVD)`` (= ``well.rho_a`` / 1000 sg by default) and
   the fracture EMW above it.
+* MPD modes (``active_mpd``, ``constant_mpd``, with ``mpd.rcd = true``): the window is applied to
+  each realisation's deviation from its own mode's static bottom-hole pressure, which with MPD
+  includes the static choke target ``mpd.p_sp``. That is the window of an MPD operation that
+  lightens the mud by ``p_sp / (g TVD)`` so that mud and back-pressure give the conventional
+  static pressure; the model keeps the mud and adds ``p_sp`` instead (the lighter mud's smaller
+  friction and inertia are not modelled), so the deviations of every mode are compared with the
+  same margins.
 * ``trip_stands``: stands in the whole trip, for the trip time (default ``ceil(well.L_d /
   trip.stand_length)``, the string length in stands).
 * ``scatter``: ``"default"`` (the shipped ``jaxtrip/data/scatter_north_atlantic.csv``) or the

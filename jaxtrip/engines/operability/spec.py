@@ -104,10 +104,6 @@ def parse_operability(cfg) -> OperabilitySpec:
             raise _err("modes", m, "unknown mode; expected one of " + ", ".join(MODES))
     if len(set(modes_in)) != len(modes_in):
         raise _err("modes", opt["modes"], "a mode is listed twice")
-    for m in modes_in:
-        if m.endswith("_mpd"):   # its window would be centred on the open top's static pressure
-            raise _err("modes", m, "MPD modes are not yet supported by operability (their static pressure "
-                                   "includes mpd.p_sp, which the window does not); use simulate or sweep")
     modes = tuple(modes_in)
 
     Hs = _grid_axis("Hs", opt["Hs"], "waves.Hs")

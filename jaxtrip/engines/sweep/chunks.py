@@ -109,7 +109,7 @@ def _chunk_header(path: Path) -> tuple[str, list[str], tuple] | None:
 def done_chunks(plan: SweepPlan, chunk_dir: str | os.PathLike) -> tuple[int, int]:
     """(chunks, scenarios) of ``plan`` already finished in ``chunk_dir``: chunk files of this
     sweep (fingerprint, outputs and row count from their headers, :func:`_chunk_header`)."""
-    names = _output_names(plan.chi_gammas)
+    names = _output_names(plan.chi_gammas, plan.mpd)
     n_done = n_scen = 0
     for path in Path(chunk_dir).glob("chunk_*.npz"):
         try:

@@ -19,7 +19,12 @@ _LABELS = {"dp_bh_bar": "bottom-hole pressure variation dp [bar]",
            "saturated_frac": "saturated fraction [-]", "bit_travel_m": "bit travel [m]",
            "trip_time_s": "trip time [s]", "rms_hold_bar": "rms of p_bh about its mean [bar]",
            "Hs": "significant wave height Hs [m]", "a_peak": "peak tripping acceleration a_peak [m/s^2]",
-           "v_peak": "peak tripping velocity v_peak [m/s]"}
+           "v_peak": "peak tripping velocity v_peak [m/s]",
+           "p_slips_swing_bar": "in-slips p_bh swing (max - min) [bar]"}
 # raw metrics of simulate_trip taken into the summary, in this order
 _RAW = ("dp_bh", "rms_persist", "p_min_rel", "p_max_rel", "peak_power", "saturated_frac", "bit_travel",
         "trip_time", "t1", "t2", "p_static", "diverged", "p_slips_min_rel", "p_slips_max_rel", "p_abs_min")
+# ... and those of the MPD topside, when a group compiles it in (mpd.rcd; NaN in non-MPD modes)
+_MPD_RAW = ("choke_p_max", "choke_p_min", "bpp_q_max", "mpd_saturated_frac")
+#: The MPD columns of summary.csv (sweeps with mpd.rcd), from :data:`_MPD_RAW`.
+MPD_COLUMNS = ("choke_p_max_bar", "choke_p_min_bar", "bpp_q_max_m3_s", "mpd_saturated_frac")

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ...model.params import MODES, Params, mode_mpd
-from .columns import _RAW
+from .columns import _MPD_RAW, _RAW
 
 if TYPE_CHECKING:
     from .plan import SweepPlan, _Group
@@ -19,8 +19,8 @@ if TYPE_CHECKING:
 _COMPILED: dict[tuple, Any] = {}
 
 
-def _output_names(chi_gammas: Sequence[float]) -> list[str]:
-    names = list(_RAW)
+def _output_names(chi_gammas: Sequence[float], mpd: bool = False) -> list[str]:
+    names = list(_RAW) + (list(_MPD_RAW) if mpd else [])
     if chi_gammas:
         names += ["rms_hold"] + [f"chi_{g}" for g in chi_gammas]
     return names
@@ -33,11 +33,12 @@ def _leaf_keys(params: Params) -> list[str]:
     return [".".join(str(getattr(k, "name", k)) for k in path) for path, _ in paths]
 
 
-def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devices: tuple):
+def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devices: tuple, mpd: bool = False):
     """jit(vmap(scenario)) over ``n_lanes`` scenarios, compiled once per device in ``devices``
     (in parallel threads); inputs: every parameter leaf (n_lanes, n_leaves) and the seeds
     (n_lanes,); output (n_lanes, n_outputs). Returns ``(executables, output names, leaf names,
     numpy dtype, compile seconds)``, cached by signature (compile seconds 0 on a cache hit).
+    ``mpd``: the outputs include the MPD topside's metrics (NaN where a group has no RCD).
 
     Data parallelism over devices is one executable per device with the lane batches dealt
     out round-robin (asynchronous dispatch), not an SPMD-partitioned program: XLA compiles a
@@ -54,11 +55,11 @@ def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devic
     from ...config import trip_reference
 
     treedef = jax.tree_util.tree_structure(params)
-    sig = _signature(params, twin, chi_gammas, n_lanes, devices)
+    sig = _signature(params, twin, chi_gammas, n_lanes, devices, mpd)
     if sig in _COMPILED:
         return (*_COMPILED[sig], 0.0)
     t0 = time.perf_counter()
-    names = _output_names(chi_gammas)
+    names = _output_names(chi_gammas, mpd)
     leaf_keys = _leaf_keys(params)
     i_v = leaf_keys.index("trip.v_peak")
     dtype = jnp.float64 if params.sim.dtype == "float64" else jnp.float32
@@ -74,7 +75,7 @@ def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devic
         # position hold: no constant-velocity window; dp over the whole recorded run
         m["dp_bh"] = jnp.where(hold, m["p_max_rel"] - m["p_min_rel"], m["dp_bh"])
         m["rms_persist"] = jnp.where(hold, jnp.nan, m["rms_persist"])
-        return jnp.stack([jnp.asarray(m[k]).astype(dtype) for k in names])
+        return jnp.stack([jnp.asarray(m.get(k, jnp.nan)).astype(dtype) for k in names])
 
     fn = jax.jit(jax.vmap(one))
 
@@ -97,7 +98,8 @@ def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devic
     return (*entry, time.perf_counter() - t0)
 
 
-def _signature(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devices: tuple) -> tuple:
+def _signature(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devices: tuple,
+               mpd: bool = False) -> tuple:
     """The cache key of a compiled program: the parameters' structure (static values included),
     the options and the devices; with a ``trip.reference_file``, also its text (a changed file
     compiles anew)."""
@@ -106,13 +108,14 @@ def _signature(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devi
     from ...config.reference_input import reference_identity
 
     sig = (jax.tree_util.tree_structure(params), bool(twin), tuple(chi_gammas), int(n_lanes),
-           tuple(d.id for d in devices))
+           tuple(d.id for d in devices)) + ((True,) if mpd else ())
     ident = reference_identity(params)
     return sig if ident is None else (*sig, ident)
 
 
-def _is_compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devices: tuple) -> bool:
-    return _signature(params, twin, chi_gammas, n_lanes, devices) in _COMPILED
+def _is_compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devices: tuple,
+                 mpd: bool = False) -> bool:
+    return _signature(params, twin, chi_gammas, n_lanes, devices, mpd) in _COMPILED
 
 
 def _chunk_inputs(plan: SweepPlan, grp: _Group, rows: np.ndarray, leaf_keys: list[str], np_dtype):
@@ -145,7 +148,7 @@ def _run_chunk(plan: SweepPlan, gi: int, rows: np.ndarray, devices: tuple) -> np
     from ...model.trip import precision
 
     grp = plan.groups[gi]
-    exes, names, leaf_keys, np_dtype, _ = _compiled(grp.params, plan.twin, plan.chi_gammas, plan.lanes, devices)
+    exes, names, leaf_keys, np_dtype, _ = _compiled(grp.params, plan.twin, plan.chi_gammas, plan.lanes, devices, plan.mpd)
     X, seeds = _chunk_inputs(plan, grp, rows, leaf_keys, np_dtype)
     width = plan.lanes
     n = len(rows)

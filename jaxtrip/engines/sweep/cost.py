@@ -102,7 +102,7 @@ def probe(plan: SweepPlan) -> dict:
     devices = tuple(jax.local_devices())
     gi, rows = plan.chunks[0]
     grp = plan.groups[gi]
-    exes, _, _, _, compile_s = _compiled(grp.params, plan.twin, plan.chi_gammas, plan.lanes, devices)
+    exes, _, _, _, compile_s = _compiled(grp.params, plan.twin, plan.chi_gammas, plan.lanes, devices, plan.mpd)
     t0 = time.perf_counter()
     _run_chunk(plan, gi, rows, devices)
     secs = time.perf_counter() - t0
@@ -145,7 +145,7 @@ def estimate(plan: SweepPlan, out: str | os.PathLike | None = None, probed: dict
         src = {"steps_per_s": BENCH_STEPS_PER_S, "compile_s": None, "peak_rss_MB": None, "source": BENCH_SOURCE}
     work = sum(_work(g.params, g.n, plan.twin) for g in plan.groups)
     compile_s = (src.get("compile_s") or COMPILE_S) * len(plan.groups)
-    names = _output_names(plan.chi_gammas)
+    names = _output_names(plan.chi_gammas, plan.mpd)
     n = plan.n_scenarios
     n_grid = len(plan.index.columns)
     n_metrics = len(METRIC_COLUMNS) + 4 + (1 + len(plan.chi_gammas) if plan.chi_gammas else 0)

@@ -1,4 +1,5 @@
-"""The PNG figures of a sweep's report kinds (thesis Figs. 8.1, 8.3, 8.4, 8.6)."""
+"""The PNG figures of a sweep's report kinds (thesis Figs. 8.1, 8.3, 8.4, 8.6; the MPD in-slips
+swing)."""
 from __future__ import annotations
 
 import math
@@ -11,7 +12,7 @@ import numpy as np
 from ...report.plotting import save_png
 from ...stats import cell_stats
 from .columns import _LABELS
-from .summary import _free_axes, quadratic_fits
+from .summary import _free_axes, quadratic_fits, slips_swing
 
 
 def _figure(n_panels: int, width_per: float = 4.2, height: float = 3.6, title: str | None = None):
@@ -115,6 +116,32 @@ def fig_chi(df, path: Path, title: str | None = None) -> Path:
     return save_png(fig, path)
 
 
+def fig_slips_swing(df, path: Path, title: str | None = None) -> Path:
+    """The in-slips bottom-hole pressure swing (max - min over the time in slips; mean over
+    the seeds with its 95 % CI band) vs Hs, a line per mode, one panel per Tp (issue 16)."""
+    from ...report.flags import has_numbers
+
+    d = df[has_numbers(df["status"])].assign(p_slips_swing_bar=slips_swing(df))
+    tps = sorted(d["Tp"].unique()) if "Tp" in d else [None]
+    fig, axes = _figure(len(tps), title=title)
+    for ax, tp in zip(axes, tps):
+        sub = d if tp is None else d[d["Tp"] == tp]
+        for label, s in _line_groups(sub, "Hs", "Tp" if tp is not None else None):
+            xs, m, lo, hi = _mean_ci(s, "Hs", "p_slips_swing_bar")
+            style = "s--" if str(s["mode"].iloc[0]).endswith("_mpd") else "o-"
+            (ln,) = ax.plot(xs, m, style, label=label, ms=4)
+            if s["seed"].nunique() > 1:
+                ax.fill_between(xs, lo, hi, color=ln.get_color(), alpha=0.2, lw=0)
+        if tp is not None:
+            ax.set_title(f"Tp = {tp:g} s", fontsize="medium")
+        ax.set_xlabel(_LABELS["Hs"])
+        ax.grid(True, alpha=0.35)
+    axes[0].set_ylabel(_LABELS["p_slips_swing_bar"])
+    axes[0].legend(fontsize="small", title="mean ± 95% CI" if d["seed"].nunique() > 1 else None,
+                   title_fontsize="small")
+    return save_png(fig, path)
+
+
 def write_figures(df, out: Path, kinds: Sequence[str], tables: Mapping[str, Any] | None = None,
                   title: str | None = None) -> list[Path]:
     """The PNG figures of the report ``kinds``; returns their paths."""
@@ -131,6 +158,9 @@ def write_figures(df, out: Path, kinds: Sequence[str], tables: Mapping[str, Any]
         fits = fits.to_dict("records") if fits is not None else quadratic_fits(df)
         paths.append(fig_acceleration(ok, fits, out / "fig_8_4_dp_vs_acceleration.png",
                                       title or "dp vs peak tripping acceleration"))
+    if "mpd" in kinds and "p_slips_min_rel_bar" in df:
+        paths.append(fig_slips_swing(ok, out / "fig_mpd_slips_swing.png",
+                                     title or "In-slips bottom-hole pressure swing vs Hs, with and without MPD"))
     if "position_control" in kinds and any(c.startswith("chi_") for c in df.columns):
         paths.append(fig_chi(ok, out / "fig_8_1_chi_vs_gamma.png", title or "Position control: χ(γ)"))
     return paths

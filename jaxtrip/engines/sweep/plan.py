@@ -134,6 +134,11 @@ class SweepPlan:
         return self._fp
 
     @property
+    def mpd(self) -> bool:
+        """Some group compiles the MPD topside in (``mpd.rcd``): the outputs add its metrics."""
+        return any(bool(g.params.mpd.rcd) for g in self.groups)
+
+    @property
     def n_scenarios(self) -> int:
         return self.index.n
 

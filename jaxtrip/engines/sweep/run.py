@@ -73,7 +73,7 @@ def run_sweep(cfg: RunConfig, out_dir: str | os.PathLike | None = None, resume: 
     chunk_dir.mkdir(parents=True, exist_ok=True)
     n_proc, pid = jax.process_count(), jax.process_index()
     devices = tuple(jax.local_devices())
-    names = _output_names(plan.chi_gammas)
+    names = _output_names(plan.chi_gammas, plan.mpd)
     fp_path = chunk_dir / "fingerprint.json"
     if stored is not None:
         check_resumable(plan, stored, out)
@@ -115,10 +115,10 @@ def run_sweep(cfg: RunConfig, out_dir: str | os.PathLike | None = None, resume: 
                 prog.note(f"stopped after {n_new} new chunk(s) (max_chunks); finish with --resume")
                 return None
             grp = plan.groups[gi]
-            if not _is_compiled(grp.params, plan.twin, plan.chi_gammas, plan.lanes, devices):
+            if not _is_compiled(grp.params, plan.twin, plan.chi_gammas, plan.lanes, devices, plan.mpd):
                 prog.note(f"compiling group {gi} ({grp.duration:g} s simulated, {len(devices)} device(s) x "
                           f"{plan.lanes} lanes) ...")
-                dt_c = _compiled(grp.params, plan.twin, plan.chi_gammas, plan.lanes, devices)[-1]
+                dt_c = _compiled(grp.params, plan.twin, plan.chi_gammas, plan.lanes, devices, plan.mpd)[-1]
                 compile_s += dt_c
                 prog.note(f"compiled in {dt_c:.1f} s")
             tk = time.perf_counter()

@@ -25,7 +25,7 @@ _COLUMN_OF = {v: k for k, v in NAMED_AXES.items() if v}
 OPTION_KEYS = ("seeds", "seed", "zip", "twin", "chi_gammas", "chunk_size", "lanes", "duration_margin",
                "tables", "figures", "max_scenarios")
 #: Report kinds for [sweep] tables / figures.
-REPORT_KINDS = ("table_8_2", "persistence", "acceleration", "position_control")
+REPORT_KINDS = ("table_8_2", "persistence", "acceleration", "position_control", "mpd")
 _KIND_ALIASES = {"modes": "table_8_2", "fig_8_3": "table_8_2", "fig_8_6": "persistence", "fig_8_4": "acceleration",
                  "table_8_1": "position_control", "fig_8_1": "position_control"}
 DEFAULT_CHUNK = 256
@@ -226,6 +226,11 @@ def _parse_sweep(cfg: RunConfig) -> tuple[list[_Axis], list[list[str]], Sequence
 
 
 def _derive_kinds(grid, twin: bool) -> tuple[str, ...]:
+    mpd = ("mpd",) if "mode" in grid and grid["mode"].astype(str).str.endswith("_mpd").any() else ()
+    return _derive_base(grid, twin) + mpd
+
+
+def _derive_base(grid, twin: bool) -> tuple[str, ...]:
     if bool((grid["v_peak"] <= 0).all()):
         return ("position_control",)
     if grid["a_peak"].nunique() >= 3:

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ...stats import cell_stats, quadratic_fit
-from .columns import METRIC_COLUMNS
+from .columns import METRIC_COLUMNS, MPD_COLUMNS
 from .spec import _KIND_ALIASES, _derive_kinds
 
 if TYPE_CHECKING:
@@ -40,6 +40,9 @@ def _summary_frame(plan: SweepPlan, values: np.ndarray, names: list[str]):
         # time in slips between stands (multi-stand trips): NaN for scenarios without slips
         cols["p_slips_min_rel_bar"] = v["p_slips_min_rel"] / 1e5
         cols["p_slips_max_rel_bar"] = v["p_slips_max_rel"] / 1e5
+    if "choke_p_max" in v:   # the MPD topside (mpd.rcd): NaN in the modes without MPD
+        cols.update(choke_p_max_bar=v["choke_p_max"] / 1e5, choke_p_min_bar=v["choke_p_min"] / 1e5,
+                    bpp_q_max_m3_s=v["bpp_q_max"], mpd_saturated_frac=v["mpd_saturated_frac"])
     chi_cols = []
     if plan.chi_gammas:
         cols["rms_hold_bar"] = v["rms_hold"] / 1e5
@@ -63,7 +66,8 @@ def _summary_frame(plan: SweepPlan, values: np.ndarray, names: list[str]):
     # sweep plan sizes every group to cover it, so this holds unless a group was cut short
     complete = hold | ~(v["t2"] > duration + 1e-6)
     window_cols = ["dp_bh_bar", "rms_persist_bar"]
-    must = [c for c in metrics.columns if c not in window_cols + ["p_slips_min_rel_bar", "p_slips_max_rel_bar"]]
+    must = [c for c in metrics.columns if c not in window_cols + ["p_slips_min_rel_bar", "p_slips_max_rel_bar"]
+            + list(MPD_COLUMNS)]
     finite = np.isfinite(metrics[must].to_numpy()).all(axis=1)
     finite &= ~complete | np.isfinite(metrics["dp_bh_bar"].to_numpy())
     if plan.twin:
@@ -83,8 +87,8 @@ def _summary_frame(plan: SweepPlan, values: np.ndarray, names: list[str]):
 
 def _metric_cols(df) -> list[str]:
     cols = [c for c in METRIC_COLUMNS if c in df.columns and c not in ("t1_s", "t2_s")]
-    cols += [c for c in df.columns if c in ("rms_hold_bar", "p_slips_min_rel_bar", "p_slips_max_rel_bar")
-             or c.startswith("chi_")]
+    cols += [c for c in df.columns if c in ("rms_hold_bar", "p_slips_min_rel_bar", "p_slips_max_rel_bar",
+                                                 "p_slips_swing_bar") + MPD_COLUMNS or c.startswith("chi_")]
     return cols
 
 
@@ -162,7 +166,59 @@ def summarise(df, kinds: Sequence[str] | None = None) -> dict[str, Any]:
     if "acceleration" in kinds:
         out["acceleration"], out["acceleration_ci"] = _pivot(df, "dp_bh_bar", ["a_peak"], ["mode"])
         out["acceleration_fit"] = pd.DataFrame(quadratic_fits(df))
+    if "mpd" in kinds and "p_slips_min_rel_bar" in df:
+        out["mpd"] = mpd_table(df)
     return out
+
+
+#: The mode each MPD mode is compared with (the same hoisting, the annulus top open).
+MPD_PARTNER = {"active_mpd": "active", "constant_mpd": "constant"}
+
+
+def slips_swing(df):
+    """The in-slips bottom-hole pressure swing of each row [bar]: ``p_slips_max_rel_bar -
+    p_slips_min_rel_bar`` (NaN without slips or for a diverged row)."""
+    return df["p_slips_max_rel_bar"] - df["p_slips_min_rel_bar"]
+
+
+def mpd_table(df):
+    """The MPD report (issue 16): per (mode, Hs, and any other varying axis but the seed) the
+    mean in-slips swing with its 95 % t-interval half-width, its ratio to the partner mode
+    without MPD (:data:`MPD_PARTNER`, the same seeds), the mean in-slips extremes, the mean
+    moving-window dp, and the topside's extremes over the seeds: the highest and lowest choke
+    pressure, the highest pump rate, the mean saturated fraction of the controller ticks."""
+    import pandas as pd
+
+    from ...report.flags import has_numbers
+
+    d = df[has_numbers(df["status"])].assign(p_slips_swing_bar=slips_swing(df))
+    by = [c for c in ("mode", "Hs") if c in d.columns]
+    by += _free_axes(d, by)
+    recs = []
+    for key, sub in _group(d, by):
+        key = key if isinstance(key, tuple) else (key,)
+        st = cell_stats(sub["p_slips_swing_bar"])
+        r = dict(zip(by, key), n=int(len(sub)), swing_mean_bar=st["mean"], swing_ci95_bar=st["ci95"],
+                 p_slips_min_rel_bar=cell_stats(sub["p_slips_min_rel_bar"])["mean"],
+                 p_slips_max_rel_bar=cell_stats(sub["p_slips_max_rel_bar"])["mean"],
+                 dp_bh_bar=cell_stats(sub["dp_bh_bar"])["mean"])
+        if "choke_p_max_bar" in sub:
+            r.update(choke_p_max_bar=float(np.nanmax(sub["choke_p_max_bar"])) if sub["choke_p_max_bar"].notna().any() else np.nan,
+                     choke_p_min_bar=float(np.nanmin(sub["choke_p_min_bar"])) if sub["choke_p_min_bar"].notna().any() else np.nan,
+                     bpp_q_max_m3_s=float(np.nanmax(sub["bpp_q_max_m3_s"])) if sub["bpp_q_max_m3_s"].notna().any() else np.nan,
+                     mpd_saturated_frac=cell_stats(sub["mpd_saturated_frac"])["mean"])
+        recs.append(r)
+    t = pd.DataFrame(recs)
+    if len(t) and "mode" in t:
+        rest = [c for c in by if c != "mode"]
+        base = t.set_index(["mode"] + rest)["swing_mean_bar"] if rest else t.set_index("mode")["swing_mean_bar"]
+        ratio = []
+        for _, r in t.iterrows():
+            partner = MPD_PARTNER.get(r["mode"])
+            k = (partner, *[r[c] for c in rest]) if rest else partner
+            ratio.append(float(r["swing_mean_bar"] / base[k]) if partner is not None and k in base.index else np.nan)
+        t["swing_ratio"] = ratio
+    return t
 
 
 def _pivot(df, metric: str, rows: list[str], cols: list[str]):

@@ -59,6 +59,15 @@ def tables_markdown(tables: Mapping[str, Any], df=None, title: str | None = None
                   _pivot_md(tables["acceleration"], tables.get("acceleration_ci")), "",
                   "Quadratic fit dp_bh_bar = c0 + c1 a_peak + c2 a_peak^2 (all seeds):", "",
                   _frame_md(tables["acceleration_fit"]), ""]
+    if "mpd" in tables and len(tables["mpd"]):
+        parts += ["## Managed pressure: in-slips bottom-hole pressure swing (issue 16)", "",
+                  "Swing = max - min of p_bh over the time in slips per realisation, its mean over the seeds "
+                  "with the 95 % t-interval half-width; swing_ratio = the MPD mode's mean over its partner's "
+                  "without MPD (active_mpd / active, constant_mpd / constant; the same seeds). p_slips_*: "
+                  "mean in-slips extremes relative to the mode's static pressure; dp_bh: mean over the "
+                  "constant-speed window while moving. Choke and pump: the extremes over every seed "
+                  "(gauge choke pressure; the RCD rating is mpd.p_rcd_max).", "",
+                  _frame_md(tables["mpd"]), ""]
     cells = tables.get("cells")
     if cells is not None and len(cells):
         parts += ["## Cell statistics over seeds", ""]
