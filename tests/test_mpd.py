@@ -37,11 +37,12 @@ def _trip(duration, *, Hs=0.0, n_cells=16, dtype="float32", mpd_kw=None, **trip)
 def test_choke_steady_flow_matches_characteristic():
     mp = MPDParams()
     dt = 1.0 / 140.0
-    for q_in, z in ((0.008, 0.2), (0.02, 0.5), (0.03, 1.0), (0.004, 0.05)):
+    for q_in, z in ((0.008, 0.2), (0.02, 0.5), (0.03, 1.0), (0.003, 0.05)):   # 0.4-22.5 bar, below the PRV
         p = jnp.asarray(P_ATM, jnp.float64) if jax.config.jax_enable_x64 else jnp.asarray(P_ATM)
         step = jax.jit(lambda p: mpd.manifold_step(p, q_in, z, mp, P_ATM, dt))
         for _ in range(3000):
-            p, q_c = step(p)
+            p, q_c, q_prv = step(p)
+        assert float(q_prv) == 0.0
         dp_theory = (q_in / (mp.K_c * z)) ** 2
         assert abs(float(q_c) - q_in) < 1e-6 * q_in + 1e-9
         # the regularised root: q = K z dp / (dp^2 + dp_r^2)^(1/4), so dp is a little above (q/Kz)^2
@@ -59,7 +60,7 @@ def test_choke_steady_flow_matches_characteristic():
 def test_manifold_step_no_choke_flow_below_atmospheric():
     """Inflow deficit: b <= 0 gives no choke flow and the explicit balance (vapour-side storage)."""
     mp = MPDParams()
-    p, q_c = mpd.manifold_step(jnp.asarray(P_ATM + 100.0), -0.01, 1.0, mp, P_ATM, 1.0 / 140.0)
+    p, q_c, _ = mpd.manifold_step(jnp.asarray(P_ATM + 100.0), -0.01, 1.0, mp, P_ATM, 1.0 / 140.0)
     assert float(q_c) == 0.0
     assert float(p) == pytest.approx(P_ATM + 100.0 - 0.01 / 140.0 * float(mp.beta_m / mp.V_m), rel=1e-5)
 
@@ -67,14 +68,16 @@ def test_manifold_step_no_choke_flow_below_atmospheric():
 @pytest.mark.parametrize("backflow", [False, True])
 def test_newton_solve_converges(backflow):
     """The fixed-count Newton solve of the implicit manifold step against bisection (float64
-    numpy) over pressures, inflows and openings that move the pressure a lot within a step."""
+    numpy) over pressures, inflows and openings that move the pressure a lot within a step,
+    above the relief valve's set pressure too (the valve's branch: the same solver on the
+    rescaled equation)."""
     mp = MPDParams(backflow=backflow)
     dt, a = 1.0 / 140.0, 1.0 / 140.0 * float(mp.beta_m / mp.V_m)
     rng = np.random.default_rng(0)
-    p_old = P_ATM + rng.uniform(-0.5e5, 30e5, 200)
+    p_old = P_ATM + rng.uniform(-0.5e5, 40e5, 200)
     q_in = rng.uniform(-0.03, 0.04, 200)
     z = rng.uniform(0.0, 1.0, 200)
-    p_new, q_c = jax.vmap(lambda p, q, zz: mpd.manifold_step(p, q, zz, mp, P_ATM, dt))(
+    p_new, q_c, q_prv = jax.vmap(lambda p, q, zz: mpd.manifold_step(p, q, zz, mp, P_ATM, dt))(
         jnp.asarray(p_old), jnp.asarray(q_in), jnp.asarray(z))
     r = float(mp.dp_reg)
     s = lambda x: np.maximum(x, 0) / (x * x + r * r) ** 0.25 - (backflow * np.maximum(-x, 0) / (x * x + r * r) ** 0.25)  # noqa: E731
@@ -82,12 +85,15 @@ def test_newton_solve_converges(backflow):
     lo, hi = np.minimum(b, 0) if backflow else np.zeros_like(b), np.maximum(b, 0)
     for _ in range(200):
         mid = 0.5 * (lo + hi)
-        f = mid + a * float(mp.K_c) * z * s(mid) - b
+        f = mid + a * float(mp.K_c) * z * s(mid) + a * float(mp.K_prv) * np.maximum(mid - float(mp.p_prv), 0) - b
         lo, hi = np.where(f < 0, mid, lo), np.where(f < 0, hi, mid)
     x_ref = np.where(backflow | (b > 0), 0.5 * (lo + hi), b)
     np.testing.assert_allclose(np.asarray(p_new) - P_ATM, x_ref, atol=2.0, rtol=1e-5)
     q_ref = float(mp.K_c) * z * s(x_ref)
     np.testing.assert_allclose(np.asarray(q_c), q_ref, atol=1e-6)
+    q_prv_ref = float(mp.K_prv) * np.maximum(x_ref - float(mp.p_prv), 0)
+    assert np.sum(q_prv_ref > 1e-3) >= 10                      # the valve's branch is exercised
+    np.testing.assert_allclose(np.asarray(q_prv), q_prv_ref, atol=1e-6)
 
 
 def _topside_run(mp, q_dist, n_ticks, spt=14, dt=1.0 / 140.0):
@@ -172,9 +178,12 @@ def test_open_choke_pump_off_reproduces_open_top(direction):
     assert np.max(np.asarray(tr1["q_bpp_m3_s"])) == 0.0
 
 
-def test_limits_hold_hs10_four_seeds():
+def test_limits_hold_hs10_twenty_seeds():
+    """20 seeds at Hs 10 m, a short stand and 20 s in slips: the choke pressure within the RCD
+    rating and above the outlet's, the pump within its rating (the committed results/mpd/ run
+    checks the same over 32 full-length seeds per MPD mode)."""
     p = _trip(36.0, Hs=10.0, stand_length=5.0, t_connection=20.0, mpd_kw=dict(rcd=True, on=1.0))
-    keys = jax.random.split(jax.random.PRNGKey(10), 4)
+    keys = jax.random.split(jax.random.PRNGKey(10), 20)
     m = jax.jit(jax.vmap(lambda k: simulate_trip(p, k)[0]))(keys)
     m = {k: np.asarray(v) for k, v in m.items()}
     mp = p.mpd
@@ -288,3 +297,31 @@ def test_sweep_mode_axis_sets_mpd_on():
     act = dict(zip(modes, X[:, keys.index("control.active")]))
     assert on == {"active": 0.0, "active_mpd": 1.0, "constant_mpd": 1.0}
     assert act == {"active": 1.0, "active_mpd": 1.0, "constant_mpd": 0.0}
+
+
+# ------------------------------------------------------------------ the tuner's MPD gains
+def _mpd_tune_cfg(t_connection=20.0, **tune):
+    from engine_configs import config_from_dict
+    d = {"mode": "active_mpd", "Tp": 12.0, "mpd": {"rcd": True},
+         "trip": {"n_stands": 1, "t_connection": t_connection}, "sim": {"duration": 70.0},
+         "run": {"kind": "trip", "seed": 0},
+         "tune": {"Hs": [6.0, 8.0], "seeds": 2, "heldout_seeds": 2, "params": ["mpd.k_sg", "mpd.t_lead"],
+                  "w_soft_dp": 0.0, "w_slips_swing": 1.0, **tune}}
+    return config_from_dict(d, name="t")
+
+
+def test_tuner_takes_the_mpd_gains_and_the_slips_swing():
+    """The MPD gains are tunable with default ranges; the objective's in-slips swing term is
+    w_slips_swing (p_slips_max - p_slips_min) in bar; it needs connections in slips."""
+    from jaxtrip.config import ConfigError
+    from jaxtrip.engines.tuning import parse_tune
+    from jaxtrip.engines.tuning.objective import scenario_loss
+
+    spec = parse_tune(_mpd_tune_cfg())
+    assert spec.names == ("mpd.k_sg", "mpd.t_lead")
+    assert spec.lo == (5e5, 0.0) and spec.hi == (5e6, 3.0)
+    assert spec.init == (float(MPDParams().k_sg), float(MPDParams().t_lead))
+    m = {"trip_time": 100.0, "sat_excess_rms": 0.0, "soft_dp": 3e5, "p_slips_max_rel": 6e5, "p_slips_min_rel": -4e5}
+    assert float(scenario_loss(m, spec.objective)) == pytest.approx(10.0 + 0.1 * 100.0)
+    with pytest.raises(ConfigError, match="needs connections"):
+        parse_tune(_mpd_tune_cfg(t_connection=0.0))

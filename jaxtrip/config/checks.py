@@ -255,7 +255,8 @@ def _check_stands(cfg: RunConfig) -> None:
 def _check_mpd(cfg: RunConfig) -> None:
     """MPD (:mod:`jaxtrip.model.mpd`): an MPD mode (``mpd.on`` = 1) needs the sealed annulus
     (``mpd.rcd = true``); with the RCD, the base pump rate within the pump's rating, the
-    static target below the setpoint cap 0.9 ``mpd.p_rcd_max``, and a manifold volume the
+    relief valve's set pressure at most the RCD rating, the static target below the setpoint
+    cap ``mpd.sp_cap`` ``mpd.p_rcd_max``, and a manifold volume the
     explicit coupling with the top annulus face can step (``mpd.V_m``). The physical ranges
     (K_c > 0, rate limits > 0, p_rcd_max > 0) are the fields' own rules."""
     m = cfg.params.mpd
@@ -266,8 +267,12 @@ def _check_mpd(cfg: RunConfig) -> None:
         return
     if not _all(np.asarray(m.q_bpp0) <= np.asarray(m.q_bpp_max)):
         raise ConfigError("mpd.q_bpp0", m.q_bpp0, f"must not exceed mpd.q_bpp_max = {format_value(m.q_bpp_max)} m^3/s")
-    if not _all(np.asarray(m.p_sp) < 0.9 * np.asarray(m.p_rcd_max)):
-        raise ConfigError("mpd.p_sp", m.p_sp, f"must be below 0.9 mpd.p_rcd_max = {format_value(0.9 * np.asarray(m.p_rcd_max))} Pa "
+    if not _all(np.asarray(m.p_prv) <= np.asarray(m.p_rcd_max)):
+        raise ConfigError("mpd.p_prv", m.p_prv, f"must not exceed the RCD rating mpd.p_rcd_max = "
+                          f"{format_value(m.p_rcd_max)} Pa (a relief valve above it does not protect the RCD)")
+    if not _all(np.asarray(m.p_sp) < np.asarray(m.sp_cap) * np.asarray(m.p_rcd_max)):
+        raise ConfigError("mpd.p_sp", m.p_sp, f"must be below mpd.sp_cap mpd.p_rcd_max = "
+                          f"{format_value(np.asarray(m.sp_cap) * np.asarray(m.p_rcd_max))} Pa "
                           "(the controller's setpoint cap)")
     if cfg.kind == "trip":
         from ..model.mpd import check_manifold

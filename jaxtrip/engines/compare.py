@@ -5,7 +5,10 @@ folders hold no trace). One labelled figure, four panels sharing the time axis: 
 pressure relative to static [bar], tripping velocity [m/s], drive power [kW] and hook load
 [kN]. A run is labelled by its folder name plus what its manifest says (mode, Hs, Tp, seed);
 ``--label`` overrides. Panels a trace lacks (e.g. a ``string_well`` run has no drive power)
-are drawn from the runs that have them.
+are drawn from the runs that have them. When a run has the MPD topside's columns
+(``mpd.rcd``), the panels are the managed-pressure set (:data:`MPD_PANELS`): bottom-hole
+pressure, choke pressure (gauge), choke opening, back-pressure pump rate and the rig heave.
+``t_range`` shows a part of the runs (a connection).
 """
 from __future__ import annotations
 
@@ -16,7 +19,7 @@ from typing import Any
 
 from ..config import ConfigError
 
-__all__ = ["PANELS", "compare_runs"]
+__all__ = ["PANELS", "MPD_PANELS", "compare_runs"]
 
 #: (trace column, panel title, y label) of each panel, top to bottom.
 PANELS = (
@@ -24,6 +27,14 @@ PANELS = (
     ("v_trip_m_s", "tripping velocity", "velocity [m/s]"),
     ("power_kW", "drawworks motor power", "power [kW]"),
     ("hook_load_kN", "hook load", "hook load [kN]"),
+)
+#: The panels when a run has the MPD topside (issue 16).
+MPD_PANELS = (
+    ("p_bh_rel_bar", "bottom-hole pressure relative to static", "p_bh - p_static [bar]"),
+    ("p_choke_bar", "choke pressure (gauge)", "p_c [bar]"),
+    ("choke_opening", "choke opening", "opening [-]"),
+    ("q_bpp_m3_s", "back-pressure pump rate", "q_bpp [m^3/s]"),
+    ("z_rig_m", "rig heave", "z_rig [m]"),
 )
 
 
@@ -49,9 +60,9 @@ def _label(run: Path) -> str:
 
 
 def compare_runs(runs: Sequence[str | Path], out: str | Path, *, labels: Sequence[str] | None = None,
-                 title: str | None = None) -> Path:
+                 title: str | None = None, t_range: Sequence[float] | None = None) -> Path:
     """Draw the traces of ``runs`` (simulate output folders) into one PNG at ``out``; returns
-    its path. Raises a one-line :class:`~jaxtrip.config.ConfigError` for a folder without a
+    its path; ``t_range`` = (t0, t1) [s] draws that part only. Raises a one-line :class:`~jaxtrip.config.ConfigError` for a folder without a
     trace, a trace without any of the panels' columns, or a label count that does not match."""
     from ..io import read_trace_csv
     from ..report.plotting import plot_panels
@@ -68,7 +79,16 @@ def compare_runs(runs: Sequence[str | Path], out: str | Path, *, labels: Sequenc
         traces.append(read_trace_csv(tr))
     names = list(labels) if labels is not None else [_label(r) for r in runs]
     panels: list[dict[str, Any]] = []
-    for col, ptitle, ylabel in PANELS:
+    if t_range is not None:
+        t_range = [float(x) for x in t_range]
+        if len(t_range) != 2 or not t_range[0] < t_range[1]:
+            raise ConfigError("--t-range", t_range, "expected two times T0 < T1 [s]")
+        traces = [tr[(tr["t_s"] >= t_range[0]) & (tr["t_s"] <= t_range[1])].reset_index(drop=True)
+                  for tr in traces]
+        if any(len(tr) == 0 for tr in traces):
+            raise ConfigError("--t-range", t_range, "a run has no trace rows in this time range")
+    chosen = MPD_PANELS if any("p_choke_bar" in tr for tr in traces) else PANELS
+    for col, ptitle, ylabel in chosen:
         legend = not panels                                  # the legend on the top panel only
         series = [(n if legend else f"_{n}", tr[col], {"t": tr["t_s"], "lw": 0.9, "color": f"C{i}"})
                   for i, (n, tr) in enumerate(zip(names, traces)) if col in tr]
@@ -76,7 +96,7 @@ def compare_runs(runs: Sequence[str | Path], out: str | Path, *, labels: Sequenc
             panels.append({"title": ptitle, "ylabel": ylabel, "series": series})
     if not panels:
         raise ConfigError("RUN_DIR", str(runs[0]), "its trace has none of the columns compared: "
-                          + ", ".join(c for c, _, _ in PANELS))
+                          + ", ".join(c for c, _, _ in chosen))
     t0 = min(float(tr["t_s"][0]) for tr in traces)
     t1 = max(float(tr["t_s"][-1]) for tr in traces)
     out = Path(out)

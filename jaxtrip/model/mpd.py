@@ -167,13 +167,8 @@ def exerted_pressure(hw: MPDHardware, p_vap):
     return jnp.maximum(hw.p_c, p_vap)
 
 
-def manifold_step(p_old, q_in, opening, mp: MPDParams, p_atm, dt):
-    """Backward-Euler step of ``C_m dp/dt = q_in - q_c(p)`` (``q_in`` = annulus outflow plus
-    pump). Returns ``(p_new, q_c)`` with the balance ``C_m (p_new - p_old) = dt (q_in - q_c)``
-    exact (module docstring)."""
-    a = dt * mp.beta_m / mp.V_m
-    g = mp.K_c * opening
-    b = p_old - p_atm + a * q_in
+def _manifold_root(a, g, b, mp: MPDParams):
+    """The root x of ``x + a g s(x) = b`` (module docstring): start, clipped Newton, no branch."""
     lo, hi = (jnp.minimum(b, 0.0) if mp.backflow else 0.0), jnp.maximum(b, 0.0)
     # start: the exact root of the unregularised x + a g sqrt(x) = |b|, a quadratic in sqrt(x)
     bb = jnp.abs(b) if mp.backflow else hi
@@ -184,8 +179,30 @@ def manifold_step(p_old, q_in, opening, mp: MPDParams, p_atm, dt):
         x = jnp.clip(x - (x + a * g * s - b) / (1.0 + a * g * ds), lo, hi)
     if not mp.backflow:
         x = jnp.where(b > 0.0, x, b)
+    return x
+
+
+def manifold_step(p_old, q_in, opening, mp: MPDParams, p_atm, dt):
+    """Backward-Euler step of ``C_m dp/dt = q_in - q_c(p) - q_prv(p)`` (``q_in`` = annulus
+    outflow plus pump; ``q_prv`` the relief valve). Returns ``(p_new, q_c, q_prv)`` with the
+    balance ``C_m (p_new - p_old) = dt (q_in - q_c - q_prv)`` exact (module docstring).
+
+    The relief valve passes ``K_prv (x - x_prv)`` above its set pressure ``x_prv`` (gauge),
+    nothing below. Above it the step's equation ``x + a g s(x) + a K_prv (x - x_prv) = b`` is
+    the valve-free one with ``a g`` and ``b`` divided by ``1 + a K_prv`` (``b`` first raised by
+    ``a K_prv x_prv``), so the same solver gives both roots; the valve's root is taken where the
+    valve-free one lies above the set pressure (f is increasing, so the two agree on which
+    side of ``x_prv`` the root is)."""
+    a = dt * mp.beta_m / mp.V_m
+    g = mp.K_c * opening
+    b = p_old - p_atm + a * q_in
+    x0 = _manifold_root(a, g, b, mp)
+    k = 1.0 + a * mp.K_prv
+    x1 = _manifold_root(a, g / k, (b + a * mp.K_prv * mp.p_prv) / k, mp)
+    x = jnp.where(x0 > mp.p_prv, x1, x0)
+    q_prv = mp.K_prv * jnp.maximum(x - mp.p_prv, 0.0)
     # the choke flow from the balance: exact volume balance, the pressure inside the bracket
-    return p_atm + x, (b - x) / a
+    return p_atm + x, (b - x) / a - q_prv, q_prv
 
 
 def actuator_step(hw: MPDHardware, o_cmd, q_cmd, mp: MPDParams, dt):
@@ -202,10 +219,10 @@ def actuator_step(hw: MPDHardware, o_cmd, q_cmd, mp: MPDParams, dt):
 
 def hardware_step(hw: MPDHardware, q_a0, o_cmd, q_cmd, mp: MPDParams, p_atm, dt):
     """One plant step of the topside: actuators, then the implicit manifold step with the
-    annulus outflow ``q_a0`` of the same step. Returns ``(hw, q_c)``."""
+    annulus outflow ``q_a0`` of the same step. Returns ``(hw, q_c, q_prv)``."""
     opening, q_bpp = actuator_step(hw, o_cmd, q_cmd, mp, dt)
-    p_c, q_c = manifold_step(hw.p_c, q_a0 + q_bpp, opening, mp, p_atm, dt)
-    return MPDHardware(p_c=p_c, opening=opening, q_bpp=q_bpp), q_c
+    p_c, q_c, q_prv = manifold_step(hw.p_c, q_a0 + q_bpp, opening, mp, p_atm, dt)
+    return MPDHardware(p_c=p_c, opening=opening, q_bpp=q_bpp), q_c, q_prv
 
 
 def top_deviation(hw: MPDHardware, p_top, p_vap, on):
@@ -237,7 +254,7 @@ def control_step(cs: MPDController, mp: MPDParams, *, p_meas, v_rig_hat, a_rig_h
     u_moving = (1.0 - active) * heave_ahead + active * jnp.where(slips, 0.0, v - v_ref)
     u = jnp.where(slips_ahead, heave_ahead, u_moving)
     swab = mp.k_st * v_ref_ahead + jnp.where(u > 0.0, mp.k_sw, mp.k_sg) * u
-    dp_ref = jnp.clip(mp.p_sp + swab, 0.0, 0.9 * mp.p_rcd_max)
+    dp_ref = jnp.clip(mp.p_sp + swab, 0.0, mp.sp_cap * mp.p_rcd_max)
     e = dp_ref - (p_meas - p_atm)
     q_corr = mp.Kp * e + cs.integ
     q_a0_hat = -mp.A_ff * v - mp.C_ff * (dp_ref - cs.dp_ref) / dt_c
@@ -307,8 +324,9 @@ def check_manifold(mp: MPDParams, well, n_cells: int, n_bha_cells: int, dt: floa
 def substep(ml: MPDLoop, q_a0, mp: MPDParams, *, p_atm, p_vap, dt, take, z_pc, recorded):
     """One plant step of the topside inside the trip loop: the hardware on the held commands
     with the step's annulus outflow (nothing enters while MPD is off), the choke-pressure
-    sensor sampled and held when ``take``, the online metrics. Returns ``(loop, q_c)``."""
-    hw, q_c = hardware_step(ml.hw, jnp.where(mp.on > 0.5, q_a0, 0.0), ml.ctrl.o_cmd, ml.ctrl.q_cmd,
+    sensor sampled and held when ``take``, the online metrics. Returns ``(loop, (q_c, q_prv))``
+    (choke and relief-valve flows)."""
+    hw, q_c, q_prv = hardware_step(ml.hw, jnp.where(mp.on > 0.5, q_a0, 0.0), ml.ctrl.o_cmd, ml.ctrl.q_cmd,
                             mp, p_atm, dt)
     p_ex = exerted_pressure(hw, p_vap)
     p_meas = jnp.where(take, p_ex + mp.sigma_pc * z_pc, ml.p_meas)
@@ -316,7 +334,7 @@ def substep(ml: MPDLoop, q_a0, mp: MPDParams, *, p_atm, p_vap, dt, take, z_pc, r
     acc = dict(a, p_max=jnp.where(recorded, jnp.maximum(a["p_max"], p_ex), a["p_max"]),
                p_min=jnp.where(recorded, jnp.minimum(a["p_min"], p_ex), a["p_min"]),
                q_max=jnp.where(recorded, jnp.maximum(a["q_max"], hw.q_bpp), a["q_max"]))
-    return MPDLoop(hw=hw, ctrl=ml.ctrl, p_meas=p_meas, acc=acc), q_c
+    return MPDLoop(hw=hw, ctrl=ml.ctrl, p_meas=p_meas, acc=acc), (q_c, q_prv)
 
 
 def tick(ml: MPDLoop, mp: MPDParams, *, v_rig_hat, a_rig_hat, v_hoist, p_atm, dt_c, recorded, v_ref=0.0,
@@ -331,12 +349,14 @@ def tick(ml: MPDLoop, mp: MPDParams, *, v_rig_hat, a_rig_hat, v_hoist, p_atm, dt
     return MPDLoop(hw=ml.hw, ctrl=ctrl, p_meas=ml.p_meas, acc=acc)
 
 
-def trace_row(ml: MPDLoop, q_a0, q_c, p_atm) -> dict:
-    """The MPD columns of a trace row (SI but bar for pressures)."""
+def trace_row(ml: MPDLoop, q_a0, flows, p_atm) -> dict:
+    """The MPD columns of a trace row (SI but bar for pressures); ``flows`` = (choke, relief
+    valve) of :func:`substep`."""
+    q_c, q_prv = flows
     return dict(p_choke_bar=(ml.hw.p_c - p_atm) / 1e5, p_choke_meas_bar=(ml.p_meas - p_atm) / 1e5,
                 p_choke_sp_bar=ml.ctrl.dp_ref / 1e5, choke_opening=ml.hw.opening,
                 choke_opening_cmd=ml.ctrl.o_cmd, q_bpp_m3_s=ml.hw.q_bpp, q_choke_m3_s=q_c,
-                q_ann_top_m3_s=q_a0)
+                q_relief_m3_s=q_prv, q_ann_top_m3_s=q_a0)
 
 
 def finish(acc, mp: MPDParams, p_atm) -> dict:

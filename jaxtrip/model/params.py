@@ -281,7 +281,13 @@ class MPDParams:
     backflow: bool = static_field(False, doc="the choke's outlet line is full of mud at p_atm (a trip tank) and "
                                              "passes back-flow into the manifold; false = it drains (no back-flow)")
     p_rcd_max: float = param(35e5, plausible=(5e5, 1e8), symbol="p_RCD", unit="Pa", positive=True,
-                             doc="pressure rating of the RCD (gauge); the setpoint stays below 0.9 of it")
+                             doc="pressure rating of the RCD (gauge); the setpoint stays below mpd.sp_cap of it, the relief valve "
+                                 "opens at mpd.p_prv")
+    p_prv: float = param(33e5, plausible=(1e5, 1e8), symbol="p_PRV", unit="Pa", positive=True,
+                         doc="set pressure of the manifold's relief valve (gauge; at most mpd.p_rcd_max)")
+    K_prv: float = param(2e-7, plausible=(0.0, 1e-5), symbol="K_PRV", unit="m^3/(s*Pa)", nonneg=True,
+                         doc="relief valve flow per Pa above its set pressure (0.02 m^3/s at 1 bar over; 0 = "
+                             "no relief valve)")
     p_sp: float = param(17e5, plausible=(0.0, 5e6), symbol="p_c,sp", unit="Pa", nonneg=True,
                         doc="static choke-pressure target (gauge, added to well.p_choke in the MPD modes)")
     V_m: float = param(0.2, plausible=(0.01, 5.0), symbol="V_m", unit="m^3", positive=True,
@@ -309,6 +315,9 @@ class MPDParams:
                               doc="rate limit of the back-pressure pump")
     o_min: float = param(0.02, symbol="", unit="-", bounds=(0.0, 1.0),
                          doc="smallest opening the controller commands before it raises the pump (split range)")
+    sp_cap: float = param(0.9, symbol="", unit="-", bounds=(0.0, 0.95),
+                          doc="the setpoint's cap as a fraction of mpd.p_rcd_max (the choke pressure overshoots it "
+                              "in fast surges; the override opens the choke above 0.95 of the rating)")
     o_max: float = param(0.9, symbol="", unit="-", bounds=(0.0, 1.0),
                          doc="largest opening the controller commands before it lowers the pump (split range)")
     f_pc: float = static_field(20.0, plausible=(1.0, 200.0), symbol="", unit="Hz", positive=True,

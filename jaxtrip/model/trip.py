@@ -159,9 +159,9 @@ def plant_substep(ctx: TripContext, lp: _Loop, xs_step, tick_index, z_hl, nodes)
                                                      limit_power=True, slips=slips,
                                                      hoist_parked=ctx.plant0.hoist, p_top_dev=p_top_dev)
     if ctx.mpd:   # the topside with this step's annulus outflow; the choke-pressure sensor
-        ml, q_c = mpd.substep(lp.mpd, step_info["q_out_top"], params.mpd, p_atm=grid.p_atm, p_vap=grid.p_vap,
-                              dt=dt, take=((j_global + 1) % ctx.pc_every) == 0,
-                              z_pc=ctx.pc_noise[(j_global + 1) // ctx.pc_every], recorded=t_new >= 0.0)
+        ml, flows = mpd.substep(lp.mpd, step_info["q_out_top"], params.mpd, p_atm=grid.p_atm, p_vap=grid.p_vap,
+                                dt=dt, take=((j_global + 1) % ctx.pc_every) == 0,
+                                z_pc=ctx.pc_noise[(j_global + 1) // ctx.pc_every], recorded=t_new >= 0.0)
         lp = dataclasses.replace(lp, mpd=ml)
     u = jnp.where(slips, ctx.u_hold, u)   # the parked drive holds the static load
     # load cell: sample and hold at f_hl, low-pass at each new sample
@@ -196,7 +196,7 @@ def plant_substep(ctx: TripContext, lp: _Loop, xs_step, tick_index, z_hl, nodes)
                    p_abs_min_bar=step_info["p_abs_min"] / 1e5,
                    in_slips=slips.astype(dtype))
         if ctx.mpd:
-            rec.update(mpd.trace_row(lp.mpd, step_info["q_out_top"], q_c, grid.p_atm))
+            rec.update(mpd.trace_row(lp.mpd, step_info["q_out_top"], flows, grid.p_atm))
     return new, (p_bh, rec)
 
 

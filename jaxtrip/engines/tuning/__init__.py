@@ -41,7 +41,7 @@ listed in :data:`TUNE_KEYS`.
 Objective (per scenario, then the mean over the batch; bar)::
 
     J = w_soft_dp * soft_dp/1e5 + w_std * p_win_std/1e5 + w_rms_persist * rms_persist/1e5
-        + lambda_T * trip_time + lambda_sat * sat_excess_rms^2
+        + w_slips_swing * slips_swing/1e5 + lambda_T * trip_time + lambda_sat * sat_excess_rms^2
 
 * ``soft_dp`` (Pa) is a smooth soft range of the bottom-hole pressure over the
   constant-reference window [t1, t2]: ``tau * (LSE((p - p_s)/tau) + LSE(-(p - p_s)/tau))``
@@ -61,6 +61,11 @@ Objective (per scenario, then the mean over the batch; bar)::
   the gradient includes the edge term (+23.9 there, differences +24.5 at h = 5e-4); the
   values equal the hard-window ones to ~1e-4 bar and the trace costs no measurable time.
   ``window = "hard"`` uses simulate_trip's statistics.
+* ``slips_swing`` (Pa) = ``p_slips_max_rel - p_slips_min_rel``, the bottom-hole pressure's
+  swing over the time in slips (trips with connections, ``trip.t_connection > 0``): the
+  objective of the MPD controller's gains (``mpd.Kp``, ``mpd.Ki``, ``mpd.k_sw``, ``mpd.k_sg``,
+  ``mpd.k_st``, ``mpd.t_lead``, ``mpd.p_sp`` have default ranges) in an MPD mode. A max - min,
+  piecewise smooth; its gradient against differences: tests/test_mpd.py.
 * ``trip_time`` (t3 - t0, s) prices the stand time: lowering ``a_peak`` shortens the ramps'
   pressure transients but lengthens the trip, so it must not be free. Default
   ``lambda_T = 0.1 bar/s``, the "equal elasticity" price at the thesis design: soft_dp ~ 4.9

@@ -132,6 +132,8 @@ def scenario_loss(m: Mapping[str, Any], obj: Objective):
         J = J + obj.w_std * m["p_win_std"] / BAR
     if obj.w_rms_persist:
         J = J + obj.w_rms_persist * m["rms_persist"] / BAR
+    if obj.w_slips_swing:
+        J = J + obj.w_slips_swing * (m["p_slips_max_rel"] - m["p_slips_min_rel"]) / BAR
     return J
 
 
@@ -175,6 +177,8 @@ def make_loss(base, names: Sequence[str], obj: Objective, *, checkpoint: bool = 
                "n_diverged": jnp.sum(m["diverged"].astype(jnp.int32))}
         if obj.twin:
             aux["rms_persist_bar"] = jnp.mean(m["rms_persist"]) / BAR
+        if obj.w_slips_swing:
+            aux["slips_swing_bar"] = jnp.mean(m["p_slips_max_rel"] - m["p_slips_min_rel"]) / BAR
         return jnp.mean(J), aux
 
     return loss

@@ -72,6 +72,8 @@ def tables_markdown(*, spec: TuneSpec, fits: Mapping[str, dict], summary: list[d
         terms.append(f"{o.w_std:g} * p_win_std")
     if o.w_rms_persist:
         terms.append(f"{o.w_rms_persist:g} * rms_persist")
+    if o.w_slips_swing:
+        terms.append(f"{o.w_slips_swing:g} * slips_swing")
     terms += [f"{o.lambda_T:g} bar/s * trip_time", f"{o.lambda_sat:g} bar * sat_excess_rms^2"]
     lines += [f"Objective (bar, mean over the training batch): J = {' + '.join(terms)}; soft_dp with tau = "
               f"{o.soft_tau / BAR:g} bar over the window [t1, t2]. Training: Hs {list(spec.Hs)} m x Tp {list(spec.Tp)} s "

@@ -20,7 +20,10 @@ from .schedule import _in_band
 DEFAULT_PARAMS: tuple[str, ...] = ("control.zeta", "control.omega_b", "trip.a_peak")
 #: Default ranges [lo, hi] of the reparameterisation.
 DEFAULT_RANGES: dict[str, tuple[float, float]] = {
-    "control.zeta": (0.3, 3.0), "control.omega_b": (2.0, 30.0), "trip.a_peak": (0.2, 1.0)}
+    "control.zeta": (0.3, 3.0), "control.omega_b": (2.0, 30.0), "trip.a_peak": (0.2, 1.0),
+    # the MPD controller's gains (issue 16; tuned in an MPD mode with slips: w_slips_swing)
+    "mpd.Kp": (5e-9, 1.5e-7), "mpd.Ki": (1e-10, 5e-8), "mpd.k_sw": (5e5, 5e6), "mpd.k_sg": (5e5, 5e6),
+    "mpd.k_st": (0.0, 3e6), "mpd.t_lead": (0.0, 3.0), "mpd.p_sp": (5e5, 2.5e6)}
 #: The thesis's design (Table 7.2): the base line of the held-out comparison in sweeps/tune.toml.
 THESIS_DEFAULTS: dict[str, float] = {"control.zeta": 1.0, "control.omega_b": 8.0, "trip.a_peak": 0.25}
 #: Fraction of the sampling limit omega_n / f_c <= MAX_WN_OVER_FC used as omega_b's upper bound.
@@ -47,6 +50,8 @@ TUNE_KEYS: dict[str, tuple[Any, str]] = {
     "w_soft_dp": (1.0, "weight per bar of soft_dp"),
     "w_std": (0.0, "weight per bar of p_win_std"),
     "w_rms_persist": (0.0, "weight per bar of rms persistence (> 0 runs the no-wave twin in training)"),
+    "w_slips_swing": (0.0, "weight per bar of the in-slips p_bh swing (max - min; trips with trip.t_connection > 0, "
+                           "e.g. an MPD mode's gains)"),
     "lambda_T": (0.1, "price of trip time, bar per second"),
     "lambda_sat": (100.0, "bar per unit sat_excess_rms^2"),
     "soft_tau": (1e4, "temperature of the soft range, Pa"),
@@ -69,6 +74,7 @@ class Objective:
     w_soft_dp: float = 1.0        # per bar of soft delta p
     w_std: float = 0.0            # per bar of p_win_std
     w_rms_persist: float = 0.0    # per bar of rms persistence (> 0: the no-wave twin runs in training)
+    w_slips_swing: float = 0.0    # per bar of the in-slips swing p_slips_max_rel - p_slips_min_rel
     lambda_T: float = 0.1         # bar per second of trip time
     lambda_sat: float = 100.0     # bar per unit sat_excess_rms^2
     soft_tau: float = 1e4         # Pa, temperature of the soft range
@@ -284,11 +290,15 @@ def parse_tune(cfg) -> TuneSpec:
         w_soft_dp=_num("w_soft_dp", opt["w_soft_dp"], nonneg=True),
         w_std=_num("w_std", opt["w_std"], nonneg=True),
         w_rms_persist=_num("w_rms_persist", opt["w_rms_persist"], nonneg=True),
+        w_slips_swing=_num("w_slips_swing", opt["w_slips_swing"], nonneg=True),
         lambda_T=_num("lambda_T", opt["lambda_T"], nonneg=True),
         lambda_sat=_num("lambda_sat", opt["lambda_sat"], nonneg=True),
         soft_tau=_num("soft_tau", opt["soft_tau"], positive=True),
         window=_choice("window", opt["window"], ("smooth", "hard")),
         window_edge=_num("window_edge", opt["window_edge"], positive=True))
+    if objective.w_slips_swing and not float(np.max(np.asarray(p.trip.t_connection, float))) > 0:
+        raise _err("w_slips_swing", objective.w_slips_swing, "the in-slips swing needs connections: set "
+                   "trip.t_connection > 0 (time in slips after each stand)")
     # every training scenario must be a valid config
     set_params(p, {"waves.Hs": max(Hs), "waves.Tp": min(Tp)})
     return TuneSpec(
