@@ -325,3 +325,25 @@ def test_tuner_takes_the_mpd_gains_and_the_slips_swing():
     assert float(scenario_loss(m, spec.objective)) == pytest.approx(10.0 + 0.1 * 100.0)
     with pytest.raises(ConfigError, match="needs connections"):
         parse_tune(_mpd_tune_cfg(t_connection=0.0))
+
+
+def test_mpd_report_ratio_pairs_each_mode_with_its_open_top_partner():
+    """The sweep's `mpd` table: the mean in-slips swing per (mode, Hs), its 95 % t half-width
+    from scipy, and the ratio to the same hoisting without MPD."""
+    import pandas as pd
+    from scipy import stats as st
+
+    from jaxtrip.engines.sweep.summary import mpd_table
+
+    rows = []
+    for mode, swings in (("active", [20.0, 22.0, 24.0]), ("active_mpd", [9.0, 11.0, 13.0]),
+                         ("constant", [21.0, 21.0, 24.0]), ("constant_mpd", [7.0, 8.0, 9.0])):
+        for seed, s in enumerate(swings):
+            rows.append(dict(mode=mode, Hs=6.0, seed=seed, p_slips_min_rel_bar=-s / 2, p_slips_max_rel_bar=s / 2,
+                             dp_bh_bar=1.0, status="ok"))
+    t = mpd_table(pd.DataFrame(rows)).set_index("mode")
+    assert t.loc["active_mpd", "swing_ratio"] == pytest.approx(11.0 / 22.0)
+    assert t.loc["constant_mpd", "swing_ratio"] == pytest.approx(8.0 / 22.0)
+    assert np.isnan(t.loc["active", "swing_ratio"])
+    half = st.t.ppf(0.975, 2) * np.std([9.0, 11.0, 13.0], ddof=1) / np.sqrt(3)
+    assert t.loc["active_mpd", "swing_ci95_bar"] == pytest.approx(half, rel=1e-9)

@@ -17,6 +17,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..config import ConfigError
 
 __all__ = ["PANELS", "MPD_PANELS", "compare_runs"]
@@ -83,15 +85,18 @@ def compare_runs(runs: Sequence[str | Path], out: str | Path, *, labels: Sequenc
         t_range = [float(x) for x in t_range]
         if len(t_range) != 2 or not t_range[0] < t_range[1]:
             raise ConfigError("--t-range", t_range, "expected two times T0 < T1 [s]")
-        traces = [tr[(tr["t_s"] >= t_range[0]) & (tr["t_s"] <= t_range[1])].reset_index(drop=True)
-                  for tr in traces]
-        if any(len(tr) == 0 for tr in traces):
+        keep = [(tr["t_s"] >= t_range[0]) & (tr["t_s"] <= t_range[1]) for tr in traces]
+        traces = [{c: v[k] for c, v in tr.items()} for tr, k in zip(traces, keep)]
+        if any(len(tr["t_s"]) == 0 for tr in traces):
             raise ConfigError("--t-range", t_range, "a run has no trace rows in this time range")
-    chosen = MPD_PANELS if any("p_choke_bar" in tr for tr in traces) else PANELS
+    def has(tr, col):   # a column with numbers (a non-MPD run's topside columns are NaN)
+        return col in tr and bool(np.isfinite(tr[col]).any())
+
+    chosen = MPD_PANELS if any(has(tr, "p_choke_bar") for tr in traces) else PANELS
     for col, ptitle, ylabel in chosen:
         legend = not panels                                  # the legend on the top panel only
         series = [(n if legend else f"_{n}", tr[col], {"t": tr["t_s"], "lw": 0.9, "color": f"C{i}"})
-                  for i, (n, tr) in enumerate(zip(names, traces)) if col in tr]
+                  for i, (n, tr) in enumerate(zip(names, traces)) if has(tr, col)]
         if series:
             panels.append({"title": ptitle, "ylabel": ylabel, "series": series})
     if not panels:

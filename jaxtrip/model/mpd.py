@@ -14,9 +14,17 @@ Hardware (:func:`hardware_step`, one plant step ``dt``)
   (:func:`jaxtrip.model.downhole.downhole_step`, ``p_top_dev``). Rating ``mpd.p_rcd_max`` (gauge).
 * Manifold: one lumped volume, compliance ``C_m = V_m / beta_m``::
 
-      C_m dp_c/dt = q_a0 + q_bpp - q_c(p_c, z)
+      C_m dp_c/dt = q_a0 + q_bpp - q_c(p_c, z) - q_prv(p_c)
 
   With the defaults C_m = 1.3e-10 m^3/Pa, against 7.5e-10 for one annulus cell: stiff.
+* Relief valve (PRV): ``q_prv = K_prv max(p_c - p_atm - p_prv, 0)``, set at ``mpd.p_prv`` (33
+  bar gauge, below the RCD rating). Linear in the overpressure: a spring-loaded valve's lift
+  grows with it, and the square root of its pressure drop to atmosphere changes by 3 % over
+  the 2 bar it works over. Without it the choke pressure overshot the 35 bar rating by up to
+  1.6 bar at Hs 10 m (32 seeds): when the slips set with the string swabbing hard the choke
+  sits near its smallest opening, the annulus flow reverses within 0.3 s, and the choke's
+  stroke-rate limit cannot open it fast enough (the controller's override below acts a tick
+  later on the sampled pressure). Solved inside the implicit step (:func:`manifold_step`).
 * Choke: ``q_c = K_c z s(p_c - p_atm)``, ``z`` in [0, 1], no back-flow (the downstream line
   drains to the mud-gas separator); with the static ``mpd.backflow`` the outlet line is full
   of mud at p_atm (a trip tank) and passes back-flow, ``-K_c z s(p_atm - p_c)``. ``s`` is the square root, regularised near zero by the
@@ -58,29 +66,40 @@ Controller (:func:`control_step`, each control tick, topside measurements only)
 Measured: choke pressure (sampled at ``mpd.f_pc`` with noise ``sigma_pc``, as in
 :mod:`jaxtrip.model.sensors`), the BPP rate (pump stroke counter, exact), the MRU heave velocity
 estimate (heave filter), the hoist encoder (string-top velocity gamma omega relative to the
-rig). Not used: any downhole pressure (no mud-pulse data), the load cell, the CMC stroke.
+rig), the heave filter's acceleration estimate, and the drawworks controller's trip plan
+(its reference velocity and when the slips set: known topside in advance). Not used: any
+downhole pressure (no mud-pulse data), the load cell, the CMC stroke.
 
 1. String velocity relative to the well: ``v = v_rig_hat + gamma omega_meas`` (in slips the
-   encoder reads the parked drum, so v is the heave velocity: heave feed-forward), and its
-   acceleration ``a = a_rig_hat +`` low-passed encoder derivative (0 in slips).
-2. Setpoint: the static target minus the model's swab/surge estimate, led by the pressure
-   travel time t_lead down the annulus, in two parts because the well answers the slow trip
-   velocity and the wave-frequency motion differently: the trip plan's own velocity ``v_ref``
-   (known topside, 0 in slips) with the steady (viscous) swab slope ``k_st``, about 9 bar per
-   m/s at 1 m/s (calm sea, open top: p_bh 8.3-9.7 bar below static at the constant speed),
-   and the rest of the measured velocity, the heave the string still follows, with the
-   dynamic slope ``k_sw`` (about 21 bar per m/s in slips at Hs 8 m: the mud column's inertia
-   and compliance, not its viscosity)::
+   encoder reads the parked drum, so v is the heave velocity: heave feed-forward); the heave
+   ``t_lead`` ahead, ``v_rig_hat + t_lead a_rig_hat``; the plan ``t_lead`` ahead, ``v_ref`` and
+   whether the string is then in slips. Previewing the slips matters: the string's velocity
+   relative to the well steps from the plan's (about 0) to the rig's when they set, and a
+   setpoint that only sees it then is 1.3 s late at the bit (a derivative of the encoder
+   across that step led the first version's setpoint by tens of bar into its clip).
+2. Setpoint: the static target plus the model's swab/surge estimate ``t_lead`` ahead (the bit
+   sees the choke pressure 1.3 s later, gain 1.07: identified in slips at Hs 8 m by least
+   squares of the MPD run's p_bh minus the open top's on the lagged choke pressure), in two
+   parts because the well answers the slow trip velocity and the wave-frequency motion
+   differently: the plan's velocity ahead ``v_ref_ahead`` with the steady (viscous) swab
+   slope ``k_st``, about 9 bar per m/s at 1 m/s (calm sea, open top: p_bh 8.3-9.7 bar below
+   static at the constant speed), and the heave the string will follow then, ``u``, with the
+   dynamic slope (about 22-27 bar per m/s in slips at Hs 8 m: the mud column's inertia and
+   compliance, not its viscosity)::
 
-       u = (v - v_ref) + t_lead (a - a_ref)
-       dp_ref = p_sp + k_st (v_ref + t_lead a_ref) + (k_sw if u > 0 else k_sg) u
+       u = heave ahead                                   if in slips t_lead ahead
+       u = (1 - active) heave ahead + active (v - v_ref) otherwise (what compensation leaves)
+       dp_ref = p_sp + k_st v_ref_ahead + (k_sw if u > 0 else k_sg) u
 
-   clipped to [0, 0.9 p_rcd_max]. The dynamic slope is asymmetric: moving down the float valve
-   shuts and the string displaces its whole outer area (surge, ``k_sg``, about 29 bar per m/s),
-   moving up the bore partly drains through it (swab, ``k_sw``, 15-25 bar per m/s; least-squares
-   fits of the open top's in-slips p_bh on the heave velocity 0.4-0.7 s earlier, Hs 8 m,
-   Tp 11 and 14 s). One slope for both (the first design, k_st = k_sw) asked
-   for 35 bar at 1 m/s and sat on the cap while moving.
+   clipped to [0, sp_cap p_rcd_max]. The dynamic slope is asymmetric: moving down the float
+   valve shuts and the string displaces its whole outer area (surge, ``k_sg``, about 29 bar per
+   m/s), moving up the bore partly drains through it (swab, ``k_sw``, 15-25 bar per m/s;
+   least-squares fits of the open top's in-slips p_bh on the heave velocity 0.4-0.7 s earlier,
+   Hs 8 m, Tp 11 and 14 s, 2 seeds each). One slope for both and the trip velocity (the first
+   design) asked for 35 bar at 1 m/s and sat on the cap while moving. The defaults (k_sw 2.2e6,
+   k_sg 2.0e6, t_lead 1.4 s, p_sp 17 bar, Kp 3e-8) are the best of grids over 16-144 gain sets
+   at Hs 8 m (Tp 11 and 14 s, 2 seeds, one stand and its connection): in-slips swing 0.39 of
+   the open top's there.
 3. PI on e = dp_ref - dp_meas gives a flow correction ``q_corr = Kp e + I``; with the
    annulus outflow estimate ``q_a0_hat = -A_ff v - C_ff d(dp_ref)/dt`` (flow feed-forward:
    the steel displaced and the well's compliance charged at the setpoint rate), the net outflow
@@ -94,7 +113,8 @@ rig). Not used: any downhole pressure (no mud-pulse data), the load cell, the CM
 5. Anti-windup: back-calculation, ``I' = Ki e + k_aw (q_corr,achieved - q_corr)`` where the
    achieved correction follows from the clipped opening and pump command.
 6. RCD protection: a measured choke pressure above 0.95 ``p_rcd_max`` opens the choke fully
-   and stops the pump for the tick (the setpoint itself is capped at 0.9 ``p_rcd_max``).
+   and stops the pump for the tick (the setpoint itself is capped at ``sp_cap p_rcd_max``,
+   0.9 by default); the relief valve is the hardware's own protection.
 """
 from __future__ import annotations
 
@@ -349,14 +369,16 @@ def tick(ml: MPDLoop, mp: MPDParams, *, v_rig_hat, a_rig_hat, v_hoist, p_atm, dt
     return MPDLoop(hw=ml.hw, ctrl=ctrl, p_meas=ml.p_meas, acc=acc)
 
 
-def trace_row(ml: MPDLoop, q_a0, flows, p_atm) -> dict:
+def trace_row(ml: MPDLoop, q_a0, flows, p_atm, on) -> dict:
     """The MPD columns of a trace row (SI but bar for pressures); ``flows`` = (choke, relief
-    valve) of :func:`substep`."""
+    valve) of :func:`substep`. The topside's columns are NaN while MPD is off (``on`` =
+    mpd.on): it is then cut off from the open annulus top; the annulus top outflow is kept."""
     q_c, q_prv = flows
-    return dict(p_choke_bar=(ml.hw.p_c - p_atm) / 1e5, p_choke_meas_bar=(ml.p_meas - p_atm) / 1e5,
-                p_choke_sp_bar=ml.ctrl.dp_ref / 1e5, choke_opening=ml.hw.opening,
-                choke_opening_cmd=ml.ctrl.o_cmd, q_bpp_m3_s=ml.hw.q_bpp, q_choke_m3_s=q_c,
-                q_relief_m3_s=q_prv, q_ann_top_m3_s=q_a0)
+    topside = dict(p_choke_bar=(ml.hw.p_c - p_atm) / 1e5, p_choke_meas_bar=(ml.p_meas - p_atm) / 1e5,
+                   p_choke_sp_bar=ml.ctrl.dp_ref / 1e5, choke_opening=ml.hw.opening,
+                   choke_opening_cmd=ml.ctrl.o_cmd, q_bpp_m3_s=ml.hw.q_bpp, q_choke_m3_s=q_c,
+                   q_relief_m3_s=q_prv)
+    return {**{k: jnp.where(on > 0.5, v, jnp.nan) for k, v in topside.items()}, "q_ann_top_m3_s": q_a0}
 
 
 def finish(acc, mp: MPDParams, p_atm) -> dict:

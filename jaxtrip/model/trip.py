@@ -196,7 +196,7 @@ def plant_substep(ctx: TripContext, lp: _Loop, xs_step, tick_index, z_hl, nodes)
                    p_abs_min_bar=step_info["p_abs_min"] / 1e5,
                    in_slips=slips.astype(dtype))
         if ctx.mpd:
-            rec.update(mpd.trace_row(lp.mpd, step_info["q_out_top"], flows, grid.p_atm))
+            rec.update(mpd.trace_row(lp.mpd, step_info["q_out_top"], flows, grid.p_atm, params.mpd.on))
     return new, (p_bh, rec)
 
 
