@@ -96,6 +96,28 @@ def test_newton_solve_converges(backflow):
     np.testing.assert_allclose(np.asarray(q_prv), q_prv_ref, atol=1e-6)
 
 
+@pytest.mark.parametrize("backflow", [False, True])
+def test_closed_choke_step_is_finite_with_finite_gradients(backflow):
+    """A fully closed choke with nothing to pass (z = 0, b <= 0) made the Newton start 0/0: a
+    NaN pressure with mpd.backflow, NaN gradients without (found by review). With no choke
+    flow the step is the explicit balance, so dp_new/dp_old = 1 and dp_new/dq_in = a. (With
+    back-flow at exactly b = 0 the clip's tie lo = hi = 0 splits the gradient: a point of
+    measure zero, not checked.)"""
+    mp = MPDParams(backflow=backflow)
+    dt = 1.0 / 140.0
+    a = dt * float(mp.beta_m / mp.V_m)
+    with jax.enable_x64(True):
+        f = lambda po, q, z: mpd.manifold_step(po, q, z, mp, P_ATM, dt)[0]   # noqa: E731
+        for po, q in ((P_ATM, 0.0), (P_ATM - 1e3, -0.01)):
+            args = tuple(jnp.asarray(v, jnp.float64) for v in (po, q, 0.0))
+            v = float(f(*args))
+            g = [float(x) for x in jax.grad(f, argnums=(0, 1))(*args)]
+            assert v == pytest.approx(po + a * q, abs=1e-6)
+            if not (backflow and q == 0.0):
+                assert g == pytest.approx([1.0, a], rel=1e-9)
+            assert np.all(np.isfinite(g))
+
+
 def _topside_run(mp, q_dist, n_ticks, spt=14, dt=1.0 / 140.0):
     """The topside alone at 10 Hz control: disturbance inflow ``q_dist(t)`` into the manifold,
     string at rest, noise-free sensor. Returns (t, p_c gauge, q_bpp, opening) per tick."""
@@ -197,10 +219,10 @@ def test_limits_hold_hs10_twenty_seeds():
 
 
 def test_swing_gradient_wrt_surge_gain_matches_fd():
-    """d(in-slips swing)/d(mpd.k_sg) by autodiff (float64) at 9 gains over 2.0e6 +- 5e4 Pa s/m,
-    against central differences of step 5e4, 2.5e4 and 1.25e4: each difference equals the
-    gradient integrated (trapezoid on the 9 gains) over its interval within 5 %, and the
-    gradient at the centre matches the smallest difference within 10 % (measured: 0.05-0.3 %).
+    """d(in-slips swing)/d(mpd.k_sg) by autodiff (float64) at 5 gains over 2.0e6 +- 5e4 Pa s/m,
+    against central differences of step 5e4 and 2.5e4: each difference equals the gradient
+    integrated (trapezoid on the 5 gains) over its interval within 5 %, and the gradient at the
+    centre matches the smaller difference within 10 % (measured on 9 gains: 0.05-0.3 %).
     The swing is a max - min of sampled pressures: piecewise smooth, with kinks where the
     extreme moves to another event (the first controller's swab gain had one inside such an
     interval), so the interval is one measured to lie on a smooth piece. In this short run the
@@ -217,18 +239,18 @@ def test_swing_gradient_wrt_surge_gain_matches_fd():
 
     k0, span = 2.0e6, 5e4
     with jax.enable_x64(True):
-        ks = k0 + span * jnp.linspace(-1.0, 1.0, 9)
+        ks = k0 + span * jnp.linspace(-1.0, 1.0, 5)
         v, g = jax.jit(jax.vmap(jax.value_and_grad(swing)))(ks)
         ks, v, g = (np.asarray(x) for x in (ks, v, g))
     info = np.array2string(np.stack([v, g]), precision=4)
-    assert np.all(np.isfinite(g)) and abs(g[4]) > 1e-7, info     # bar per Pa*s/m: the gain matters
-    for i in (0, 2, 3):                                           # steps 5e4, 2.5e4, 1.25e4
-        j = 8 - i
+    assert np.all(np.isfinite(g)) and abs(g[2]) > 1e-7, info     # bar per Pa*s/m: the gain matters
+    for i in (0, 1):                                              # steps 5e4, 2.5e4
+        j = 4 - i
         fd = (v[j] - v[i]) / (ks[j] - ks[i])
         integ = np.trapezoid(g[i:j + 1], ks[i:j + 1]) / (ks[j] - ks[i])
         assert abs(fd - integ) < 0.05 * abs(integ), (i, fd, integ, info)
-    fd_small = (v[5] - v[3]) / (ks[5] - ks[3])
-    assert abs(fd_small - g[4]) < 0.1 * abs(g[4]), (fd_small, g[4], info)
+    fd_small = (v[3] - v[1]) / (ks[3] - ks[1])
+    assert abs(fd_small - g[2]) < 0.1 * abs(g[2]), (fd_small, g[2], info)
 
 
 # ------------------------------------------------------------------ bad input

@@ -348,6 +348,13 @@ def test_too_few_seeds_warns(scatter_file):
     assert not spec_of(scatter_file, ["operability.seeds=20", "operability.criterion=estimate"]).warnings
 
 
+def test_mpd_mode_is_accepted_with_the_rcd(scatter_file):
+    """MPD modes run in operability (issue 16): the window applies to the deviation from each
+    mode's own static pressure (results/operability_mpd/)."""
+    s = spec_of(scatter_file, ['operability.modes=["active", "active_mpd"]', "mpd.rcd=true"])
+    assert s.modes == ("active", "active_mpd")
+
+
 @pytest.mark.parametrize("sets, key, message", [
     (["operability.dp_below_bar=-5.0"], "operability.dp_below_bar", "must be > 0 bar"),
     (["operability.dp_above_bar=0.0"], "operability.dp_above_bar", "must be > 0 bar"),
@@ -360,7 +367,6 @@ def test_too_few_seeds_warns(scatter_file):
     (["operability.epsilon=1.5"], "operability.epsilon", "strictly between 0 and 1"),
     (["operability.confidence=1.0"], "operability.confidence", "strictly between 0 and 1"),
     (['operability.modes=["active", "passive"]'], "operability.modes", "unknown mode"),
-    (['operability.modes=["active", "active_mpd"]', "mpd.rcd=true"], "operability.modes", "not yet supported"),
     (['operability.criterion="mean"'], "operability.criterion", '"upper_bound", "estimate"'),
     (["operability.speeds=[]"], "operability.speeds", "empty"),
     (["operability.speeds=[0.5, 0.25]"], "operability.speeds", "strictly increasing"),

@@ -489,7 +489,7 @@ def test_help_and_readme_name_configs_that_exist(capsys):
             assert "--force" in text
     table = (ROOT / "README.md").read_text().split("## Committed runs and results")[1].split("\n## ")[0]
     cmds = re.findall(r"`(jaxtrip (?:simulate|sweep|tune|operability) (sweeps/\S+\.toml).*?)`", table)
-    assert len(cmds) == 13
+    assert len(cmds) == 15
     for cmd, path in cmds:
         assert cmd.endswith(" --force") and (ROOT / path).is_file()
 

@@ -173,8 +173,11 @@ def _char(x, mp: MPDParams):
     """The choke characteristic s(x) (odd, with ``mpd.backflow``) and its slope."""
     if not mp.backflow:
         return root_reg(x, mp.dp_reg), _root_slope(x, mp.dp_reg)
+    # the odd characteristic's slope is the even (x^2/2 + r^2)/(x^2 + r^2)^(5/4) everywhere, x = 0
+    # included (the sum of the two one-sided slopes was 0 there, and so was the Newton step's)
+    r2 = mp.dp_reg * mp.dp_reg
     return (root_reg(x, mp.dp_reg) - root_reg(-x, mp.dp_reg),
-            _root_slope(x, mp.dp_reg) + _root_slope(-x, mp.dp_reg))
+            (0.5 * x * x + r2) * jnp.power(x * x + r2, -1.25))
 
 
 def choke_flow(p_c, opening, mp: MPDParams, p_atm):
@@ -188,11 +191,18 @@ def exerted_pressure(hw: MPDHardware, p_vap):
 
 
 def _manifold_root(a, g, b, mp: MPDParams):
-    """The root x of ``x + a g s(x) = b`` (module docstring): start, clipped Newton, no branch."""
+    """The root x of ``x + a g s(x) = b`` (module docstring): start, clipped Newton, no branch.
+    Its gradient is the iterations' (not the implicit one): exact away from the bracket's ends;
+    at a closed choke (z = 0) the derivative in z is half the one-sided one (the clip's tie at
+    the bracket top), and with back-flow at exactly b = 0 (lo = hi) the gradient is off."""
     lo, hi = (jnp.minimum(b, 0.0) if mp.backflow else 0.0), jnp.maximum(b, 0.0)
     # start: the exact root of the unregularised x + a g sqrt(x) = |b|, a quadratic in sqrt(x)
     bb = jnp.abs(b) if mp.backflow else hi
-    y = 2.0 * bb / (a * g + jnp.sqrt((a * g) ** 2 + 4.0 * bb))
+    # a closed choke with nothing to pass (a g = 0 and b = 0) makes this 0/0: start at 0 there,
+    # with both wheres so that neither the value nor the gradient sees the 0/0
+    arg = (a * g) ** 2 + 4.0 * bb
+    den = a * g + jnp.where(arg > 0.0, jnp.sqrt(jnp.where(arg > 0.0, arg, 1.0)), 0.0)
+    y = jnp.where(den > 0.0, 2.0 * bb / jnp.where(den > 0.0, den, 1.0), 0.0)
     x = jnp.sign(b) * y * y if mp.backflow else y * y
     for _ in range(N_NEWTON):
         s, ds = _char(x, mp)
