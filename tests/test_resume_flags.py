@@ -264,6 +264,7 @@ def test_tune_default_out_is_the_config_name_and_needs_a_tune_table(tmp_path, mo
     assert seen[-1] == tmp_path / "elsewhere"
     # run_tuning itself defaults to the same folder (its body replaced: the folder is what is tested)
     stages = []
-    monkeypatch.setattr(T, "_run_tuning", lambda cfg, stage, **kw: stages.append(stage) or {})
+    from jaxtrip.engines.tuning import run as tuning_run
+    monkeypatch.setattr(tuning_run, "_run_tuning", lambda cfg, stage, **kw: stages.append(stage) or {})
     real_run_tuning(config_from_dict(tomllib.loads('mode = "active"\n[tune]\nsteps = 1\n'), name="windy"))
     assert len(stages) == 1 and (tmp_path / "results" / "windy").is_dir()

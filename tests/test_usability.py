@@ -443,11 +443,12 @@ def test_tune_is_staged(tmp_path, monkeypatch):
         write(stage / "tuned.json", "half")
         raise RuntimeError("diverged")
 
-    monkeypatch.setattr(T, "_run_tuning", fail)
+    from jaxtrip.engines.tuning import run as tuning_run
+    monkeypatch.setattr(tuning_run, "_run_tuning", fail)
     with pytest.raises(RuntimeError):
         T.run_tuning(None, out)
     assert (out / "tuned.json").read_text() == "{}" and sorted(x.name for x in tmp_path.iterdir()) == ["tuning"]
-    monkeypatch.setattr(T, "_run_tuning", lambda cfg, stage, **kw: write(stage / "tuned.json", "new") and {})
+    monkeypatch.setattr(tuning_run, "_run_tuning", lambda cfg, stage, **kw: write(stage / "tuned.json", "new") and {})
     T.run_tuning(None, out)
     assert sorted(x.name for x in out.iterdir()) == ["tuned.json"] and (out / "tuned.json").read_text() == "new"
 

@@ -139,7 +139,7 @@ from .labels import BAR
 from .memory import probe_memory
 from .objective import Box, Tuner, make_box, make_loss, scenario_batch, scenario_loss, smooth_window_stats
 from .report import heldout_summary, mean_ci, tables_markdown
-from .run import _run_tuning, run_tuning  # noqa: F401  (_run_tuning: see below)
+from .run import run_tuning
 from .schedule import band_index, band_label, schedule_toml
 from .spec import (DEFAULT_PARAMS, DEFAULT_RANGES, SAMPLING_MARGIN, THESIS_DEFAULTS, TUNE_KEYS, Objective, TuneSpec,
                    parse_tune, sampling_limit)
@@ -152,5 +152,3 @@ __all__ = [
     "DEFAULT_PARAMS", "BAR", "SAMPLING_MARGIN", "sampling_limit", "make_box", "smooth_window_stats",
     "scenario_loss", "band_label", "mean_ci", "heldout_summary", "tables_markdown",
 ]
-# ``_run_tuning`` (the body of run_tuning, which looks it up here) stays a package attribute so
-# that tests can replace it.

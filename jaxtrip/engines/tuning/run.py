@@ -34,11 +34,9 @@ def run_tuning(cfg, out_dir: str | os.PathLike | None = None, *, spec: TuneSpec 
     sibling of ``out_dir`` (default ``results/<cfg.name>/``, as every command: one folder per
     config, not one shared by every tuning config) that replaces it only when the whole run
     succeeds (:func:`jaxtrip.io.staged_dir`): a failed run leaves the folder as it was."""
-    from .. import tuning   # the body is looked up on the package, where tests may replace it
-
     final = default_out_dir(cfg, out_dir)
     with staged_dir(final) as stage:
-        return tuning._run_tuning(cfg, stage, spec=spec, progress=progress, stream=stream)
+        return _run_tuning(cfg, stage, spec=spec, progress=progress, stream=stream)
 
 
 def _run_tuning(cfg, out: Path, *, spec: TuneSpec | None, progress: bool, stream) -> dict:
