@@ -12,7 +12,7 @@ import numpy as np
 from ...report.plotting import save_png
 from ...stats import cell_stats
 from .columns import _LABELS
-from .summary import _free_axes, quadratic_fits, slips_swing
+from .summary import _free_axes, quadratic_fits, with_slips_swing
 
 
 def _figure(n_panels: int, width_per: float = 4.2, height: float = 3.6, title: str | None = None):
@@ -119,9 +119,7 @@ def fig_chi(df, path: Path, title: str | None = None) -> Path:
 def fig_slips_swing(df, path: Path, title: str | None = None) -> Path:
     """The in-slips bottom-hole pressure swing (max - min over the time in slips; mean over
     the seeds with its 95 % CI band) vs Hs, a line per mode, one panel per Tp (issue 16)."""
-    from ...report.flags import has_numbers
-
-    d = df[has_numbers(df["status"])].assign(p_slips_swing_bar=slips_swing(df))
+    d = with_slips_swing(df)
     tps = sorted(d["Tp"].unique()) if "Tp" in d else [None]
     fig, axes = _figure(len(tps), title=title)
     for ax, tp in zip(axes, tps):

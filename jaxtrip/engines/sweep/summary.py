@@ -175,10 +175,19 @@ def summarise(df, kinds: Sequence[str] | None = None) -> dict[str, Any]:
 MPD_PARTNER = {"active_mpd": "active", "constant_mpd": "constant"}
 
 
-def slips_swing(df):
-    """The in-slips bottom-hole pressure swing of each row [bar]: ``p_slips_max_rel_bar -
-    p_slips_min_rel_bar`` (NaN without slips or for a diverged row)."""
-    return df["p_slips_max_rel_bar"] - df["p_slips_min_rel_bar"]
+def with_slips_swing(df):
+    """The rows with numbers (diverged ones dropped) and their in-slips bottom-hole pressure
+    swing [bar], ``p_slips_swing_bar = p_slips_max_rel_bar - p_slips_min_rel_bar`` (NaN
+    without slips)."""
+    from ...report.flags import has_numbers
+
+    d = df[has_numbers(df["status"])]
+    return d.assign(p_slips_swing_bar=d["p_slips_max_rel_bar"] - d["p_slips_min_rel_bar"])
+
+
+def _extreme(values, fn) -> float:
+    """``fn`` (np.nanmax / np.nanmin) of the finite values; NaN when there are none."""
+    return float(fn(values)) if values.notna().any() else np.nan
 
 
 def mpd_table(df):
@@ -189,9 +198,7 @@ def mpd_table(df):
     pressure, the highest pump rate, the mean saturated fraction of the controller ticks."""
     import pandas as pd
 
-    from ...report.flags import has_numbers
-
-    d = df[has_numbers(df["status"])].assign(p_slips_swing_bar=slips_swing(df))
+    d = with_slips_swing(df)
     by = [c for c in ("mode", "Hs") if c in d.columns]
     by += _free_axes(d, by)
     recs = []
@@ -203,21 +210,17 @@ def mpd_table(df):
                  p_slips_max_rel_bar=cell_stats(sub["p_slips_max_rel_bar"])["mean"],
                  dp_bh_bar=cell_stats(sub["dp_bh_bar"])["mean"])
         if "choke_p_max_bar" in sub:
-            r.update(choke_p_max_bar=float(np.nanmax(sub["choke_p_max_bar"])) if sub["choke_p_max_bar"].notna().any() else np.nan,
-                     choke_p_min_bar=float(np.nanmin(sub["choke_p_min_bar"])) if sub["choke_p_min_bar"].notna().any() else np.nan,
-                     bpp_q_max_m3_s=float(np.nanmax(sub["bpp_q_max_m3_s"])) if sub["bpp_q_max_m3_s"].notna().any() else np.nan,
+            r.update(choke_p_max_bar=_extreme(sub["choke_p_max_bar"], np.nanmax),
+                     choke_p_min_bar=_extreme(sub["choke_p_min_bar"], np.nanmin),
+                     bpp_q_max_m3_s=_extreme(sub["bpp_q_max_m3_s"], np.nanmax),
                      mpd_saturated_frac=cell_stats(sub["mpd_saturated_frac"])["mean"])
         recs.append(r)
     t = pd.DataFrame(recs)
-    if len(t) and "mode" in t:
+    if len(t) and "mode" in t:   # each MPD mode's swing over its partner's in the same cell
         rest = [c for c in by if c != "mode"]
-        base = t.set_index(["mode"] + rest)["swing_mean_bar"] if rest else t.set_index("mode")["swing_mean_bar"]
-        ratio = []
-        for _, r in t.iterrows():
-            partner = MPD_PARTNER.get(r["mode"])
-            k = (partner, *[r[c] for c in rest]) if rest else partner
-            ratio.append(float(r["swing_mean_bar"] / base[k]) if partner is not None and k in base.index else np.nan)
-        t["swing_ratio"] = ratio
+        base = t[["mode", *rest, "swing_mean_bar"]].rename(columns={"mode": "_partner", "swing_mean_bar": "_base"})
+        t = t.assign(_partner=t["mode"].map(MPD_PARTNER)).merge(base, on=["_partner", *rest], how="left")
+        t = t.assign(swing_ratio=t["swing_mean_bar"] / t["_base"]).drop(columns=["_partner", "_base"])
     return t
 
 
