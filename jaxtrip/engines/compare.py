@@ -64,8 +64,9 @@ def _label(run: Path) -> str:
 def compare_runs(runs: Sequence[str | Path], out: str | Path, *, labels: Sequence[str] | None = None,
                  title: str | None = None, t_range: Sequence[float] | None = None) -> Path:
     """Draw the traces of ``runs`` (simulate output folders) into one PNG at ``out``; returns
-    its path; ``t_range`` = (t0, t1) [s] draws that part only. Raises a one-line :class:`~jaxtrip.config.ConfigError` for a folder without a
-    trace, a trace without any of the panels' columns, or a label count that does not match."""
+    its path; ``t_range`` = (t0, t1) [s] draws that part only. Raises a one-line
+    :class:`~jaxtrip.config.ConfigError` for a folder without a trace, a trace without any of
+    the panels' columns, a label count that does not match, or a bad time range."""
     from ..io import read_trace_csv
     from ..report.plotting import plot_panels
 
