@@ -25,7 +25,7 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 __all__ = ["load_config", "config_from_dict", "simulate", "simulate_trip", "sweep", "tune", "operability",
-           "stack"]
+           "trip_plan", "stack"]
 
 
 def load_config(path: str | os.PathLike, overrides: Iterable[str] = ()):
@@ -107,6 +107,18 @@ def operability(cfg, out_dir: str | os.PathLike | None = None, *, progress: bool
         return run_operability(cfg, out_dir, resume=resume, progress=progress)
     with tempfile.TemporaryDirectory(prefix="jaxtrip-operability-") as tmp:
         return run_operability(cfg, os.path.join(tmp, cfg.name), progress=progress)
+
+
+def trip_plan(cfg, out_dir: str | os.PathLike | None = None, *, progress: bool = False, resume: bool = False):
+    """Run the ``[plan]`` trip schedule of ``cfg`` (``jaxtrip plan``) and return its result
+    (schedule, trip_time, downtime, counts as DataFrames); ``out_dir`` as :func:`sweep`."""
+    from .engines.trip_plan import run_trip_plan
+
+    cfg = _cfg(cfg)
+    if out_dir is not None:
+        return run_trip_plan(cfg, out_dir, resume=resume, progress=progress)
+    with tempfile.TemporaryDirectory(prefix="jaxtrip-plan-") as tmp:
+        return run_trip_plan(cfg, os.path.join(tmp, cfg.name), progress=progress)
 
 
 def stack(params, values: Mapping[str, Iterable[float]]):

@@ -162,10 +162,11 @@ def test_every_engine_declares_its_own_table():
     from jaxtrip.engines.design.spec import TABLE as DESIGN
     from jaxtrip.engines.operability.spec import TABLE as OPERABILITY
     from jaxtrip.engines.sweep.spec import TABLE as SWEEP
+    from jaxtrip.engines.trip_plan.spec import TABLE as PLAN
     from jaxtrip.engines.tuning.spec import TABLE as TUNE
 
-    assert TABLES == (SWEEP, TUNE, OPERABILITY, DESIGN)
-    assert [t.name for t in TABLES] == ["sweep", "tune", "operability", "design"]
+    assert TABLES == (SWEEP, TUNE, OPERABILITY, DESIGN, PLAN)
+    assert [t.name for t in TABLES] == ["sweep", "tune", "operability", "design", "plan"]
 
 
 _STATE = """
@@ -175,7 +176,7 @@ def state():
             for k, v in sorted(vars(mod).items()) if isinstance(v, (list, dict, set, tuple)) and not k.startswith("__")}
 before = state()
 import jaxtrip.engines.specs, jaxtrip.engines.sweep, jaxtrip.engines.tuning, jaxtrip.engines.operability
-import jaxtrip.engines.design
+import jaxtrip.engines.design, jaxtrip.engines.trip_plan
 after = state()
 changed = sorted(k for k in before if before[k] != after.get(k))
 print(changed or "unchanged")

@@ -476,11 +476,11 @@ def test_readme_seeds_example_works():
     assert load_config(ROOT / "sweeps" / "operability.toml", ["seeds=7"], check=False).table("operability")["seeds"] == 7
     assert load_config(ROOT / "sweeps" / "table_8_2.toml", ["Hs=[2.0, 4.0]"]).table("sweep")["Hs"] == [2.0, 4.0]
     assert float(load_config(ROOT / "sweeps" / "table_8_2.toml", ["Hs=4"]).params.waves.Hs) == 4.0   # scalar: base
-    assert cfg_err({}, ["seeds=5"]).startswith("'seeds' = 5: is an option of a [sweep], [tune], [operability] or [design] table")
+    assert cfg_err({}, ["seeds=5"]).startswith("'seeds' = 5: is an option of a [sweep], [tune], [operability], [design] or [plan] table")
 
 
 def test_help_and_readme_name_configs_that_exist(capsys):
-    for sub in ("simulate", "check", "sweep", "tune", "operability"):
+    for sub in ("simulate", "check", "sweep", "tune", "operability", "plan"):
         with pytest.raises(SystemExit):
             main([sub, "--help"])
         text = capsys.readouterr().out
@@ -489,8 +489,8 @@ def test_help_and_readme_name_configs_that_exist(capsys):
         if sub != "check":
             assert "--force" in text
     table = (ROOT / "README.md").read_text().split("## Committed runs and results")[1].split("\n## ")[0]
-    cmds = re.findall(r"`(jaxtrip (?:simulate|sweep|tune|operability) (sweeps/\S+\.toml).*?)`", table)
-    assert len(cmds) == 15
+    cmds = re.findall(r"`(jaxtrip (?:simulate|sweep|tune|operability|plan) (sweeps/\S+\.toml).*?)`", table)
+    assert len(cmds) == 16
     for cmd, path in cmds:
         assert cmd.endswith(" --force") and (ROOT / path).is_file()
 

@@ -52,11 +52,11 @@ results/<config name>/ unless --out says otherwise."""
 #: (imported when the parser is built; each module imports its engine inside its command).
 SUBCOMMANDS: dict[str, str] = {
     "simulate": "simulate", "check": "check", "params": "params", "sweep": "sweep", "tune": "tune",
-    "design": "design", "operability": "operability", "compare": "compare", "bench": "bench", "cache": "cache",
+    "design": "design", "operability": "operability", "plan": "plan", "compare": "compare", "bench": "bench", "cache": "cache",
 }
 
 #: Commands that compile simulations and use the persistent compilation cache (:mod:`jaxtrip.cache`).
-CACHED_COMMANDS = ("simulate", "sweep", "tune", "design", "operability")
+CACHED_COMMANDS = ("simulate", "sweep", "tune", "design", "operability", "plan")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -77,7 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 #: Subcommands whose batches are spread over the CPU cores as XLA host devices.
-MULTI_DEVICE_COMMANDS = ("sweep", "bench", "operability")
+MULTI_DEVICE_COMMANDS = ("sweep", "bench", "operability", "plan")
 
 
 def use_host_cores(n: int | None = None) -> int:

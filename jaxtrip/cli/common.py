@@ -47,6 +47,15 @@ def add_command(sub: Any, name: str, run: Any, *, examples: Sequence[str] = (), 
     return p
 
 
+def keys_help(table: str, keys: Mapping[str, tuple[Any, str]]) -> str:
+    """The ``--help`` block of an engine table's keys: ``[table] keys (default; meaning):``."""
+    lines = [f"[{table}] keys (default; meaning):"]
+    for k, (d, doc) in keys.items():
+        dv = "-" if d is None else (str(d).replace("'", '"'))
+        lines.append(f"  {k} = {dv}\n      {doc}")
+    return "\n".join(lines)
+
+
 def add_switches(p: argparse.ArgumentParser, switches: Mapping[str, str]) -> None:
     """On/off options of ``p`` (``store_true``): option -> help."""
     for flag, text in switches.items():

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from .common import (EXIT_OK, add_command, add_config_arguments, add_switches, config_stage, default_out_dir,
-                     load_cli_config, prepare_out)
+                     keys_help, load_cli_config, prepare_out)
 
 
 def setup(sub: Any) -> None:
@@ -129,8 +129,4 @@ def _cmd_operability(args: argparse.Namespace) -> int:
 def _keys_help() -> str:
     from ..engines.operability.keys import OPERABILITY_KEYS
 
-    lines = ["[operability] keys (default; meaning):"]
-    for k, (d, doc) in OPERABILITY_KEYS.items():
-        dv = "-" if d is None else (str(d).replace("'", '"'))
-        lines.append(f"  {k} = {dv}\n      {doc}")
-    return "\n".join(lines)
+    return keys_help("operability", OPERABILITY_KEYS)

@@ -20,7 +20,8 @@ def check_numerics(cfg: RunConfig) -> None:
     p = cfg.params
     if cfg.kind != "hoist":
         try:
-            downhole.check_cfl(p.well, p.sim.n_cells, float(p.sim.dt), n_bha_cells=p.sim.n_bha_cells)
+            downhole.check_cfl(p.well, p.sim.n_cells, float(p.sim.dt), n_bha_cells=p.sim.n_bha_cells,
+                              n_bb_cells=p.sim.n_bb_cells)
         except ValueError as e:
             raise ConfigError("sim.dt", p.sim.dt, str(e).split(": ", 1)[-1]) from None
     if cfg.kind == "trip":
@@ -29,6 +30,18 @@ def check_numerics(cfg: RunConfig) -> None:
             check_sampling(float(np.max(p.control.zeta)), float(np.max(p.control.omega_b)), p.control.f_c)
         except ValueError as e:
             raise ConfigError("control.omega_b", p.control.omega_b, str(e).split(": ", 1)[-1]) from None
+    m = int(p.sim.n_bb_cells)
+    if cfg.kind == "trip" and m > 1 and float(np.min(p.trip.direction)) < 0:
+        # running in: the bit cell A_w L_bb / m shrinks by A_bit per metre of travel (the bit
+        # does not move into the column's cells), so the trip must stay well inside it
+        w = p.well
+        a_bit = np.asarray(w.A_d) + np.asarray(w.m_bha) / (np.asarray(w.rho_p) * np.asarray(w.L_bha))
+        travel = int(p.trip.n_stands) * np.asarray(p.trip.stand_length)
+        left = 1.0 - np.max(a_bit * travel / (np.asarray(w.A_w) * np.asarray(w.L_bb) / m))
+        if left < 0.5:
+            raise ConfigError("sim.n_bb_cells", m, f"running in {float(np.max(travel)):g} m with a column below the bit "
+                              f"leaves {100 * max(left, 0.0):.0f} % of the bit cell's volume (it shrinks by the BHA's "
+                              "area per metre): use fewer cells (1 = the lumped volume) or a longer well.L_bb")
     if cfg.kind in ("trip", "string_well") and float(np.max(p.trip.v_peak)) > 0 and not p.trip.reference_file:
         from ..model.reference import check_reference
         try:

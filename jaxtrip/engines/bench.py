@@ -139,7 +139,7 @@ def step_cost(dtype: str = "float32") -> dict:
 
     p = _params(50.0, dtype)
     dt_ = jnp.float64 if dtype == "float64" else jnp.float32
-    grid = dh.make_grid(p.well, p.sim.n_cells, dt_, p.sim.n_bha_cells)
+    grid = dh.make_grid(p.well, p.sim.n_cells, dt_, p.sim.n_bha_cells, p.sim.n_bb_cells)
     plant, F0, i_hold = static_plant(p, grid, dt_)
     field = waves.realise(jax.random.PRNGKey(0), p.waves.Hs, p.waves.Tp, p.waves, dtype=dt_)
     ph = waves.heave_phasors(field, jnp.asarray(0.0, dt_), float(p.sim.dt))

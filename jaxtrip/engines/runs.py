@@ -162,7 +162,7 @@ def _hoist_run(cfg: RunConfig):
 
 
 def _static_reference(p: Params):
-    grid = downhole.make_grid(p.well, p.sim.n_cells, n_bha_cells=p.sim.n_bha_cells)
+    grid = downhole.make_grid(p.well, p.sim.n_cells, n_bha_cells=p.sim.n_bha_cells, n_bb_cells=p.sim.n_bb_cells)
     return float(downhole.bottom_hole_pressure(downhole.static_state(grid), grid)), grid
 
 
@@ -234,6 +234,9 @@ def _trip_run(cfg: RunConfig):
         summary.update({"p_slips_min_rel_bar": m["p_slips_min_rel"] / 1e5, "p_slips_max_rel_bar": m["p_slips_max_rel"] / 1e5,
                         "choke_p_max_bar": m["choke_p_max"] / 1e5, "choke_p_min_bar": m["choke_p_min"] / 1e5,
                         "bpp_q_max_m3_s": m["bpp_q_max"], "mpd_saturated_frac": m["mpd_saturated_frac"]})
+    if int(p.sim.n_bb_cells) > 1:   # a column below the bit: the watch cell's extremes (sim.x_watch)
+        summary.update({"p_watch_min_rel_bar": m["p_watch_min_rel"] / 1e5,
+                        "p_watch_max_rel_bar": m["p_watch_max_rel"] / 1e5})
     if m["diverged"]:   # as in a sweep row: no number from a run that left the model's range
         summary.update({k: float("nan") for k, v in summary.items() if isinstance(v, float)})
     figure, title = trip_figure(rec, cfg)

@@ -9,9 +9,10 @@ from ..config import EngineTable
 from .design.spec import TABLE as DESIGN
 from .operability.spec import TABLE as OPERABILITY
 from .sweep.spec import TABLE as SWEEP
+from .trip_plan.spec import TABLE as PLAN
 from .tuning.spec import TABLE as TUNE
 
-__all__ = ["TABLES", "SWEEP", "TUNE", "OPERABILITY", "DESIGN"]
+__all__ = ["TABLES", "SWEEP", "TUNE", "OPERABILITY", "DESIGN", "PLAN"]
 
 #: Every engine's table, in the order the resolved config writes them.
-TABLES: tuple[EngineTable, ...] = (SWEEP, TUNE, OPERABILITY, DESIGN)
+TABLES: tuple[EngineTable, ...] = (SWEEP, TUNE, OPERABILITY, DESIGN, PLAN)

@@ -77,8 +77,9 @@ DERIVED: dict[str, tuple[str, str]] = {
     "courant_steel": ("Courant number c dt/h, steel", "-"),
     "courant_annulus": ("Courant number, annulus mud", "-"),
     "courant_bore": ("Courant number, bore mud", "-"),
+    "courant_below_bit": ("Courant number, mud column below the bit (sim.n_bb_cells > 1)", "-"),
     "courant_max": ("largest Courant number (limit 0.9)", "-"),
-    "below_bit_omega_dt": ("below-bit volume omega dt (limit 1.8)", "-"),
+    "below_bit_omega_dt": ("below-bit (bit) cell omega dt (limit 1.8)", "-"),
     "T_quarter_annulus_s": ("annulus quarter-wave period 4 (L_d + L_bb)/c_a", "s"),
 }
 
@@ -133,8 +134,9 @@ def static_hook_load(p: Params) -> float:
 def courant_numbers(p: Params) -> dict[str, float]:
     """Courant numbers of the plant step on the grid of :func:`jaxtrip.model.downhole.check_cfl`
     (same cell sizes, :func:`~jaxtrip.model.downhole.grid_sizes` / ``zone_lengths``): steel
-    ``c_s dt / dx_s``, annulus and bore mud ``c dt / min(dx_p, dx_b)``; and the below-bit
-    volume's ``omega_bb dt``."""
+    ``c_s dt / dx_s``, annulus and bore mud ``c dt / min(dx_p, dx_b)``; the below-bit (bit)
+    cell's ``omega_bb dt`` and, with a column below the bit (``sim.n_bb_cells`` > 1), its
+    ``c_bb dt / dx_bb``."""
     v = _well(p)
     dt = float(p.sim.dt)
     _, n_p, n_b = downhole.grid_sizes(p.sim.n_cells, p.sim.n_bha_cells)
@@ -146,9 +148,15 @@ def courant_numbers(p: Params) -> dict[str, float]:
            "courant_annulus": float(c["annulus"]) * dt / h_mud,
            "courant_bore": float(c["bore"]) * dt / h_mud}
     out["courant_max"] = max(out.values())
+    m = int(p.sim.n_bb_cells)
+    dx_bb = v["L_bb"] / m
+    if m > 1:
+        out["courant_below_bit"] = float(c["below_bit"]) * dt / dx_bb
+        out["courant_max"] = max(out.values())
     A_bit = v["A_d"] + v["m_bha"] / (v["rho_p"] * v["L_bha"])
-    V_bb = v["A_w"] * v["L_bb"]
-    k_bb = v["beta_bb"] / V_bb * ((v["A_w"] - A_bit) / (v["rho_a"] * 0.5 * dx_b) + v["A_d"] / (v["rho_d"] * 0.5 * dx_b))
+    V_bb = v["A_w"] * dx_bb
+    k_bb = v["beta_bb"] / V_bb * ((v["A_w"] - A_bit) / (v["rho_a"] * 0.5 * dx_b) + v["A_d"] / (v["rho_d"] * 0.5 * dx_b)
+                                  + (v["A_w"] / (v["rho_bb"] * dx_bb) if m > 1 else 0.0))
     out["below_bit_omega_dt"] = math.sqrt(k_bb) * dt
     return out
 
@@ -191,7 +199,7 @@ def derived_values(params: Params) -> dict[str, float]:
                    L_open_pipe_m=v["L_d"] - v["L_bha"] - v["shoe_depth"])
     out.update(courant_numbers(params))
     out["T_quarter_annulus_s"] = 4.0 * (v["L_d"] + v["L_bb"]) / speeds["annulus"]
-    return {k: out[k] for k in DERIVED if cased or k not in CASING_ROWS}
+    return {k: out[k] for k in DERIVED if k in out and (cased or k not in CASING_ROWS)}
 
 
 def _field_units(key: str, x: float) -> str:

@@ -13,8 +13,11 @@ State (staggered, semi-implicit "symplectic" Euler)
   non-return valve (3.3) that only passes pipe -> well flow);
 * ``cavity``: gas volume at the top of the bore (air under an open top, vapour under a closed
   one), m^3: the bore level lies ``cavity / A_d`` below the pipe top;
-* below-bit volume: one pressure deviation ``p_bb`` (bulk modulus beta_bb), volume
-  ``A_w L_bb + A_bit * bit_rise`` (grows as the bit rises).
+* below-bit volume: the bit cell's pressure deviation ``p_bb`` (bulk modulus beta_bb), volume
+  ``A_w L_bb / m + A_bit * bit_rise`` (grows as the bit rises), and with ``sim.n_bb_cells = m
+  > 1`` the open-hole column below it to the well bottom, ``p_col`` per cell and ``q_col`` per
+  face (up-positive; the bottom is a wall): :mod:`jaxtrip.model.well_grid`, "The open hole
+  below the bit". ``m = 1`` is the lumped volume of the thesis.
 
 Pressures are stored as deviations from the static profile of each column (annulus from
 p_atm + p_choke at its top, bore from p_atm at the pipe top, each with its own density), so
@@ -60,8 +63,8 @@ from .rheology import V_SECANT, implicit_friction_update
 from .well_grid import DownholeGrid, check_cfl, grid_sizes, make_grid, wave_speeds, zone_lengths  # noqa: F401
 
 __all__ = ["DownholeGrid", "DownholeState", "make_grid", "static_state", "hook_load",
-           "bottom_hole_pressure", "downhole_step", "check_cfl", "grid_sizes", "wave_speeds",
-           "bore_top_pressure", "bore_level"]
+           "bottom_hole_pressure", "well_bottom_pressure", "downhole_step", "check_cfl", "grid_sizes", "wave_speeds",
+           "bore_top_pressure", "bore_level", "watch_index", "watch_deviation"]
 
 
 @pytree_dataclass
@@ -78,6 +81,8 @@ class DownholeState:
     q_i: jnp.ndarray       # (n+1,) m^3/s relative to the pipe, up-positive
     p_bb: jnp.ndarray      # Pa deviation below the bit (stored)
     cavity: jnp.ndarray    # m^3 of gas at the top of the bore (>= 0)
+    p_col: jnp.ndarray     # (m-1,) Pa deviation in the column below the bit cell (stored)
+    q_col: jnp.ndarray     # (m-1,) m^3/s up-positive, at the top face of each column cell
 
 
 def _faces_from_nodes(v_nodes, n_faces):
@@ -147,7 +152,12 @@ def _exerted(grid, state):
     p_bb = _floored(grid, state.p_bb, p_stat_bb)
     p_abs_min = jnp.minimum(jnp.minimum(jnp.min(grid.p_stat_a + p_a),
                                         jnp.min(jnp.where(wet, p_stat_i + p_i, jnp.inf))), p_stat_bb + p_bb)
-    return p_a, p_i, p_bb, p_abs_min
+    if state.p_col.shape[0]:    # the column below the bit cell (static count)
+        p_col = _floored(grid, state.p_col, _p_static_bb(grid, grid.col_x))
+        p_abs_min = jnp.minimum(p_abs_min, jnp.min(_p_static_bb(grid, grid.col_x) + p_col))
+    else:
+        p_col = state.p_col
+    return p_a, p_i, p_bb, p_col, p_abs_min
 
 
 def _bb_static_at_bit(grid, bit_rise):
@@ -222,7 +232,8 @@ def static_state(grid: DownholeGrid) -> DownholeState:
     return DownholeState(tension=tension, v=jnp.zeros(n_p + 1, dtype), top_rise=z, bit_rise=z,
                          p_a=jnp.zeros(n, dtype), q_a=jnp.zeros(n + 1, dtype),
                          p_i=jnp.full(n, dev0, dtype), q_i=jnp.zeros(n + 1, dtype), p_bb=z,
-                         cavity=jnp.asarray(cavity0, dtype))
+                         cavity=jnp.asarray(cavity0, dtype), p_col=jnp.zeros_like(grid.col_x),
+                         q_col=jnp.zeros_like(grid.col_x))
 
 
 def hook_load(state: DownholeState, grid: DownholeGrid):
@@ -232,10 +243,53 @@ def hook_load(state: DownholeState, grid: DownholeGrid):
 
 
 def bottom_hole_pressure(state: DownholeState, grid: DownholeGrid):
-    """Absolute pressure at the well bottom (Pa)."""
+    """The thesis's bottom-hole pressure p_bh (Pa): the pressure under the bit (the bit cell's
+    deviation) on the static profile at the well bottom. With the one lumped below-bit volume
+    (``sim.n_bb_cells = 1``) this is the pressure at the well bottom; with a column below the
+    bit it is the swab/surge the bit imposes, measured against the well bottom's statics (the
+    column's own dynamics: :func:`well_bottom_pressure`)."""
     x_bottom = grid.x_bit0 + grid.L_bb0
     p_bb = _floored(grid, state.p_bb, _bb_static_at_bit(grid, state.bit_rise))
     return _p_static_bb(grid, x_bottom) + p_bb
+
+
+def watch_index(grid: DownholeGrid, x_watch):
+    """Index of the below-bit cell holding depth ``x_watch`` (m along the hole, at t = 0): 0 the
+    bit cell (also at or above the bit), ``j`` column cell ``j - 1``, the lowest at or below TD."""
+    m = grid.col_x.shape[0] + 1
+    j = jnp.floor((x_watch - grid.x_bit0) / grid.col_dx)
+    return jnp.clip(j, 0, m - 1).astype(jnp.int32)
+
+
+def watch_deviation(state: DownholeState, grid: DownholeGrid, index):
+    """Pressure deviation from static (Pa, as exerted: never below the vapour pressure) of
+    below-bit cell ``index`` (:func:`watch_index`)."""
+    bit = _floored(grid, state.p_bb, _bb_static_at_bit(grid, state.bit_rise))
+    col = _floored(grid, state.p_col, _p_static_bb(grid, grid.col_x))
+    return jnp.concatenate([bit[None], col])[index]
+
+
+def well_bottom_pressure(state: DownholeState, grid: DownholeGrid):
+    """Absolute pressure in the lowest below-bit cell, on the static profile at the well
+    bottom (Pa); equals :func:`bottom_hole_pressure` with one below-bit cell."""
+    if not state.p_col.shape[0]:
+        return bottom_hole_pressure(state, grid)
+    x_bottom = grid.x_bit0 + grid.L_bb0
+    p_last = _floored(grid, state.p_col[-1], _p_static_bb(grid, grid.col_x[-1]))
+    return _p_static_bb(grid, x_bottom) + p_last
+
+
+def _column_flows(grid: DownholeGrid, q_col, p_bb, p_col, dt):
+    """New flows at the column's faces (the top face of each column cell, up-positive) from
+    the exerted deviations of the bit cell ``p_bb`` and the column ``p_col``: the momentum
+    balance of the open hole with implicit Herschel-Bulkley pipe friction on the hole radius
+    (deviations are taken from the column's own static profile, so gravity cancels)."""
+    above = jnp.concatenate([p_bb[None], p_col[:-1]])
+    u_old = q_col / grid.A_w
+    u_star = u_old + dt * (p_col - above) / (grid.rho_bb * grid.col_dx)
+    c = dt * grid.perim_w / (grid.rho_bb * grid.A_w)
+    u_new, _ = implicit_friction_update(u_star, u_old, c, grid.tab_bb)
+    return u_new * grid.A_w
 
 
 def downhole_step(state: DownholeState, v_top, grid: DownholeGrid, dt: float, p_top_dev=None):
@@ -257,7 +311,7 @@ def downhole_step(state: DownholeState, v_top, grid: DownholeGrid, dt: float, p_
     ell = grid.face_len
     zero1 = jnp.zeros((1,), v_old.dtype)
     # exerted pressures (vapour floor) of the old state
-    p_a, p_i, p_bb, p_abs_min = _exerted(grid, state)
+    p_a, p_i, p_bb, p_col, p_abs_min = _exerted(grid, state)
     # 1) string predictor: tension, gravity and the BHA pressure force (no mud shear yet)
     f_bha = _bha_pressure_force(grid, p_bb, p_i[-1], p_a[n_p], state.bit_rise)
     force = (jnp.concatenate([zero1, state.tension]) - jnp.concatenate([state.tension, zero1])
@@ -345,11 +399,18 @@ def downhole_step(state: DownholeState, v_top, grid: DownholeGrid, dt: float, p_
     v_bit = v_new[-1]
     bit_rise = state.bit_rise + dt * v_bit
     V_bb = grid.V_bb0 + grid.A_bit * 0.5 * (state.bit_rise + bit_rise)
-    p_bb_new = state.p_bb + dt * grid.beta_bb / V_bb * (-q_a[-1] - q_i[-1] - grid.A_bit * v_bit)
+    if state.p_col.shape[0]:    # the column below: flows from the old pressures, then its cells
+        q_col = _column_flows(grid, state.q_col, p_bb, p_col, dt)
+        q_below = jnp.concatenate([q_col[1:], jnp.zeros_like(q_col[:1])])     # the well bottom: a wall
+        p_col_new = state.p_col + dt * grid.beta_bb / grid.col_V * (q_below - q_col)
+        p_bb_new = state.p_bb + dt * grid.beta_bb / V_bb * (-q_a[-1] - q_i[-1] - grid.A_bit * v_bit + q_col[0])
+    else:
+        q_col, p_col_new = state.q_col, state.p_col
+        p_bb_new = state.p_bb + dt * grid.beta_bb / V_bb * (-q_a[-1] - q_i[-1] - grid.A_bit * v_bit)
     top_rise = state.top_rise + dt * v_top
     new = DownholeState(tension=tension, v=v_new, top_rise=top_rise,
                         bit_rise=bit_rise, p_a=p_a_new, q_a=q_a, p_i=p_i_new, q_i=q_i, p_bb=p_bb_new,
-                        cavity=cavity)
+                        cavity=cavity, p_col=p_col_new, q_col=q_col)
     # mud shear on the string below its top node (up-positive, N): the drag the hook feels
     drag_annulus = (jnp.sum(imp_a[1:]) - jnp.sum((drag_c * vp_new)[1:])) / dt
     info = {"q_out_top": q_a[0], "q_bit": -q_i[-1], "p_abs_min": p_abs_min,

@@ -19,7 +19,7 @@ def simulate_string_well(params: Params, record_every: int = 2):
     """Section 4.2: the string top follows the trip reference (relative to a still rig)."""
     dtype = run_dtype(params)
     dt = float(params.sim.dt)
-    grid = dh.make_grid(params.well, params.sim.n_cells, dtype, params.sim.n_bha_cells)
+    grid = dh.make_grid(params.well, params.sim.n_cells, dtype, params.sim.n_bha_cells, params.sim.n_bb_cells)
     ds = dh.static_state(grid)
     p_static = dh.bottom_hole_pressure(ds, grid)
     ref = make_reference(params.trip)
@@ -45,7 +45,7 @@ def simulate_coupled_open_loop(params: Params, record_every: int = 2):
     dtype = run_dtype(params)
     dt = float(params.sim.dt)
     hp, sim = params.hoist, params.sim
-    grid = dh.make_grid(params.well, sim.n_cells, dtype, sim.n_bha_cells)
+    grid = dh.make_grid(params.well, sim.n_cells, dtype, sim.n_bha_cells, sim.n_bb_cells)
     plant, F_hl0, _ = static_plant(params, grid, dtype)
     p_static = dh.bottom_hole_pressure(plant.downhole, grid)
     field = waves.sinusoid(sim.heave_amp, sim.heave_period, dtype)

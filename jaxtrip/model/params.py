@@ -235,6 +235,10 @@ class TripParams:
                                  doc="stands pulled one after another (each followed by t_connection in slips)")
     t_connection: float = param(0.0, plausible=(0.0, 900.0), symbol="t_conn", unit="s", nonneg=True,
                                 doc="in-slips connection time after each stand (string locked to the rig floor); 0 = no slips")
+    remove_stands: bool = static_field(False, doc="take each pulled stand off at its connection: the hook load "
+                                                  "(and the parked drive's holding load and the CMC charge) lose one "
+                                                  "stand's weight per connection (jaxtrip.model.trip, 'Stands taken "
+                                                  "off'); false = the string keeps its pulled stands (thesis)")
     # limits of a designed reference (jaxtrip.model.reference_family); the sigmoid does not read them
     a_max: float = param(0.5, plausible=(0.05, 3.0), symbol="a_r^max", unit="m/s^2", positive=True,
                          doc="largest |acceleration| a designed tripping reference may use")
@@ -256,7 +260,20 @@ class SimParams:
     n_bha_cells: int = static_field(2, plausible=(1, 64), symbol="", unit="-", positive=True,
                                     doc="hydraulic cells below the BHA shoulder cell; the zone lengths stay traced "
                                         "(L_d and L_BHA sweepable), the counts are structural")
+    n_bb_cells: int = static_field(1, plausible=(1, 256), symbol="", unit="-", positive=True,
+                                   doc="mud cells in the open hole below the bit (1 = the one lumped below-bit "
+                                       "volume of the thesis; more: a column of equal cells over the traced "
+                                       "well.L_bb to the well bottom)")
     duration: float = static_field(50.0, plausible=(1.0, 36000.0), symbol="", unit="s", positive=True, doc="simulated time after t = 0")
+    x_watch: float = param(0.0, plausible=(0.0, 12000.0), symbol="", unit="m", nonneg=True,
+                           doc="a watch point in the hole below the bit, m along the hole from the annulus top "
+                               "(with sim.n_bb_cells > 1): the metrics p_watch_min_rel / p_watch_max_rel are the "
+                               "extreme pressure deviations of the cell holding it (the bit cell at or above the "
+                               "bit; a trip plan watches the casing shoe)")
+    t_record: float = param(1e9, plausible=(1.0, 1e9), symbol="", unit="s", positive=True,
+                            doc="end of the recorded run: the metrics cover 0 <= t <= t_record (default 1e9 s: "
+                                "the whole simulated run). A trip plan sets each speed's own trip end here, so "
+                                "the speeds share one compiled sim.duration")
     dtype: str = static_field("float32", choices=("float32", "float64"), doc="floating-point precision")
     u_hoist: float = param(600.0, plausible=(-1000.0, 1000.0), symbol="u", unit="V", doc="constant motor voltage for open-loop runs (Sections 4.1, 4.3)")
     F_hl_const: float = param(2000.0 * 9.81, plausible=(0.0, 10000000.0), symbol="F_hl", unit="N", doc="constant hook load for the hoist-only run (2 t)", nonneg=True)

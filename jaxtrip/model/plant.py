@@ -74,7 +74,7 @@ def static_plant(params: Params, grid, dtype):
 
 
 def plant_step(ps: PlantState, u, rig, params: Params, grid, F_hl0, dt, limit_power: bool = False,
-               slips=None, hoist_parked=None, p_top_dev=None):
+               slips=None, hoist_parked=None, p_top_dev=None, removed_weight=None):
     """Hoist step with the present hook load, then the string/well with the new block velocity.
 
     ``rig``: (z, v, a) of the rig heave at the end of the step. ``limit_power``: ``u`` is the
@@ -84,12 +84,16 @@ def plant_step(ps: PlantState, u, rig, params: Params, grid, F_hl0, dt, limit_po
     in ``hoist_parked`` (at rest at its pick-up position, holding the static hook load).
     Returns ``(state, v_block, F_hl, u_applied, info)``; in slips ``v_block`` is the string-top
     velocity; ``p_top_dev``: the annulus-top pressure deviation (MPD manifold; None = constant
-    top); ``info`` is the string/well step's diagnostics
+    top); ``removed_weight``: the weight of the stands taken off the string above the rotary
+    (N, ``trip.remove_stands``), which the hook no longer carries (None: none);
+    ``info`` is the string/well step's diagnostics
     (:func:`jaxtrip.model.downhole.downhole_step`).
     """
     hp = params.hoist
     z, v, a = rig
     F_hl = dh.hook_load(ps.downhole, grid)
+    if removed_weight is not None:
+        F_hl = F_hl - removed_weight
     inp = hoist.HoistInputs(u=u, F_hl=F_hl, z_wt=z, v_wt=v, a_wt=a, F_hl0=F_hl0, g=params.well.g)
     if limit_power:
         c0, c1 = hoist.current_response(ps.hoist, inp, hp, params.control.cmc_free, dt)

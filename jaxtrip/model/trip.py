@@ -80,10 +80,12 @@ class TripContext:
     ctrl0: Any           # controller state after a reset
     F_hl0: Any           # static hook load, N
     u_hold: Any          # voltage holding the static load, V
+    w_stand: Any         # weight of one stand along the hole (trip.remove_stands; 0 otherwise), N
     alpha_lp: Any        # load-cell low-pass coefficient per sample
     p_static: Any        # static bottom-hole pressure, Pa
     t1: Any              # metric window, s
     t2: Any
+    t_record: Any        # end of the recorded run (sim.t_record), s
     t_conn: Any          # time in slips per connection, s
     hermite: Any         # (substep index, w_z, w_v, w_a) of the rig interpolant per substep
     dt: float = static_field(0.0, unit="s", doc="plant step")
@@ -92,12 +94,14 @@ class TripContext:
     steps_per_tick: int = static_field(1)
     hl_every: int = static_field(1, doc="plant steps per load-cell sample")
     n_stands: int = static_field(1)
+    remove_stands: bool = static_field(False, doc="trip.remove_stands")
     record_every: int = static_field(0, doc="plant steps per trace row (0: no trace)")
     soft_tau: float = static_field(1e4, unit="Pa", doc="temperature of the soft range")
     dtype: Any = static_field(None)
     mpd: bool = static_field(False, doc="the MPD topside is compiled in (mpd.rcd)")
     pc_every: int = static_field(1, doc="plant steps per choke-pressure sample")
     pc_noise: Any = None  # standard-normal noise of the choke-pressure sensor (MPD only)
+    watch: Any = None     # below-bit cell index of sim.x_watch (a column below the bit only)
 
 
 @pytree_dataclass
@@ -140,7 +144,35 @@ def _init_loop(ctx: TripContext, field, mru_pre, n_mru_pre: int, scale):
                  mpd=mpd.init_mpd(params.mpd, ctx.grid.p_top, params.well.p_atm, dtype) if ctx.mpd else None)
 
 
+# --------------------------------------------------------------------------- stands taken off
+def static_load(ctx: TripContext, removed):
+    """What holds the string statically once ``removed`` stands are off (trip.remove_stands):
+    ``(removed weight, static hook load, parked hoist, holding voltage)``. The static hook
+    load is the buoyed weight of what is left: ``F_hl0 - removed w_stand (1 - rho_a/rho_p)``
+    (each pulled stand took its dry weight off the hook, and its buoyancy, since it left the
+    mud). Without the switch (or with no stand off) these are the run's initial ones."""
+    if not ctx.remove_stands:
+        return None, ctx.F_hl0, ctx.plant0.hoist, ctx.u_hold
+    hp, w = ctx.params.hoist, ctx.params.well
+    w_off = removed * ctx.w_stand
+    F_static = ctx.F_hl0 - w_off * (1.0 - w.rho_a / w.rho_p)
+    i_hold = hoist.holding_current(hp, F_static, g=ctx.params.well.g)
+    parked = dataclasses.replace(ctx.plant0.hoist, i_a=jnp.asarray(i_hold, ctx.dtype))
+    return w_off, F_static, parked, jnp.asarray(hp.R_a * i_hold, ctx.dtype)
+
+
+def _stands_off(ctx: TripContext, t):
+    """Stands taken off by time ``t``: each one at the slips set after it (its connection)."""
+    _, k, slips = stand_clock(ctx.ref, t, ctx.n_stands, ctx.t_conn)
+    return k + slips.astype(ctx.dtype)
+
+
 # --------------------------------------------------------------------------- the three loops
+def _recorded(ctx: TripContext, t):
+    """The step at ``t`` counts in the metrics: 0 <= t <= sim.t_record."""
+    return (t >= 0.0) & (t <= ctx.t_record)
+
+
 def plant_substep(ctx: TripContext, lp: _Loop, xs_step, tick_index, z_hl, nodes):
     """One plant step ``dt`` inside a control tick: the rig heave from the tick's Hermite
     interpolant, the drive's power limit on the held command, hoist and string/well
@@ -154,19 +186,23 @@ def plant_substep(ctx: TripContext, lp: _Loop, xs_step, tick_index, z_hl, nodes)
     t_new = ctx.t_begin + (j_global + 1).astype(dtype) * dt   # times in the run's precision
     rig = faded(wz @ nodes, wv @ nodes, wa @ nodes, t_new, ctx.t_begin, ctx.t_fade)
     tau, _, slips = stand_clock(ctx.ref, t_new, ctx.n_stands, ctx.t_conn)
+    w_off, F_static, parked, u_hold = static_load(ctx, _stands_off(ctx, t_new))
     p_top_dev = mpd.top_deviation(lp.mpd.hw, grid.p_top, grid.p_vap, params.mpd.on) if ctx.mpd else None
-    plant_new, v_block, _, u, step_info = plant_step(lp.plant, lp.u_cmd, rig, params, grid, ctx.F_hl0, dt,
+    plant_new, v_block, _, u, step_info = plant_step(lp.plant, lp.u_cmd, rig, params, grid, F_static, dt,
                                                      limit_power=True, slips=slips,
-                                                     hoist_parked=ctx.plant0.hoist, p_top_dev=p_top_dev)
+                                                     hoist_parked=parked, p_top_dev=p_top_dev,
+                                                     removed_weight=w_off)
     if ctx.mpd:   # the topside with this step's annulus outflow; the choke-pressure sensor
         ml, flows = mpd.substep(lp.mpd, step_info["q_out_top"], params.mpd, p_atm=grid.p_atm, p_vap=grid.p_vap,
                                 dt=dt, take=((j_global + 1) % ctx.pc_every) == 0,
-                                z_pc=ctx.pc_noise[(j_global + 1) // ctx.pc_every], recorded=t_new >= 0.0)
+                                z_pc=ctx.pc_noise[(j_global + 1) // ctx.pc_every], recorded=_recorded(ctx, t_new))
         lp = dataclasses.replace(lp, mpd=ml)
-    u = jnp.where(slips, ctx.u_hold, u)   # the parked drive holds the static load
+    u = jnp.where(slips, u_hold, u)   # the parked drive holds the static load
     # load cell: sample and hold at f_hl, low-pass at each new sample
     take = ((j_global + 1) % ctx.hl_every) == 0
     F_true = dh.hook_load(plant_new.downhole, grid)
+    if w_off is not None:
+        F_true = F_true - w_off
     hl_sample = sensors.load_cell_from_noise(F_true, z_hl, sp)
     hl_raw = jnp.where(take, hl_sample, lp.hl_raw)
     hl_lp = jnp.where(take, lp.hl_lp + ctx.alpha_lp * (hl_sample - lp.hl_lp), lp.hl_lp)
@@ -174,7 +210,10 @@ def plant_substep(ctx: TripContext, lp: _Loop, xs_step, tick_index, z_hl, nodes)
     power = u * plant_new.hoist.i_a
     acc = accumulate(lp.acc, p_bh=p_bh, p_static=ctx.p_static, power=power, u=u, u_cmd=lp.u_cmd,
                      u_max=cp.u_max, slips=slips, in_win=(t_new >= ctx.t1) & (t_new <= ctx.t2),
-                     recorded=t_new >= 0.0, bit_rise=plant_new.downhole.bit_rise,
+                     recorded=_recorded(ctx, t_new), live=t_new <= ctx.t_record,
+                     bit_rise=plant_new.downhole.bit_rise,
+                     p_watch=(None if ctx.watch is None
+                              else dh.watch_deviation(plant_new.downhole, grid, ctx.watch)),
                      p_abs_min=step_info["p_abs_min"], soft_tau=ctx.soft_tau)
     new = dataclasses.replace(lp, plant=plant_new, hl_raw=hl_raw, hl_lp=hl_lp, acc=acc)
     rec = None
@@ -195,6 +234,8 @@ def plant_substep(ctx: TripContext, lp: _Loop, xs_step, tick_index, z_hl, nodes)
                    bore_level_m=dh.bore_level(ds, grid),
                    p_abs_min_bar=step_info["p_abs_min"] / 1e5,
                    in_slips=slips.astype(dtype))
+        if ds.p_col.shape[0]:   # a column below the bit (sim.n_bb_cells > 1): the well-bottom pressure
+            rec["p_well_bottom_bar"] = dh.well_bottom_pressure(ds, grid) / 1e5
         if ctx.mpd:
             rec.update(mpd.trace_row(lp.mpd, step_info["q_out_top"], flows, grid.p_atm, params.mpd.on))
     return new, (p_bh, rec)
@@ -225,7 +266,7 @@ def control_tick(ctx: TripContext, lp: _Loop, xs):
         g=params.well.g, dt_c=spt * dt)
     # in slips the controller is reset and the parked drive holds the static load
     ctrl = jax.tree_util.tree_map(lambda a, b: jnp.where(slips, a, b), ctx.ctrl0, ctrl)
-    u_next = jnp.where(slips, ctx.u_hold, info["u_unlimited"])
+    u_next = jnp.where(slips, static_load(ctx, _stands_off(ctx, t_tick))[3], info["u_unlimited"])
     lp = dataclasses.replace(lp, ctrl=ctrl, hfs=hfs, u_cmd=u_next, v_trip_est=info["v_trip_est"])
     if ctx.mpd:   # MPD controller: held choke pressure, heave filter, encoder (string-top velocity)
         tau_ahead, _, slips_ahead = stand_clock(ctx.ref, t_tick + params.mpd.t_lead, ctx.n_stands, ctx.t_conn)
@@ -235,7 +276,7 @@ def control_tick(ctx: TripContext, lp: _Loop, xs):
                                                   v_hoist=gam * w_meas, v_ref=rs.velocity, v_ref_ahead=rs_ahead.velocity,
                                                   slips=slips, slips_ahead=slips_ahead, active=cp.active,
                                                   p_atm=params.well.p_atm, dt_c=h_c,
-                                                  recorded=t_tick >= 0.0))
+                                                  recorded=_recorded(ctx, t_tick)))
     # rig heave at this tick and the next, for the Hermite interpolant of the substeps
     z0, v0, a0 = waves.phasor_values(lp.phasor)
     ph1, z1, v1, a1 = waves.advance(lp.phasor)
@@ -294,12 +335,15 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     window [t1, t2]; ``rms_persist`` (8.4) over the same window (NaN without ``twin``);
     ``window_complete`` (bool): the run covers [t1, t2]; if not, ``dp_bh``, ``rms_persist``,
     ``soft_dp`` and ``p_win_std`` are NaN, never the partial window's number;
-    ``p_min_rel``/``p_max_rel`` over the recorded run; ``p_abs_min`` the lowest absolute
+    ``p_min_rel``/``p_max_rel`` over the recorded run (0 <= t <= ``sim.t_record``, default the
+    whole simulated run); ``p_abs_min`` the lowest absolute
     pressure anywhere in the mud over the recorded run (>= p_vap unless the bore is linear); ``peak_power`` |u i_a|;
     ``saturated_frac`` of plant steps whose applied voltage differs from the command;
     ``bit_travel``; ``trip_time`` (the whole trip: ``trip.n_stands`` x (t3 - t0 +
     ``trip.t_connection``)); ``t1``, ``t2`` (of the first stand); ``diverged``;
-    ``p_slips_min_rel``/``p_slips_max_rel`` over the time in slips (NaN without slips).
+    ``p_slips_min_rel``/``p_slips_max_rel`` over the time in slips (NaN without slips);
+    ``p_watch_min_rel``/``p_watch_max_rel``, the extreme deviations of the below-bit cell
+    holding ``sim.x_watch`` over the recorded run (NaN without a column, ``sim.n_bb_cells`` = 1).
     With ``mpd.rcd`` (static) the MPD topside (:mod:`jaxtrip.model.mpd`) is compiled in and adds
     ``choke_p_max``, ``choke_p_min`` (gauge, Pa), ``bpp_q_max`` (m^3/s), ``mpd_saturated_frac``
     (NaN while ``mpd.on`` = 0) and the trace's MPD columns.
@@ -312,10 +356,27 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     return is not simulated; the load-cell keeps reading the string-top tension), so the
     block velocity is continuous (= rig heave) and the compensation starts from there.
 
+    Stands taken off (``trip.remove_stands``, static, off by default): at the slips set after
+    each stand, the stand above the rotary is broken off. The model's string keeps its cells
+    (static shapes): the pulled stand is the top ``stand_length`` of the model string, which
+    by then has risen above the mud level (its buoyancy is already gone: the pressure forces
+    act on the BHA at its present depth, so the submerged steel volume is that of the string
+    below the mud line). What changes is what the hook carries: from that connection on, the
+    hook load loses one stand's weight ``w_stand = lambda_d g cos(theta) L_stand`` each, so the
+    hook load at pick-up equals the buoyed weight of the remaining string (tested against
+    Archimedes after each stand), and the parked drive's holding current and the CMC bottles'
+    charge are set for that buoyed weight, ``F_hl0 - k w_stand (1 - rho_a/rho_p)`` after k
+    stands (the string rose k stands out of the mud, losing their buoyancy too). The
+    tension below the slips does not change (as on the rig: the stand was above the slips).
+    Left out: the removed stand's mass and elastic length stay in the string's top cells
+    (at most ``n_stands * stand_length`` of pipe, 1.9 % per 30 m stand of a 1600 m string, in its
+    inertia and compliance); a trip plan (``jaxtrip plan``) rebuilds the string at each depth.
+
     Smooth statistics for tuning (differentiable almost everywhere): ``soft_dp``, a soft
     range over the window, tau * (log-sum-exp of (p - p_s)/tau + log-sum-exp of -(p - p_s)/tau),
     which lies in [dp_bh, dp_bh + 2 tau log n] and tends to dp_bh as ``soft_tau`` -> 0;
-    ``p_win_std`` (std of p over the window); ``sat_excess_rms`` (rms of (u_cmd - u)/u_max).
+    ``p_win_std`` (std of p over the window); ``p_win_mean_rel`` (mean of p - p_static over the
+    window: at calm sea the steady swab or surge); ``sat_excess_rms`` (rms of (u_cmd - u)/u_max).
     ``checkpoint=True`` rematerialises each 1 s block in the backward pass (memory ~ one
     block's activations plus the per-block carries).
     """
@@ -327,7 +388,7 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     well, use_mpd = params.well, bool(params.mpd.rcd)
     if use_mpd:   # MPD modes hold the static choke target mpd.p_sp on top of well.p_choke
         well = dataclasses.replace(well, p_choke=well.p_choke + params.mpd.on * params.mpd.p_sp)
-    grid = dh.make_grid(well, params.sim.n_cells, dtype, params.sim.n_bha_cells)
+    grid = dh.make_grid(well, params.sim.n_cells, dtype, params.sim.n_bha_cells, params.sim.n_bb_cells)
     plant0, F_hl_static, i_hold = static_plant(params, grid, dtype)
     p_static = dh.bottom_hole_pressure(plant0.downhole, grid)
     ref = make_reference(params.trip) if reference is None else reference
@@ -348,22 +409,26 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     # metric window: the constant-reference phase [t1, t2]; a position hold (v_peak = 0, so
     # t1 = t2) uses the whole run after the reference start instead
     moving = ref.t2 > ref.t1
+    t_record = jnp.asarray(params.sim.t_record, dtype)
     steps_per_block = tpb * spt
     t_end = tl["t_begin"] + n_blocks_total * float(steps_per_block) * dt
     if window is None:
-        w1, w2 = jnp.where(moving, ref.t1, ref.t0), jnp.where(moving, ref.t2, t_end)
+        w1, w2 = jnp.where(moving, ref.t1, ref.t0), jnp.where(moving, ref.t2, jnp.minimum(t_end, t_record))
     else:
         w1, w2 = (jnp.asarray(w, dtype) for w in window)
     ctx = TripContext(
         params=params, grid=grid, ref=ref, plant0=plant0, ctrl0=init_controller(params.hoist.spooled0, dtype),
         F_hl0=F_hl_static, u_hold=jnp.asarray(params.hoist.R_a * i_hold, dtype),
+        w_stand=(params.well.lambda_d * grid.g_axial * params.trip.stand_length if params.trip.remove_stands
+                 else jnp.zeros((), dtype)),
         alpha_lp=1.0 - jnp.exp(-2.0 * jnp.pi * params.sensors.f_lp_hl / params.sensors.f_hl),
-        p_static=p_static, t1=w1, t2=w2,
+        p_static=p_static, t1=w1, t2=w2, t_record=t_record,
         t_conn=t_conn,
         hermite=(jnp.arange(spt), *(jnp.asarray(w, dtype) for w in hermite_weights(spt, spt * dt))),
         dt=dt, t_begin=tl["t_begin"], t_fade=tl["t_fade"], steps_per_tick=spt, hl_every=tl["hl_every"],
-        n_stands=n_stands, record_every=record_every, soft_tau=soft_tau, dtype=dtype,
-        mpd=use_mpd, pc_every=pc_every, pc_noise=pc_noise)
+        n_stands=n_stands, remove_stands=bool(params.trip.remove_stands), record_every=record_every, soft_tau=soft_tau, dtype=dtype,
+        mpd=use_mpd, pc_every=pc_every, pc_noise=pc_noise,
+        watch=dh.watch_index(grid, params.sim.x_watch) if grid.col_x.shape[0] else None)
 
     # load-cell noise for the (at most one) sample inside each tick
     hl_idx = np.minimum(((np.arange(n_ticks) + 1) * spt) // tl["hl_every"], n_hl - 1)
@@ -395,13 +460,13 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
         diverged_twin = jnp.zeros((), bool)
     metrics = finish_metrics(final.acc, p_static=p_static, t1=ctx.t1, t2=ctx.t2,
                              trip_time=trip_duration(ref, n_stands, t_conn),
-                             complete=ctx.t2 <= t_end + 0.5 * dt, rms_persist=rms_persist,
+                             complete=ctx.t2 <= jnp.minimum(t_end, t_record) + 0.5 * dt, rms_persist=rms_persist,
                              diverged_twin=diverged_twin, soft_tau=soft_tau)
     if use_mpd:
         metrics.update(mpd.finish(final.mpd.acc, params.mpd, params.well.p_atm))
     if chi_gammas:
         t_dec = (tl["t_begin"] + dt * (1 + jnp.arange(n_blocks_total * steps_per_block)).astype(dtype))[::decim]
-        metrics.update(hold_metrics(p_dec, t_dec, ref.t0, p_static, chi_gammas, dtype))
+        metrics.update(hold_metrics(p_dec, t_dec, ref.t0, p_static, chi_gammas, dtype, t_end=t_record))
     trace = None
     if record_every:
         start = tl["n_pre"] * steps_per_block

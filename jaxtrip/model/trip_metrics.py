@@ -26,7 +26,7 @@ def metrics_init(dtype):
                 sat_steps=z, n_steps=z, bit_rise_end=z, diverged=jnp.zeros((), bool),
                 # smooth statistics over the window for gradient-based tuning
                 hi_max=-big, hi_sum=z, lo_max=-big, lo_sum=z, win_n=z, win_sum=z, win_sum2=z,
-                sat_excess2=z, slips_min=big, slips_max=-big, p_abs_min=big)
+                sat_excess2=z, slips_min=big, slips_max=-big, p_abs_min=big, watch_min=big, watch_max=-big)
 
 
 def _lse_update(m, s, x, mask, name):
@@ -38,11 +38,13 @@ def _lse_update(m, s, x, mask, name):
 
 
 def accumulate(acc, *, p_bh, p_static, power, u, u_cmd, u_max, slips, in_win, recorded, bit_rise,
-               p_abs_min, soft_tau: float):
+               p_abs_min, soft_tau: float, live=True, p_watch=None):
     """The accumulators after one plant step with bottom-hole pressure ``p_bh`` (Pa), drive
     power ``power`` (W), applied voltage ``u`` against the command ``u_cmd``; ``in_win``: the
-    step is in the metric window; ``recorded``: t >= 0; ``p_abs_min``: the step's lowest
-    absolute pressure in the mud."""
+    step is in the metric window; ``recorded``: 0 <= t <= sim.t_record; ``live``: t <=
+    sim.t_record (a divergence or the bit's travel after it is not the run's); ``p_abs_min``:
+    the step's lowest absolute pressure in the mud; ``p_watch``: the watch cell's pressure
+    deviation (None without a column below the bit)."""
     sat = ~slips & (jnp.abs(u - u_cmd) > 1e-3 * (1.0 + jnp.abs(u_cmd)))   # drive limited the command
     return dict(
         p_win_max=jnp.where(in_win, jnp.maximum(acc["p_win_max"], p_bh), acc["p_win_max"]),
@@ -52,8 +54,8 @@ def accumulate(acc, *, p_bh, p_static, power, u, u_cmd, u_max, slips, in_win, re
         power_peak=jnp.where(recorded, jnp.maximum(acc["power_peak"], jnp.abs(power)), acc["power_peak"]),
         sat_steps=acc["sat_steps"] + jnp.where(recorded & sat, 1.0, 0.0),
         n_steps=acc["n_steps"] + jnp.where(recorded, 1.0, 0.0),
-        bit_rise_end=bit_rise,
-        diverged=acc["diverged"] | ~jnp.isfinite(p_bh) | (jnp.abs(p_bh - p_static) > 1e8),
+        bit_rise_end=jnp.where(live, bit_rise, acc["bit_rise_end"]),
+        diverged=acc["diverged"] | (live & (~jnp.isfinite(p_bh) | (jnp.abs(p_bh - p_static) > 1e8))),
         # online log-sum-exp of +-(p - p_static)/tau over the window (running-max form)
         **_lse_update(acc["hi_max"], acc["hi_sum"], (p_bh - p_static) / soft_tau, in_win, "hi"),
         **_lse_update(acc["lo_max"], acc["lo_sum"], -(p_bh - p_static) / soft_tau, in_win, "lo"),
@@ -64,6 +66,10 @@ def accumulate(acc, *, p_bh, p_static, power, u, u_cmd, u_max, slips, in_win, re
         slips_min=jnp.where(recorded & slips, jnp.minimum(acc["slips_min"], p_bh), acc["slips_min"]),
         slips_max=jnp.where(recorded & slips, jnp.maximum(acc["slips_max"], p_bh), acc["slips_max"]),
         p_abs_min=jnp.where(recorded, jnp.minimum(acc["p_abs_min"], p_abs_min), acc["p_abs_min"]),
+        watch_min=(acc["watch_min"] if p_watch is None
+                   else jnp.where(recorded, jnp.minimum(acc["watch_min"], p_watch), acc["watch_min"])),
+        watch_max=(acc["watch_max"] if p_watch is None
+                   else jnp.where(recorded, jnp.maximum(acc["watch_max"], p_watch), acc["watch_max"])),
     )
 
 
@@ -80,6 +86,9 @@ def finish_metrics(acc, *, p_static, t1, t2, trip_time, complete, rms_persist, d
         bit_travel=acc["bit_rise_end"], trip_time=trip_time, t1=t1, t2=t2,
         diverged=acc["diverged"] | diverged_twin, p_static=p_static, p_abs_min=acc["p_abs_min"],
     )
+    watched = acc["watch_max"] > -1e29      # a column below the bit (sim.x_watch): else NaN
+    metrics["p_watch_min_rel"] = jnp.where(watched, acc["watch_min"], jnp.nan)
+    metrics["p_watch_max_rel"] = jnp.where(watched, acc["watch_max"], jnp.nan)
     had_slips = acc["slips_max"] > -1e29
     metrics["p_slips_min_rel"] = jnp.where(had_slips, acc["slips_min"] - p_static, jnp.nan)
     metrics["p_slips_max_rel"] = jnp.where(had_slips, acc["slips_max"] - p_static, jnp.nan)
@@ -90,19 +99,20 @@ def finish_metrics(acc, *, p_static, t1, t2, trip_time, complete, rms_persist, d
     metrics["soft_dp"] = jnp.where(has_win, soft_tau * (soft_hi + soft_lo), 0.0)
     mean_w = acc["win_sum"] / n_w
     metrics["p_win_std"] = sqrt0(acc["win_sum2"] / n_w - mean_w ** 2)
+    metrics["p_win_mean_rel"] = jnp.where(has_win, mean_w, jnp.nan)   # the steady swab at calm sea
     metrics["sat_excess_rms"] = sqrt0(acc["sat_excess2"] / n_rec)
     metrics["window_complete"] = complete
-    for k in ("dp_bh", "rms_persist", "soft_dp", "p_win_std"):
+    for k in ("dp_bh", "rms_persist", "soft_dp", "p_win_std", "p_win_mean_rel"):
         metrics[k] = jnp.where(complete, metrics[k], jnp.nan)
     return metrics
 
 
-def hold_metrics(p_dec, t_dec, t0, p_static, chi_gammas, dtype):
+def hold_metrics(p_dec, t_dec, t0, p_static, chi_gammas, dtype, t_end=jnp.inf):
     """Position-hold measures (8.1): the rms of the pressure's oscillation about its mean over
-    t >= ``t0`` and chi(gamma), the fraction of samples beyond gamma times that rms, from the
-    decimated series ``p_dec`` at times ``t_dec``."""
+    ``t0`` <= t <= ``t_end`` and chi(gamma), the fraction of samples beyond gamma times that
+    rms, from the decimated series ``p_dec`` at times ``t_dec``."""
     p_rel = p_dec.reshape(-1) - p_static
-    w = (t_dec >= t0).astype(dtype)
+    w = ((t_dec >= t0) & (t_dec <= t_end)).astype(dtype)
     nw = jnp.maximum(jnp.sum(w), 1.0)
     mean = jnp.sum(w * p_rel) / nw
     dev = p_rel - mean                                   # oscillation about the mean level

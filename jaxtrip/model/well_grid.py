@@ -35,6 +35,18 @@ the shoe (friction and inertance see the shoe at the nearest cell centre, at mos
 away); cell volumes are exact. The shoe is capped at the BHA top (the config refuses deeper).
 It keeps ``beta_a`` (the casing wall's compliance lumped in it like the hole's). Without a
 casing none of this is traced: the two-zone grid above, bit for bit.
+
+The open hole below the bit (static ``sim.n_bb_cells``, traced ``well.L_bb``)
+-------------------------------------------------------------------------
+The hole from the bit to the well bottom is ``m = sim.n_bb_cells`` mud cells of equal length
+``dx_bb = L_bb / m`` in the open hole (area A_w, wall 2 pi r_w, pipe-flow Herschel-Bulkley
+friction on the hole radius, density rho_bb, bulk modulus beta_bb). Cell 0 is the *bit cell*:
+it takes the float-valve and annulus flows and the bit's displacement (its volume
+``A_w dx_bb + A_bit * bit_rise`` grows as the bit rises), so ``m = 1`` (the default) is the
+thesis's one lumped below-bit volume, bit for bit. Cells 1..m-1 are the column below it
+(issue #17: when the bit is far off bottom the hole below it is a long mud column with its own
+inertia, friction and wave travel), joined by ``m - 1`` momentum faces; the well bottom is a
+wall. The counts are static and the length traced, so bit depths with the same counts batch.
 """
 from __future__ import annotations
 
@@ -79,7 +91,7 @@ def wave_speeds(well: WellParams) -> dict[str, float]:
 
 
 def check_cfl(well: WellParams, n_cells: int, dt: float, courant_max: float = 0.9,
-              n_bha_cells: int = _N_BHA_DEFAULT) -> None:
+              n_bha_cells: int = _N_BHA_DEFAULT, n_bb_cells: int = 1) -> None:
     """Refuse a time step the explicit wave scheme cannot run stably (ValueError naming sim.dt).
 
     Symplectic Euler on the staggered wave equations is stable for c dt / dx <= 1; the
@@ -101,11 +113,23 @@ def check_cfl(well: WellParams, n_cells: int, dt: float, courant_max: float = 0.
                 f"sim.dt = {dt:g} s is unstable with sim.n_cells = {n_cells}: the {name} wave "
                 f"(c = {c:.0f} m/s, cell {h:.1f} m) has Courant number {courant:.2f} > {courant_max}; "
                 f"use sim.dt <= {dt_ok:.4g} s or fewer cells")
-    # below-bit volume between the two half faces (LC oscillator)
+    m = int(n_bb_cells)
+    if m < 1:
+        raise ValueError(f"sim.n_bb_cells = {n_bb_cells}: the hole below the bit needs at least 1 cell")
+    dx_bb = float(well.L_bb) / m
+    if m > 1:
+        courant = speeds["below_bit"] * dt / dx_bb
+        if courant > courant_max:
+            raise ValueError(
+                f"sim.dt = {dt:g} s is unstable with sim.n_bb_cells = {m}: the below-bit mud wave (c = "
+                f"{speeds['below_bit']:.0f} m/s, cell {dx_bb:.1f} m of well.L_bb = {float(well.L_bb):g} m) has "
+                f"Courant number {courant:.2f} > {courant_max}; use fewer below-bit cells or a smaller sim.dt")
+    # below-bit (bit) cell between the two half faces and the column face (LC oscillator)
     A_bit = float(well.A_d) + float(well.m_bha) / (float(well.rho_p) * float(well.L_bha))
     A_ab = float(well.A_w) - A_bit
-    V_bb = float(well.A_w) * float(well.L_bb)
-    k_bb = well.beta_bb / V_bb * (A_ab / (well.rho_a * 0.5 * dx_b) + well.A_d / (well.rho_d * 0.5 * dx_b))
+    V_bb = float(well.A_w) * dx_bb
+    k_bb = well.beta_bb / V_bb * (A_ab / (well.rho_a * 0.5 * dx_b) + well.A_d / (well.rho_d * 0.5 * dx_b)
+                                  + (float(well.A_w) / (well.rho_bb * dx_bb) if m > 1 else 0.0))
     if math.sqrt(k_bb) * dt > 1.8:
         raise ValueError(
             f"sim.dt = {dt:g} s is unstable for the below-bit volume (well.L_bb = {well.L_bb:g} m, "
@@ -161,11 +185,17 @@ class DownholeGrid:
     L_bb0: jnp.ndarray
     mu_w: jnp.ndarray
     p_vap: jnp.ndarray
+    # the column below the bit cell (sim.n_bb_cells - 1 cells; empty when 1)
+    col_dx: jnp.ndarray           # m, cell length and face spacing dx_bb
+    col_x: jnp.ndarray            # (m-1,) m, cell-centre depths at t = 0
+    col_V: jnp.ndarray            # (m-1,) m^3
+    perim_w: jnp.ndarray          # m, the hole wall
+    tab_bb: HBTable | None        # pipe-flow law on the hole radius (None without a column)
     bore_top: str = static_field("open")
 
 
 def make_grid(well: WellParams, n_cells: int, dtype=jnp.float32,
-              n_bha_cells: int = _N_BHA_DEFAULT) -> DownholeGrid:
+              n_bha_cells: int = _N_BHA_DEFAULT, n_bb_cells: int = 1) -> DownholeGrid:
     """Build the two-zone grid (static cell counts; every length, area and mud property may
     be traced, so L_d and L_BHA can be swept and differentiated), with the cased annulus
     above ``well.shoe_depth`` when ``well.casing`` (module docstring, "Casing above a shoe")."""
@@ -243,6 +273,13 @@ def make_grid(well: WellParams, n_cells: int, dtype=jnp.float32,
     p_atm = f(well.p_atm)
     p_top = p_atm + f(well.p_choke)
     x_bit0 = L_d
+    m_bb = int(n_bb_cells)
+    if m_bb < 1:
+        raise ValueError(f"sim.n_bb_cells = {n_bb_cells}: the hole below the bit needs at least 1 cell")
+    L_bb = f(well.L_bb)
+    col_dx = L_bb / m_bb
+    col_idx = jnp.arange(1, m_bb, dtype=dtype)
+    tab_bb = (hb_table("pipe", r_w, tau_0, K, n_hb, rho=f(well.rho_bb), **law) if m_bb > 1 else None)
     return DownholeGrid(
         node_mass=node_mass, node_weight=node_weight, node_normal=node_normal,
         stiffness=f(well.E) * A_s / dx_s, face_len=face_len, face_mass=face_mass,
@@ -255,9 +292,11 @@ def make_grid(well: WellParams, n_cells: int, dtype=jnp.float32,
         rho_a=rho_a, rho_i=rho_i, rho_bb=f(well.rho_bb),
         beta_a=f(well.beta_a), beta_i=f(well.beta_d), beta_bb=f(well.beta_bb),
         n_hb=n_hb, couette_k=K * zone("couette_k"), tab_a=tab_a, tab_i=tab_i, orifice_k=orifice_k,
-        g_axial=g * cos_t, x_bit0=x_bit0, V_bb0=A_w * f(well.L_bb), p_top=p_top, p_atm=p_atm,
-        p_bb_static_bit0=p_top + rho_a * g * cos_t * x_bit0, L_bb0=f(well.L_bb),
-        mu_w=f(well.mu_w), p_vap=f(well.p_vap), bore_top=str(well.bore_top))
+        g_axial=g * cos_t, x_bit0=x_bit0, V_bb0=A_w * col_dx, p_top=p_top, p_atm=p_atm,
+        p_bb_static_bit0=p_top + rho_a * g * cos_t * x_bit0, L_bb0=L_bb,
+        mu_w=f(well.mu_w), p_vap=f(well.p_vap),
+        col_dx=col_dx, col_x=x_bit0 + (col_idx + 0.5) * col_dx, col_V=A_w * col_dx * jnp.ones_like(col_idx),
+        perim_w=2.0 * jnp.pi * r_w, tab_bb=tab_bb, bore_top=str(well.bore_top))
 
 
 # ---------------------------------------------------------------- node <-> face maps

@@ -59,17 +59,19 @@ class OperabilitySpec:
 
 
 
-def _grid_axis(key: str, v: Any, param: str) -> tuple[float, ...]:
+def grid_axis(options, key: str, v: Any, param: str) -> tuple[float, ...]:
+    """A sea-state axis of an engine table (``options``: its ``TableOptions``): distinct values,
+    each valid for ``param``, ascending."""
     from ...config import ConfigError, check_param
 
-    vals = _num_list(key, v)
+    vals = list(options.nums(key, v))
     for x in vals:
         try:
             check_param(param, x)
         except ConfigError as e:
-            raise _err(key, x, e.message + f" ({param})") from None
+            raise options.err(key, x, e.message + f" ({param})") from None
     if len(set(vals)) != len(vals):
-        raise _err(key, v, "values must be distinct")
+        raise options.err(key, v, "values must be distinct")
     return tuple(sorted(vals))
 
 
@@ -78,13 +80,97 @@ def speed_tag(v: float) -> str:
     return f"{float(v):.6g}"
 
 
+def table_scatter(opt: dict, cfg, options) -> tuple[float, Scatter]:
+    """``(tz_gamma, scatter)`` of an engine table's ``tz_gamma`` and ``scatter`` keys: the shipped
+    diagram for ``"default"``, else the CSV at that path (relative to the config file)."""
+    from ...config import ConfigError
+
+    tz_gamma = options.num("tz_gamma", opt["tz_gamma"])
+    if not 1.0 <= tz_gamma <= 7.0:
+        raise options.err("tz_gamma", opt["tz_gamma"], "must lie within [1, 7] (the range of DNV-RP-C205 3.5.5)")
+    sc = opt["scatter"]
+    if not isinstance(sc, str) or not sc.strip():
+        raise options.err("scatter", sc, 'expected "default" or the path of a scatter-diagram CSV')
+    if sc.strip() == "default":
+        if not DEFAULT_SCATTER.is_file():
+            raise options.err("scatter", sc, f"the shipped scatter diagram {DEFAULT_SCATTER} is missing; give a CSV path")
+        return tz_gamma, dataclasses.replace(load_scatter(DEFAULT_SCATTER, tz_gamma),
+                                             path="default (" + DEFAULT_SCATTER.name + ")")
+    path = find_file(sc, Path(cfg.path).parent if cfg.path is not None else None)
+    try:
+        return tz_gamma, load_scatter(path, tz_gamma)
+    except ConfigError as e:
+        raise options.err("scatter", sc, e.message) from None
+
+
+def candidate_speeds(raw: Any, params, options, key: str = "speeds") -> tuple[float, ...]:
+    """The candidate peak speeds of an engine table's ``key`` (``options``: its
+    ``TableOptions``): > 0, strictly increasing, distinct to 6 digits, each a valid
+    ``trip.v_peak`` whose sigmoid fits the stand of ``params``."""
+    from ...config import ConfigError, check_param
+    from ...model.reference import check_reference
+
+    speeds = list(options.nums(key, raw))
+    for v in speeds:
+        if v <= 0:
+            raise options.err(key, v, "every candidate speed must be > 0 m/s (v = 0 is a position hold, not a trip)")
+    if any(b <= a for a, b in itertools.pairwise(speeds)):
+        raise options.err(key, raw, "must be strictly increasing (slowest first)")
+    if len({speed_tag(v) for v in speeds}) != len(speeds):
+        raise options.err(key, raw, "speeds too close to tell apart (6 significant digits)")
+    for v in speeds:
+        try:
+            check_param("trip.v_peak", v)
+            check_reference(dataclasses.replace(params.trip, v_peak=v))
+        except ConfigError as e:
+            raise options.err(key, v, e.message) from None
+        except ValueError as e:
+            raise options.err(key, v, f"does not fit the stand: {e}") from None
+    return tuple(speeds)
+
+
+def seeds_warnings(options, n: int, criterion: str, epsilon: float, confidence: float) -> list[str]:
+    """The warning when ``n`` realisations per cell cannot pass the Clopper-Pearson bound."""
+    nn = n_needed(epsilon, confidence)
+    if criterion != "upper_bound" or n >= nn:
+        return []
+    return [f"{options.table}.seeds = {n} is below the {nn} realisations the Clopper-Pearson bound needs to reach "
+            f"epsilon = {epsilon:g} at {confidence:g} confidence (even with 0 exceedances the bound is "
+            f"{clopper_pearson_upper(0, n, confidence):.4g}): no speed can pass, every v_safe will be 0. Raise "
+            f'seeds to >= {nn} or use criterion = "estimate"']
+
+
+def baseline_mode(opt: dict, modes: tuple[str, ...], options) -> str:
+    """The ``baseline`` key of an engine table (``options``: its ``TableOptions``): the mode the
+    downtime saving is measured against, default ``constant`` if listed, else the first."""
+    if opt["baseline"] is None:
+        return "constant" if "constant" in modes else modes[0]
+    if opt["baseline"] not in modes:
+        raise options.err("baseline", opt["baseline"], f"must be one of {options.table}.modes = " + ", ".join(modes))
+    return opt["baseline"]
+
+
+def passed_sweep_options(opt: dict, options) -> dict[str, Any]:
+    """The ``lanes``, ``chunk_size`` and ``duration_margin`` keys an engine table passes on to its
+    sweeps (``[sweep]`` options), checked."""
+    out: dict[str, Any] = {}
+    for k in ("lanes", "chunk_size"):
+        if opt[k] is not None:
+            out[k] = options.int(k, opt[k], 1)
+    if opt["duration_margin"] is not None:
+        dm = options.num("duration_margin", opt["duration_margin"])
+        if dm < 0:
+            raise options.err("duration_margin", dm, "must be >= 0 s")
+        out["duration_margin"] = dm
+    return out
+
+
 def parse_operability(cfg) -> OperabilitySpec:
     """Validate the raw [operability] table of ``cfg`` (``cfg.table("operability")``) against
     ``cfg``, before any compute (the scatter file is read here); raises ``ConfigError`` naming
     the key."""
-    from ...config import ConfigError, check_param, seed_list
+    from ...config import ConfigError, seed_list
     from ...model.params import MODES
-    from ...model.reference import check_reference
 
     if cfg.table(TABLE.name) is None:
         raise ConfigError(TABLE.name, None, "an operability config needs an [operability] table (modes, Hs, Tp, "
@@ -106,27 +192,10 @@ def parse_operability(cfg) -> OperabilitySpec:
         raise _err("modes", opt["modes"], "a mode is listed twice")
     modes = tuple(modes_in)
 
-    Hs = _grid_axis("Hs", opt["Hs"], "waves.Hs")
-    Tp = _grid_axis("Tp", opt["Tp"], "waves.Tp")
+    Hs = grid_axis(_OPT, "Hs", opt["Hs"], "waves.Hs")
+    Tp = grid_axis(_OPT, "Tp", opt["Tp"], "waves.Tp")
 
-    speeds_raw = opt["speeds"]
-    speeds = _num_list("speeds", speeds_raw)
-    for v in speeds:
-        if v <= 0:
-            raise _err("speeds", v, "every candidate speed must be > 0 m/s (v = 0 is a position hold, not a trip)")
-    if any(b <= a for a, b in itertools.pairwise(speeds)):
-        raise _err("speeds", speeds_raw, "must be strictly increasing (slowest first)")
-    tags = [speed_tag(v) for v in speeds]
-    if len(set(tags)) != len(tags):
-        raise _err("speeds", speeds_raw, "speeds too close to tell apart (6 significant digits)")
-    for v in speeds:
-        try:
-            check_param("trip.v_peak", v)
-            check_reference(dataclasses.replace(p.trip, v_peak=v))
-        except ConfigError as e:
-            raise _err("speeds", v, e.message) from None
-        except ValueError as e:
-            raise _err("speeds", v, f"does not fit the stand: {e}") from None
+    speeds = candidate_speeds(opt["speeds"], p, _OPT)
 
     seeds = seed_list("operability.seeds", opt["seeds"], int(cfg.seed))
     eps_v = opt["epsilon"]
@@ -150,23 +219,7 @@ def parse_operability(cfg) -> OperabilitySpec:
         trip_stands = _int("trip_stands", opt["trip_stands"], 1)
         ts_default = False
 
-    tz_gamma = _num("tz_gamma", opt["tz_gamma"])
-    if not 1.0 <= tz_gamma <= 7.0:
-        raise _err("tz_gamma", opt["tz_gamma"], "must lie within [1, 7] (the range of DNV-RP-C205 3.5.5)")
-    sc = opt["scatter"]
-    if not isinstance(sc, str) or not sc.strip():
-        raise _err("scatter", sc, 'expected "default" or the path of a scatter-diagram CSV')
-    if sc.strip() == "default":
-        if not DEFAULT_SCATTER.is_file():
-            raise _err("scatter", sc, f"the shipped scatter diagram {DEFAULT_SCATTER} is missing; give a CSV path")
-        scatter = load_scatter(DEFAULT_SCATTER, tz_gamma)
-        scatter = dataclasses.replace(scatter, path="default (" + DEFAULT_SCATTER.name + ")")
-    else:
-        path = find_file(sc, Path(cfg.path).parent if cfg.path is not None else None)
-        try:
-            scatter = load_scatter(path, tz_gamma)
-        except ConfigError as e:
-            raise _err("scatter", sc, e.message) from None
+    tz_gamma, scatter = table_scatter(opt, cfg, _OPT)
 
     if opt["speed_thresholds"] is None:
         thresholds = tuple(speeds)
@@ -178,30 +231,11 @@ def parse_operability(cfg) -> OperabilitySpec:
                            "'operable' anyway)")
         thresholds = tuple(sorted(set(th)))
 
-    if opt["baseline"] is None:
-        baseline = "constant" if "constant" in modes else modes[0]
-    else:
-        baseline = opt["baseline"]
-        if baseline not in modes:
-            raise _err("baseline", baseline, "must be one of operability.modes = " + ", ".join(modes))
-
-    sweep_options: dict[str, Any] = {}
-    for k in ("lanes", "chunk_size"):
-        if opt[k] is not None:
-            sweep_options[k] = _int(k, opt[k], 1)
-    if opt["duration_margin"] is not None:
-        dm = _num("duration_margin", opt["duration_margin"])
-        if dm < 0:
-            raise _err("duration_margin", dm, "must be >= 0 s")
-        sweep_options["duration_margin"] = dm
+    baseline = baseline_mode(opt, modes, _OPT)
+    sweep_options = passed_sweep_options(opt, _OPT)
 
     nn = n_needed(epsilon, confidence)
-    warns = []
-    if criterion == "upper_bound" and len(seeds) < nn:
-        warns.append(f"operability.seeds = {len(seeds)} is below the {nn} realisations the Clopper-Pearson bound "
-                     f"needs to reach epsilon = {epsilon:g} at {confidence:g} confidence (even with 0 exceedances "
-                     f"the bound is {clopper_pearson_upper(0, len(seeds), confidence):.4g}): no speed can pass, "
-                     f"every v_safe will be 0. Raise seeds to >= {nn} or use criterion = \"estimate\"")
+    warns = seeds_warnings(_OPT, len(seeds), criterion, epsilon, confidence)
     return OperabilitySpec(
         modes=modes, Hs=Hs, Tp=Tp, speeds=tuple(speeds), seeds=seeds, epsilon=epsilon, confidence=confidence,
         criterion=criterion, dp_below_bar=dp_below, dp_above_bar=dp_above, window=window,

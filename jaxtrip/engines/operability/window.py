@@ -38,7 +38,7 @@ def _static_bh_gauge(params) -> tuple[float, float]:
 
     w = params.well
     with jax.enable_x64(True):
-        grid = dh.make_grid(w, int(params.sim.n_cells), jnp.float64, params.sim.n_bha_cells)
+        grid = dh.make_grid(w, int(params.sim.n_cells), jnp.float64, params.sim.n_bha_cells, params.sim.n_bb_cells)
         p_bh = float(dh.bottom_hole_pressure(dh.static_state(grid), grid))
         tvd = float(grid.x_bit0 + grid.L_bb0) * math.cos(float(w.theta_d))
     return p_bh - float(w.p_atm), tvd

@@ -21,6 +21,7 @@ run with its metrics computed in the compiled graph::
     seeds = 20                             # a count (run.seed + 0..19) or a list [3, 7, 11]
     zip = [["Hs", "Tp"]]                   # optional: axes that vary together (equal lengths)
     twin = false                           # no-wave twin for the rms persistence (8.4); 2x the cost
+    window_mean = false                    # summary column p_win_mean_rel_bar: mean p_bh - p_static over [t1, t2]
     chi_gammas = [1.0, 1.5, 2.0]           # position-hold measure chi(gamma) (8.1); default for v_peak = 0
     chunk_size = 256                       # scenarios per checkpointed chunk file
     lanes = 128                            # scenarios vectorised per device in one compiled call

@@ -15,6 +15,8 @@ SUMMARY_COLUMNS = ("scenario", "mode", "v_peak", "a_peak", "Hs", "Tp", "seed", "
 _LABELS = {"dp_bh_bar": "bottom-hole pressure variation dp [bar]",
            "rms_persist_bar": "rms persistence [bar]", "p_min_rel_bar": "min p_bh - p_static [bar]",
            "p_max_rel_bar": "max p_bh - p_static [bar]", "peak_power_kW": "peak motor power [kW]",
+           "p_watch_min_rel_bar": "min deviation at sim.x_watch [bar]",
+           "p_watch_max_rel_bar": "max deviation at sim.x_watch [bar]",
            "p_abs_min_bar": "lowest absolute pressure in the mud [bar]",
            "saturated_frac": "saturated fraction [-]", "bit_travel_m": "bit travel [m]",
            "trip_time_s": "trip time [s]", "rms_hold_bar": "rms of p_bh about its mean [bar]",
@@ -23,7 +25,8 @@ _LABELS = {"dp_bh_bar": "bottom-hole pressure variation dp [bar]",
            "p_slips_swing_bar": "in-slips p_bh swing (max - min) [bar]"}
 # raw metrics of simulate_trip taken into the summary, in this order
 _RAW = ("dp_bh", "rms_persist", "p_min_rel", "p_max_rel", "peak_power", "saturated_frac", "bit_travel",
-        "trip_time", "t1", "t2", "p_static", "diverged", "p_slips_min_rel", "p_slips_max_rel", "p_abs_min")
+        "trip_time", "t1", "t2", "p_static", "diverged", "p_slips_min_rel", "p_slips_max_rel", "p_abs_min",
+        "p_win_mean_rel", "p_watch_min_rel", "p_watch_max_rel")
 # ... and those of the MPD topside, when a group compiles it in (mpd.rcd; NaN in non-MPD modes)
 _MPD_RAW = ("choke_p_max", "choke_p_min", "bpp_q_max", "mpd_saturated_frac")
 #: The MPD columns of summary.csv (sweeps with mpd.rcd), from :data:`_MPD_RAW`.

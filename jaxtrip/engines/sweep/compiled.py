@@ -17,6 +17,11 @@ if TYPE_CHECKING:
 
 
 _COMPILED: dict[tuple, Any] = {}
+#: Compiled programs kept in this process, least recently used dropped first: each holds a few
+#: hundred MB of code, so a run of many static groups (a trip plan: one program per depth run
+#: and speed) would otherwise grow by that per group; a dropped one that is needed again is
+#: read back from the persistent compilation cache (:mod:`jaxtrip.cache`).
+MAX_PROGRAMS = 2
 
 
 def _output_names(chi_gammas: Sequence[float], mpd: bool = False) -> list[str]:
@@ -57,6 +62,7 @@ def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devic
     treedef = jax.tree_util.tree_structure(params)
     sig = _signature(params, twin, chi_gammas, n_lanes, devices, mpd)
     if sig in _COMPILED:
+        _COMPILED[sig] = _COMPILED.pop(sig)          # most recently used last
         return (*_COMPILED[sig], 0.0)
     t0 = time.perf_counter()
     names = _output_names(chi_gammas, mpd)
@@ -95,6 +101,8 @@ def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devic
                 exes = list(pool.map(build, devices))
     entry = (exes, names, leaf_keys, np.dtype(dtype))
     _COMPILED[sig] = entry
+    while len(_COMPILED) > MAX_PROGRAMS:
+        _COMPILED.pop(next(iter(_COMPILED)))
     return (*entry, time.perf_counter() - t0)
 
 

@@ -116,6 +116,7 @@ class SweepPlan:
     tables: tuple
     figures: tuple
     max_scenarios: int | None = None       # [sweep] max_scenarios (None: not set)
+    window_mean: bool = False              # [sweep] window_mean: summary column p_win_mean_rel_bar
     _grid_df: Any = dataclasses.field(default=None, repr=False, compare=False)
     _fp: str | None = dataclasses.field(default=None, repr=False, compare=False)
 
@@ -228,7 +229,8 @@ def plan_sweep(cfg: RunConfig, *, chunk_size: int | None = None, lanes: int | No
         lanes = _default_lanes(max(g.n for g in groups))
     return SweepPlan(cfg=cfg, index=index, axes=axes, groups=groups, chunks=_Chunks(groups, chunk), twin=bool(twin),
                      chi_gammas=chi_gammas, chunk_size=chunk, lanes=lanes, tables=tuple(tables),
-                     figures=tuple(figures), max_scenarios=options.get("max_scenarios"))
+                     figures=tuple(figures), max_scenarios=options.get("max_scenarios"),
+                     window_mean=bool(options.get("window_mean", False)))
 
 
 def _plan_groups(cfg: RunConfig, index: _Index, axes: Sequence[_Axis], margin: float) -> list[_Group]:
@@ -343,11 +345,12 @@ def _validate_cells(cfg: RunConfig, index: _Index, axes: Sequence[_Axis], groups
                 validate(cfg.replace(params=p, kind="trip"))
             except ConfigError as e:
                 raise type(e)(e.key, e.value, e.message + ctx) from None
-            wkey = (tuple(dataclasses.astuple(p.well)), p.sim.n_cells, p.sim.dt)
+            wkey = (tuple(dataclasses.astuple(p.well)), p.sim.n_cells, p.sim.n_bha_cells, p.sim.n_bb_cells, p.sim.dt)
             if wkey not in checked_well:
                 checked_well.add(wkey)
                 try:
-                    downhole.check_cfl(p.well, p.sim.n_cells, float(p.sim.dt), n_bha_cells=p.sim.n_bha_cells)
+                    downhole.check_cfl(p.well, p.sim.n_cells, float(p.sim.dt), n_bha_cells=p.sim.n_bha_cells,
+                                      n_bb_cells=p.sim.n_bb_cells)
                 except ValueError as e:
                     raise ConfigError("sim.dt", p.sim.dt, str(e).split(": ", 1)[-1] + ctx) from None
             if float(p.trip.v_peak) > 0 and not p.trip.reference_file:   # a reference file: validate() checked it

@@ -22,7 +22,7 @@ NAMED_AXES: dict[str, str | None] = {
 }
 _COLUMN_OF = {v: k for k, v in NAMED_AXES.items() if v}
 #: Options of the [sweep] table (everything else is an axis).
-OPTION_KEYS = ("seeds", "seed", "zip", "twin", "chi_gammas", "chunk_size", "lanes", "duration_margin",
+OPTION_KEYS = ("seeds", "seed", "zip", "twin", "window_mean", "chi_gammas", "chunk_size", "lanes", "duration_margin",
                "tables", "figures", "max_scenarios")
 #: Report kinds for [sweep] tables / figures.
 REPORT_KINDS = ("table_8_2", "persistence", "acceleration", "position_control", "mpd")
@@ -204,10 +204,10 @@ def _parse_sweep(cfg: RunConfig) -> tuple[list[_Axis], list[list[str]], Sequence
                 zips.append(cols)
     options: dict[str, Any] = {}
     for k, (key, v) in opts.items():
-        if k == "twin":
+        if k in ("twin", "window_mean"):
             if not isinstance(v, bool):
                 raise ConfigError(key, v, "expected true or false")
-            options["twin"] = v
+            options[k] = v
         elif k == "chi_gammas":
             options["chi_gammas"] = option_floats(key, v, positive=True)
         elif k == "chunk_size":

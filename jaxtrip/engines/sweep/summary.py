@@ -43,6 +43,12 @@ def _summary_frame(plan: SweepPlan, values: np.ndarray, names: list[str]):
     if "choke_p_max" in v:   # the MPD topside (mpd.rcd): NaN in the modes without MPD
         cols.update(choke_p_max_bar=v["choke_p_max"] / 1e5, choke_p_min_bar=v["choke_p_min"] / 1e5,
                     bpp_q_max_m3_s=v["bpp_q_max"], mpd_saturated_frac=v["mpd_saturated_frac"])
+    if plan.window_mean:     # [sweep] window_mean: the window's mean deviation (the steady swab at calm sea)
+        cols["p_win_mean_rel_bar"] = v["p_win_mean_rel"] / 1e5
+    if any(int(g.params.sim.n_bb_cells) > 1 for g in plan.groups):
+        # a column below the bit: the watch cell's extremes (sim.x_watch; NaN where lumped)
+        cols["p_watch_min_rel_bar"] = v["p_watch_min_rel"] / 1e5
+        cols["p_watch_max_rel_bar"] = v["p_watch_max_rel"] / 1e5
     chi_cols = []
     if plan.chi_gammas:
         cols["rms_hold_bar"] = v["rms_hold"] / 1e5
@@ -65,8 +71,9 @@ def _summary_frame(plan: SweepPlan, values: np.ndarray, names: list[str]):
     # the window [t1, t2] inside the simulated run (simulate_trip's window_complete); the
     # sweep plan sizes every group to cover it, so this holds unless a group was cut short
     complete = hold | ~(v["t2"] > duration + 1e-6)
-    window_cols = ["dp_bh_bar", "rms_persist_bar"]
-    must = [c for c in metrics.columns if c not in window_cols + ["p_slips_min_rel_bar", "p_slips_max_rel_bar"]
+    window_cols = ["dp_bh_bar", "rms_persist_bar"] + (["p_win_mean_rel_bar"] if plan.window_mean else [])
+    must = [c for c in metrics.columns if c not in window_cols + ["p_slips_min_rel_bar", "p_slips_max_rel_bar",
+                                                                  "p_watch_min_rel_bar", "p_watch_max_rel_bar"]
             + list(MPD_COLUMNS)]
     finite = np.isfinite(metrics[must].to_numpy()).all(axis=1)
     finite &= ~complete | np.isfinite(metrics["dp_bh_bar"].to_numpy())

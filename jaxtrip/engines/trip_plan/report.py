@@ -1,0 +1,191 @@
+"""The report of a trip plan: ``tables.md`` (:func:`tables_markdown`), the trip schedule chart
+of safe speed against bit depth (:func:`fig_schedule`) and the trip time against Hs
+(:func:`fig_trip_time`)."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ...io import markdown_table
+from ...model.params import mode_mpd
+from ...report.plotting import save_png
+from ...report.tables import _fmt
+from ..operability.bounds import clopper_pearson_upper
+from .spec import PlanSpec
+
+_STYLE = {"active": ("tab:blue", "o"), "constant": ("tab:red", "s"), "active_mpd": ("tab:green", "^"),
+          "constant_mpd": ("tab:purple", "v"), "active_cmc": ("tab:cyan", "D"), "constant_cmc": ("tab:orange", "P")}
+
+
+def _style(mode: str):
+    return _STYLE.get(mode, ("black", "x"))
+
+
+def fig_schedule(schedule, spec: PlanSpec, path: Path, title: str | None = None) -> Path:
+    """Safe peak speed against bit depth (depth down, as a trip schedule chart), one panel per
+    sea state (Hs, Tp), one step line per mode: each bin's speed from its depth up to the next."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    states = [(h, t) for h in spec.Hs for t in spec.Tp]
+    ncol = min(4, len(states))
+    nrow = math.ceil(len(states) / ncol)
+    fig = Figure(figsize=(3.3 * ncol + 0.8, 3.6 * nrow + 0.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = np.atleast_1d(fig.subplots(nrow, ncol, sharex=True, sharey=True, squeeze=False)).ravel()
+    for ax, (h, t) in zip(axes, states):
+        s = schedule[(schedule["Hs"] == h) & (schedule["Tp"] == t)]
+        for i, m in enumerate(spec.modes):
+            r = s[s["mode"] == m].sort_values("bit_depth_m", ascending=False)
+            if not len(r):
+                continue
+            col, mk = _style(m)
+            depth = r["bit_depth_m"].to_numpy(float)
+            top = np.append(depth[1:], 0.0)
+            v = r["v_safe_m_s"].to_numpy(float) + 0.012 * (i - (len(spec.modes) - 1) / 2)  # offset: overlaps show
+            xs = np.repeat(v, 2)
+            ys = np.column_stack([depth, top]).ravel()
+            ax.plot(xs, ys, color=col, lw=1.8, label=m)
+            ax.plot(v, depth, mk, color=col, ms=4)
+        ax.set_title(f"Hs {h:g} m, Tp {t:g} s", fontsize="medium")
+        ax.grid(alpha=0.3)
+    for ax in axes[len(states):]:
+        ax.set_visible(False)
+    axes[0].set_ylim(spec.td, 0.0)
+    axes[0].set_xlim(-0.05, max(spec.speeds) * 1.1)
+    for ax in axes[(nrow - 1) * ncol:]:
+        ax.set_xlabel("safe peak tripping speed [m/s]")
+    for ax in axes[::ncol]:
+        ax.set_ylabel("bit depth [m]")
+    axes[0].legend(fontsize="small", loc="lower left")
+    fig.suptitle((title + "\n" if title else "") + f"safe speed per depth bin (P(leave the EMW window "
+                 f"{spec.pore_emw_sg:g}-{spec.frac_emw_sg:g} sg) <= {spec.epsilon:g}, {spec.n} realisations)",
+                 fontsize="medium")
+    return save_png(fig, path)
+
+
+def fig_trip_time(trip_time, spec: PlanSpec, path: Path, title: str | None = None) -> Path:
+    """Whole-trip time [h] against Hs per mode (one marker style per Tp); a sea state where some
+    depth has no safe speed is drawn at the top edge as 'not operable'."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.4, 4.2), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    finite = trip_time.loc[np.isfinite(trip_time["trip_time_h"]), "trip_time_h"]
+    top = float(finite.max()) * 1.15 if len(finite) else 1.0
+    lines = ["-", "--", ":", "-."]
+    for m in spec.modes:
+        col, mk = _style(m)
+        for j, t in enumerate(spec.Tp):
+            r = trip_time[(trip_time["mode"] == m) & (trip_time["Tp"] == t)].sort_values("Hs")
+            y = r["trip_time_h"].to_numpy(float)
+            ok = np.isfinite(y)
+            ax.plot(r["Hs"][ok], y[ok], mk + lines[j % 4], color=col,
+                    label=f"{m}" + (f", Tp {t:g} s" if len(spec.Tp) > 1 else ""))
+            ax.plot(r["Hs"][~ok], np.full((~ok).sum(), top), "x", color=col, ms=9)
+    ax.axhline(top, color="grey", lw=0.6, ls=":")
+    ax.text(min(spec.Hs), top, " x: not operable (a depth with no safe speed)", va="bottom", fontsize="small")
+    ax.set_xlabel("significant wave height Hs [m]")
+    ax.set_ylabel("trip time, TD to surface [h]")
+    ax.set_ylim(0.0, top * 1.08)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="small")
+    ax.set_title((title + "\n" if title else "") + f"{sum(b.stands for b in spec.bins):.1f} stands of "
+                 f"{spec.stand_length:g} m from {spec.bins[0].depth:g} m", fontsize="medium")
+    return save_png(fig, path)
+
+
+def _pivot(schedule, mode: str, hs_tp, col: str, digits: int = 3) -> str:
+    s = schedule[schedule["mode"] == mode]
+    depths = sorted(set(s["bit_depth_m"]), reverse=True)
+    look = {(float(r["bit_depth_m"]), float(r["Hs"]), float(r["Tp"])): r[col] for _, r in s.iterrows()}
+    head = ["bit depth [m]"] + [f"Hs {h:g} / Tp {t:g}" for h, t in hs_tp]
+    rows = [[f"{d:g}"] + [_fmt(look.get((d, h, t), math.nan), digits=digits) for h, t in hs_tp] for d in depths]
+    return markdown_table(head, rows)
+
+
+def tables_markdown(spec: PlanSpec, schedule, trip_time, downtime, *, title: str, n_diverged: int = 0) -> str:
+    """tables.md: the set-up, per mode the safe-speed schedule (depth x sea state), the
+    steady swab and the window per depth, the trip times and the downtime."""
+    hs_tp = [(h, t) for h in spec.Hs for t in spec.Tp]
+    stat = "Clopper-Pearson upper bound" if spec.criterion == "upper_bound" else "estimate k/n"
+    n_st = sum(b.stands for b in spec.bins)
+    parts = [f"# {title}", "", "## Set-up", "",
+             f"* Well: vertical, TD {spec.td:g} m; the bit simulated at " + ", ".join(f"{d:g}" for d in spec.depths)
+             + f" m, each depth standing for its bin up to the next ({n_st:.1f} stands of {spec.stand_length:g} m in "
+             "all); at each depth the string is well.L_d = bit depth long and the hole below the bit a mud column of "
+             "its own (sim.n_bb_cells cells).",
+             f"* Window per depth: the bit-cell pressure within the pore and fracture pressures of EMW "
+             f"{spec.pore_emw_sg:g} and {spec.frac_emw_sg:g} sg at the window depth's TVD, i.e. deviations "
+             "dp_below = (p_static - p_atm) - rho_pore g TVD and dp_above = rho_frac g TVD - (p_static - p_atm) "
+             "(table below). " + (f"The open hole starts at the casing shoe at {spec.shoe_depth:g} m: the window is "
+                                  "taken at the bit while it is below the shoe and at the shoe while the bit is in the "
+                                  "casing (the open hole below sees the bit's pressure change through the column below "
+                                  "the bit: counted at the column cell holding the shoe), so it narrows as the bit comes "
+                                  "up to the shoe and then stays." if spec.shoe_depth > 0 else
+                                  "Open hole from the surface: the window is taken at the bit and narrows as the bit "
+                                  "comes up.")
+             + (" An MPD mode's deviations are from its own static pressure (the choke's mpd.p_sp on top), read as "
+                "an MPD well whose lighter mud matches the conventional static pressure at TD: above TD its static "
+                "pressure is higher by p_sp (1 - TVD/TVD_TD), which widens its allowed drop and narrows its allowed "
+                "rise (the MPD columns)." if any(mode_mpd(m) for m in spec.modes) else ""),
+             *([f"* MPD modes: the swab model's gains (mpd.k_st, k_sw, k_sg, given for the bit at "
+                f"{spec.gains_depth:g} m) scaled at each depth by the calm-sea steady swab there over the one at "
+                f"{spec.gains_depth:g} m (column MPD gain scale): the back-pressure scheduled for the present "
+                "string."] if spec.mpd_retune else []),
+             f"* Each realisation: {spec.n_stands} stand(s) with a connection in slips after each, the stands taken "
+             "off at their connections; a realisation exceeds the window when it diverged or its pressure at the window depth "
+             "leaves it anywhere in the recorded run.",
+             f"* Safe speed: the fastest candidate ({', '.join(f'{v:g}' for v in spec.speeds)} m/s) that passes with "
+             f"every slower one: {stat} <= epsilon = {spec.epsilon:g}"
+             + (f" at {spec.confidence:g} confidence" if spec.criterion == "upper_bound" else "")
+             + f"; N = {spec.n} realisations per cell (0 exceedances give a Clopper-Pearson bound of "
+             f"{clopper_pearson_upper(0, spec.n, spec.confidence):.3g}; the bound needs N >= {spec.n_needed}).",
+             f"* Trip time: sum over the bins of stands x the stand time (with its connection) at that depth's safe "
+             f"speed; a sea state with a depth of v_safe = 0 is not operable. Scatter diagram: {spec.scatter.path}.",
+             f"* Diverged realisations: {n_diverged}.", ""]
+    per_mode = schedule.drop_duplicates(["mode", "bit_depth_m"])
+    scale = schedule.dropna(subset=["mpd_gain_scale"]).drop_duplicates("bit_depth_m")
+    scale = dict(zip(scale["bit_depth_m"], scale["mpd_gain_scale"]))
+    # the window of the non-MPD modes and the MPD modes' own (their static pressure differs)
+    plain_m = next((m for m in spec.modes if not mode_mpd(m)), None)
+    mpd_m = next((m for m in spec.modes if mode_mpd(m)), None)
+    windows = [(lab, m) for lab, m in (("", plain_m), ("MPD ", mpd_m)) if m is not None]
+    head = (["bit depth [m]", "window at [m]"]
+            + [f"{lab}allowed {k} [bar]" for lab, _ in windows for k in ("drop", "rise")]
+            + [f"steady swab {m} [bar]" for m in spec.modes] + (["MPD gain scale"] if scale else []))
+
+    def at(m, d, col):
+        return float(per_mode[(per_mode["mode"] == m) & (per_mode["bit_depth_m"] == d)][col].iloc[0])
+
+    rows = []
+    for b in spec.bins:
+        d = b.depth
+        m0 = windows[0][1]
+        rows.append([f"{d:g}", f"{at(m0, d, 'window_depth_m'):g}"]
+                    + [_fmt(at(m, d, k), digits=4) for _, m in windows for k in ("dp_below_bar", "dp_above_bar")]
+                    + [_fmt(at(m, d, "swab_steady_bar"), digits=3) for m in spec.modes]
+                    + ([_fmt(scale.get(d, math.nan), digits=3)] if scale else []))
+    parts += [f"## Window and calm-sea steady swab at {spec.v_swab:g} m/s per bit depth", "",
+              markdown_table(head, rows), ""]
+    for m in spec.modes:
+        parts += [f"## Safe peak speed [m/s], {m}", "", _pivot(schedule, m, hs_tp, "v_safe_m_s"), ""]
+    head = ["mode"] + [f"Hs {h:g} / Tp {t:g}" for h, t in hs_tp]
+    rows = []
+    for m in spec.modes:
+        tt = trip_time[trip_time["mode"] == m]
+        look = {(float(r["Hs"]), float(r["Tp"])): r["trip_time_h"] for _, r in tt.iterrows()}
+        rows.append([m] + [_fmt(look.get(k, math.nan), digits=3) if math.isfinite(look.get(k, math.nan))
+                           else "not operable" for k in hs_tp])
+    parts += ["## Trip time, TD to surface [h]", "", markdown_table(head, rows), ""]
+    head = ["mode", "fraction of time operable", "mean trip time when operable [h]", "expected downtime per trip [h]",
+            "downtime saved [h]"]
+    rows = [[r["mode"], _fmt(r["frac_operable"], digits=4), _fmt(r["trip_time_operable_h"], digits=4),
+             _fmt(r["downtime_per_trip_h"], digits=4), _fmt(r["downtime_saved_h"], digits=4)]
+            for _, r in downtime.iterrows()]
+    parts += [f"## Weather downtime of the whole trip (baseline {spec.baseline})", "", markdown_table(head, rows), ""]
+    return "\n".join(parts)

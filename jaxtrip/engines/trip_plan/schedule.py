@@ -1,0 +1,141 @@
+"""From the sweeps' summaries to the trip plan: exceedance counts against each depth's window
+(:func:`depth_counts`), the safe-speed schedule against bit depth (:func:`schedule_table`), the
+whole trip's time per mode and sea state (:func:`trip_time_table`) and its weather downtime
+from the scatter diagram (:func:`plan_downtime`). Pure functions of tables."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..operability.downtime import downtime_table, map_scatter
+from ..operability.envelope import count_exceedances, safe_speeds
+from .spec import PlanSpec, window_bar, window_depth
+
+#: The summary column of the bit depth (the string length, the sweep's ``well.L_d`` axis).
+DEPTH_COLUMN = "well.L_d"
+
+
+def _depth_rows(df, depth: float):
+    return df[np.isclose(df[DEPTH_COLUMN].to_numpy(float), depth, rtol=0, atol=1e-6)]
+
+
+def calm_swab(calm, spec: PlanSpec) -> dict[float, float]:
+    """``{bit depth: steady swab [bar]}`` (minus the window's mean deviation of the bit-cell
+    pressure, positive = below static) of the ``calm`` sweep's first mode: the swab the MPD
+    gains are scaled by (:mod:`.mpd_gains`)."""
+    mode = calm["mode"].iloc[0]
+    rows = calm[calm["mode"] == mode]
+    return {float(d): -float(x) for d, x in zip(rows[DEPTH_COLUMN], rows["p_win_mean_rel_bar"])}
+
+
+def _watched(rows, depth: float, spec: PlanSpec):
+    """``rows`` with ``p_min_rel_bar`` / ``p_max_rel_bar`` taken at the shoe while the bit is above
+    it (the watch cell's extremes, ``sim.x_watch``): the column below the bit carries the bit's
+    pressure change to the shoe with its own waves (amplified towards the closed bottom). Where
+    the hole below the bit is one lumped volume (no watch column) its pressure is the bit's."""
+    if not (spec.shoe_depth > depth and "p_watch_min_rel_bar" in rows):
+        return rows
+    lo, hi = rows["p_watch_min_rel_bar"], rows["p_watch_max_rel_bar"]
+    return rows.assign(p_min_rel_bar=lo.where(np.isfinite(lo), rows["p_min_rel_bar"]),
+                       p_max_rel_bar=hi.where(np.isfinite(hi), rows["p_max_rel_bar"]))
+
+
+def depth_counts(summary, spec: PlanSpec, params):
+    """Per (mode, Hs, Tp, bit depth, speed): :func:`jaxtrip.engines.operability.count_exceedances`
+    of that depth's rows against that depth's window (:func:`window_bar`, bar; an MPD mode's
+    its own, from its static pressure), with the
+    columns ``bit_depth_m``, ``window_depth_m`` (bit or shoe), ``dp_below_bar`` and
+    ``dp_above_bar``."""
+    import pandas as pd
+
+    from ...model.params import mode_mpd
+
+    frames = []
+    is_mpd = summary["mode"].map(lambda m: bool(mode_mpd(m)))
+    for b in spec.bins:
+        rows = _watched(_depth_rows(summary, b.depth), b.depth, spec)
+        for mpd in (False, True):
+            sub = rows[is_mpd.loc[rows.index] == mpd]
+            if not len(sub):
+                continue
+            lo, hi = window_bar(spec, b.depth, params, mpd=mpd)
+            c = count_exceedances(sub, lo, hi, spec.confidence, spec.epsilon, spec.criterion)
+            c.insert(3, "bit_depth_m", b.depth)
+            c["window_depth_m"] = window_depth(b.depth, spec.shoe_depth)
+            c["dp_below_bar"], c["dp_above_bar"] = lo, hi
+            frames.append(c)
+    order = {m: i for i, m in enumerate(spec.modes)}
+    out = pd.concat(frames, ignore_index=True)
+    return (out.assign(_m=out["mode"].map(order)).sort_values(["_m", "Hs", "Tp", "bit_depth_m", "v_peak"],
+                                                             ascending=[True, True, True, False, True], kind="stable")
+            .drop(columns="_m").reset_index(drop=True))
+
+
+def schedule_table(counts, calm, spec: PlanSpec, gain_scales=None):
+    """One row per (mode, Hs, Tp, bit_depth_m): the safe peak speed ``v_safe_m_s`` (the rule of
+    :func:`jaxtrip.engines.operability.safe_speeds`), ``swab_steady_bar`` (the calm-sea steady
+    swab at ``plan.v_swab``: minus the mean deviation of the bit-cell pressure over the
+    constant-speed window, positive = below static), ``p_min_rel_bar`` / ``p_max_rel_bar`` (the
+    worst over the realisations at v_safe; NaN when v_safe = 0), the window and where it is
+    taken (``window_depth_m``: the bit, or the shoe while the bit is above it), ``stand_time_s`` at
+    v_safe, ``n_realisations`` and ``mpd_gain_scale`` (MPD modes: the factor on the MPD gains
+    at that depth, ``gain_scales`` ``{depth: s}``, 1 when they were not retuned; NaN otherwise)."""
+    from ...model.params import mode_mpd
+
+    import pandas as pd
+
+    swab = {(m, float(d)): -float(x) for m, d, x in
+            zip(calm["mode"], calm[DEPTH_COLUMN], calm["p_win_mean_rel_bar"])}
+    rows = []
+    for b in spec.bins:
+        c = counts[counts["bit_depth_m"] == b.depth]
+        env = safe_speeds(c, spec.epsilon, criterion=spec.criterion, confidence=spec.confidence,
+                          n_stands=spec.n_stands, trip_stands=1)
+        for _, e in env.iterrows():
+            at = c[(c["mode"] == e["mode"]) & (c["Hs"] == e["Hs"]) & (c["Tp"] == e["Tp"])
+                   & (c["v_peak"] == e["v_safe_m_s"])]
+            rows.append({"mode": e["mode"], "Hs": e["Hs"], "Tp": e["Tp"], "bit_depth_m": b.depth,
+                         "v_safe_m_s": e["v_safe_m_s"], "swab_steady_bar": swab.get((e["mode"], b.depth), math.nan),
+                         "p_min_rel_bar": float(at["p_min_rel_bar_worst"].iloc[0]) if len(at) else math.nan,
+                         "p_max_rel_bar": float(at["p_max_rel_bar_worst"].iloc[0]) if len(at) else math.nan,
+                         "window_depth_m": float(c["window_depth_m"].iloc[0]),
+                         **{k: float(c.loc[c["mode"] == e["mode"], k].iloc[0]) for k in ("dp_below_bar", "dp_above_bar")},
+                         "stand_time_s": e["stand_time_s"], "bin_stands": b.stands,
+                         "n_realisations": int(e["n_realisations"]), "k_exceed": int(e["k_exceed"]),
+                         "mpd_gain_scale": ((gain_scales or {}).get(b.depth, 1.0) if mode_mpd(e["mode"])
+                                            else math.nan)})
+    order = {m: i for i, m in enumerate(spec.modes)}
+    df = pd.DataFrame(rows)
+    df = (df.assign(_m=df["mode"].map(order)).sort_values(["_m", "Hs", "Tp", "bit_depth_m"],
+                                                          ascending=[True, True, True, False], kind="stable")
+          .drop(columns="_m").reset_index(drop=True))
+    return df
+
+
+def trip_time_table(schedule, spec: PlanSpec):
+    """Per (mode, Hs, Tp): ``trip_time_h``, the whole trip from the deepest bin to the surface,
+    sum over the bins of (stands in the bin) x (the stand time at that depth's safe speed, with
+    its connection), and ``operable`` (every bin has v_safe > 0; else the trip time is inf);
+    also the slowest bin's speed ``v_safe_min_m_s`` and its depth."""
+    import pandas as pd
+
+    rows = []
+    for (mode, hs, tp), s in schedule.groupby(["mode", "Hs", "Tp"], sort=False):
+        op = bool((s["v_safe_m_s"] > 0).all())
+        t_h = float((s["bin_stands"] * s["stand_time_s"]).sum() / 3600.0) if op else math.inf
+        worst = s.loc[s["v_safe_m_s"].idxmin()]
+        rows.append({"mode": mode, "Hs": float(hs), "Tp": float(tp), "trip_time_h": t_h, "operable": op,
+                     "v_safe_min_m_s": float(worst["v_safe_m_s"]), "slowest_depth_m": float(worst["bit_depth_m"])})
+    return pd.DataFrame(rows)
+
+
+def plan_downtime(trip_time, spec: PlanSpec):
+    """The scatter bins mapped per mode onto the simulated sea states
+    (:func:`jaxtrip.engines.operability.map_scatter`, a bin is operable when the whole trip is)
+    and the downtime table (:func:`jaxtrip.engines.operability.downtime_table`): fraction of
+    time the trip can start, E[trip time | operable] and the expected weather downtime per trip
+    E[T | op] (1/f - 1). Returns ``(mapped, downtime)``."""
+    env = trip_time.assign(v_safe_m_s=np.where(trip_time["operable"], trip_time["v_safe_min_m_s"], 0.0))
+    mapped = {m: map_scatter(env[env["mode"] == m], spec.scatter.bins) for m in spec.modes}
+    return mapped, downtime_table(mapped, spec.speeds, spec.baseline)
