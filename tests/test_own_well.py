@@ -14,7 +14,7 @@ import pytest
 from jaxtrip import cli
 from jaxtrip.config import set_params
 from engine_configs import load_config
-from jaxtrip.model.derived import CASING_ROWS, DERIVED, derived_values, format_derived
+from jaxtrip.model.derived import CASING_ROWS, COLUMN_ROWS, DERIVED, derived_values, format_derived
 
 ROOT = Path(__file__).resolve().parents[1]
 TOML = ROOT / "sweeps" / "own_well.toml"
@@ -76,7 +76,7 @@ def test_check_print_is_si_and_derived(capsys):
 
 def test_derived_values_against_hand_numbers(cfg):
     d = derived_values(cfg.params)
-    assert list(d) == [k for k in DERIVED if k not in CASING_ROWS]          # open hole: no casing rows
+    assert list(d) == [k for k in DERIVED if k not in CASING_ROWS + COLUMN_ROWS]   # open hole, no column
     assert d["D_hole_m"] == pytest.approx(0.31115, rel=1e-12)
     assert d["D_pipe_outer_m"] == pytest.approx(5 * IN, rel=1e-12)
     assert d["D_bore_m"] == pytest.approx(4.276 * IN, rel=1e-12)
@@ -110,7 +110,7 @@ def test_derived_values_of_a_cased_well(cfg):
     with pytest.warns(UserWarning, match="well.bha_id"):
         cased = load_config(TOML, ['well.casing_id="12.415 in"', 'well.shoe_depth="4000 ft"'])
     d, d0 = derived_values(cased.params), derived_values(cfg.params)
-    assert list(d) == list(DERIVED)
+    assert list(d) == [k for k in DERIVED if k not in COLUMN_ROWS]
     A_C, SHOE = math.pi / 4 * (12.415 * IN) ** 2, 4000 * 0.3048
     assert d["D_casing_inner_m"] == pytest.approx(12.415 * IN, rel=1e-12)
     assert d["A_annulus_cased_m2"] == pytest.approx(A_C - A_O, rel=1e-12)
@@ -122,7 +122,7 @@ def test_derived_values_of_a_cased_well(cfg):
         assert d[k] == d0[k]
     text = format_derived(d)
     assert "annulus area inside the casing A_c - A_o" in text and "cased length, surface to the shoe" in text
-    assert len(text.splitlines()) == len(DERIVED) + 1
+    assert len(text.splitlines()) == len(DERIVED) - len(COLUMN_ROWS) + 1
 
 
 def test_hook_load_and_bhp_equal_the_models_static_state(cfg):

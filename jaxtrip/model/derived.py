@@ -48,7 +48,8 @@ import numpy as np
 from . import downhole
 from .params import Params
 
-__all__ = ["derived_values", "format_derived", "static_hook_load", "courant_numbers", "DERIVED", "CASING_ROWS"]
+__all__ = ["derived_values", "format_derived", "static_hook_load", "courant_numbers", "DERIVED", "CASING_ROWS",
+           "COLUMN_ROWS"]
 
 #: key -> (label, unit) of each derived value, in the order :func:`format_derived` shows them.
 DERIVED: dict[str, tuple[str, str]] = {
@@ -85,6 +86,8 @@ DERIVED: dict[str, tuple[str, str]] = {
 
 #: The rows of :data:`DERIVED` shown only for a well with a casing (``well.casing``).
 CASING_ROWS = ("D_casing_inner_m", "A_annulus_cased_m2", "L_cased_m", "L_open_pipe_m")
+#: The rows of :data:`DERIVED` shown only with a mud column below the bit (``sim.n_bb_cells`` > 1).
+COLUMN_ROWS = ("courant_below_bit",)
 
 _IN = 0.0254
 _PSI = 6894.757293168361
@@ -163,7 +166,7 @@ def courant_numbers(p: Params) -> dict[str, float]:
 
 def derived_values(params: Params) -> dict[str, float]:
     """The derived values of one scenario (keys and units in :data:`DERIVED`, the
-    :data:`CASING_ROWS` only with a casing; SI except pressures in bar, forces in kN and the
+    :data:`CASING_ROWS` only with a casing, the :data:`COLUMN_ROWS` only with a column below the bit; SI except pressures in bar, forces in kN and the
     EMW in sg, as the trace columns)."""
     v = _well(params)
     cased = bool(params.well.casing)
