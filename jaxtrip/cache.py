@@ -15,22 +15,44 @@ cells, dtype and static switches reuses the entry whatever its numbers.
   without one; an unreadable or corrupt entry is JAX's own warning and a fresh compile; an
   entry from another JAX version has another key, so it is never read.
 * Programs compiling in under :data:`MIN_COMPILE_S` are not stored (not worth the disk).
+
+The sweep engine's programs (every ``sweep``, ``operability`` and ``plan`` run) are also
+kept one level higher, in ``programs/`` of the same folder (:func:`load_program`,
+:func:`save_program`): the compiled executable itself, zlib-compressed, keyed by what the
+engine knows before tracing (the parameter structure with its static values, the options,
+lanes, device and dtype) and by a digest of this package's source, the JAX, jaxlib and numpy
+versions, the XLA flags and the CPU. A hit skips the tracing and lowering that JAX's cache
+still pays (3-4 s of the main job; results/benchmarks.md). An entry carries a sha256 of its
+payload; one that does not match, does not load or was stored under another key is reported
+in one line and compiled afresh. Like JAX's own cache, an entry is a serialized executable
+that is loaded and run: keep the folder private to its user (files are written mode 0600).
+A model function patched in a running process does not change the key: such work calls
+:func:`enable` with ``programs=False``.
 """
 from __future__ import annotations
 
+import functools
+import hashlib
+import json
 import os
+import pickle
+import platform
 import shutil
 import sys
 import tempfile
+import zlib
 from pathlib import Path
 
-__all__ = ["MIN_COMPILE_S", "cache_dir", "enable", "saved", "info", "clear"]
+__all__ = ["MIN_COMPILE_S", "cache_dir", "enable", "saved", "info", "clear", "program_key", "load_program",
+           "save_program"]
 
 #: Programs that compile faster than this [s] are not written to the cache.
 MIN_COMPILE_S = 1.0
 
 _SAVED = {"hits": 0, "seconds": 0.0}
 _LISTENING = {"on": False}
+_PROGRAMS: dict[str, Path | None] = {"dir": None}
+_MAGIC = b"jaxtrip-program-1\n"
 
 
 def cache_dir() -> Path:
@@ -59,8 +81,9 @@ def _on_duration(event: str, seconds: float, **_kw) -> None:
         _SAVED["seconds"] += max(float(seconds), 0.0)
 
 
-def enable(path: str | os.PathLike | None = None, *, stream=None) -> Path | None:
-    """Turn JAX's persistent compilation cache on in ``path`` (default :func:`cache_dir`).
+def enable(path: str | os.PathLike | None = None, *, stream=None, programs: bool = True) -> Path | None:
+    """Turn JAX's persistent compilation cache on in ``path`` (default :func:`cache_dir`), and
+    with ``programs`` the sweep engine's program store in its ``programs/`` folder.
     Returns the folder, or None (with one line on ``stream``, default stderr) when it cannot
     be used; the run then compiles as without a cache."""
     import jax
@@ -77,6 +100,7 @@ def enable(path: str | os.PathLike | None = None, *, stream=None) -> Path | None
     if not _LISTENING["on"]:
         jax.monitoring.register_event_duration_secs_listener(_on_duration)
         _LISTENING["on"] = True
+    _PROGRAMS["dir"] = folder / "programs" if programs else None
     return folder
 
 
@@ -100,3 +124,94 @@ def clear(path: str | os.PathLike | None = None) -> int:
     if folder.is_dir():
         shutil.rmtree(folder)
     return n
+
+
+# --------------------------------------------------------------------------- the program store
+@functools.lru_cache(maxsize=1)
+def _environment() -> str:
+    """Digest of what a stored program depends on besides its key: this package's source,
+    the JAX, jaxlib and numpy versions, the XLA flags and the CPU (its model and flags)."""
+    import jax
+    import jaxlib
+    import numpy as np
+
+    h = hashlib.sha256()
+    root = Path(__file__).resolve().parent
+    for f in sorted(root.rglob("*.py")):
+        h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes() + b"\0")
+    cpu = ""
+    if Path("/proc/cpuinfo").is_file():
+        lines = Path("/proc/cpuinfo").read_text(errors="replace").splitlines()
+        cpu = "|".join(sorted({ln for ln in lines if ln.startswith(("model name", "flags"))}))
+    for part in (jax.__version__, jaxlib.__version__, np.__version__, os.environ.get("XLA_FLAGS", ""),
+                 platform.machine(), cpu):
+        h.update(part.encode() + b"\0")
+    return h.hexdigest()
+
+
+def program_key(*parts) -> str | None:
+    """The store's key of a program from ``parts`` (their ``repr`` must name everything the
+    program depends on besides the environment), or None while the store is off."""
+    if _PROGRAMS["dir"] is None:
+        return None
+    h = hashlib.sha256(_environment().encode())
+    for part in parts:
+        h.update(b"\0" + repr(part).encode())
+    return h.hexdigest()[:48]
+
+
+def _warn(msg: str) -> None:
+    print(f"jaxtrip: warning: {msg}", file=sys.stderr)
+
+
+def load_program(key: str | None, device):
+    """The stored program ``key`` loaded onto ``device``, or None: not stored, the store off,
+    or an entry that is corrupt or does not load (one line, then the caller compiles)."""
+    if key is None or _PROGRAMS["dir"] is None:
+        return None
+    path = _PROGRAMS["dir"] / f"{key}.bin"
+    if not path.is_file():
+        return None
+    import jax
+    from jax.experimental import serialize_executable
+
+    try:
+        blob = path.read_bytes()
+        head, digest, meta, payload = blob.split(b"\n", 3) if blob.startswith(_MAGIC) else (b"", b"", b"", b"")
+        if head + b"\n" != _MAGIC or hashlib.sha256(payload).hexdigest().encode() != digest:
+            raise ValueError("not a jaxtrip program or a damaged one")
+        stored = json.loads(meta)
+        if stored.get("key") != key:
+            raise ValueError("stored under another key")
+        trees = jax.tree_util.tree_structure(((0, 0), {})), jax.tree_util.tree_structure(0)
+        exe = serialize_executable.deserialize_and_load(zlib.decompress(payload), *trees, execution_devices=[device])
+    except (OSError, ValueError, RuntimeError, zlib.error, json.JSONDecodeError,
+            pickle.UnpicklingError, EOFError, AttributeError, ImportError, IndexError) as e:  # pickle's
+        _warn(f"stored program {path.name} not used ({type(e).__name__}: {e}); compiling it afresh")
+        return None
+    _SAVED["hits"] += 1
+    _SAVED["seconds"] += float(stored.get("compile_s", 0.0))
+    return exe
+
+
+def save_program(key: str | None, executable, compile_s: float) -> None:
+    """Store ``executable`` under ``key`` (written atomically; nothing while the store is off
+    or the program compiled in under :data:`MIN_COMPILE_S`; a failed write is one line)."""
+    folder = _PROGRAMS["dir"]
+    if key is None or folder is None or compile_s < MIN_COMPILE_S:
+        return
+    from jax.experimental import serialize_executable
+
+    part = None
+    try:
+        payload = zlib.compress(serialize_executable.serialize(executable)[0], 1)   # 5x smaller
+        meta = json.dumps({"key": key, "compile_s": round(float(compile_s), 3)}).encode()
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".part-", delete=False) as f:
+            part = Path(f.name)
+            f.write(_MAGIC + hashlib.sha256(payload).hexdigest().encode() + b"\n" + meta + b"\n" + payload)
+        os.replace(part, folder / f"{key}.bin")
+    except (OSError, ValueError, RuntimeError, NotImplementedError) as e:
+        _warn(f"program not stored in {folder}/ ({type(e).__name__}: {e})")
+        if part is not None:
+            part.unlink(missing_ok=True)

@@ -2,7 +2,8 @@
 the user's ~/.cache: made before collection (so the subprocess environments that test modules
 build at import inherit it), shared by the xdist workers, which inherit the variable, and
 enabled in-process, so a program compiled by one test is read back by the next that builds
-the same one. Removed at the end."""
+the same one (the sweep engine's program store too: no test patches the model in-process).
+Removed at the end."""
 from __future__ import annotations
 
 import os

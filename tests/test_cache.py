@@ -1,13 +1,16 @@
 """Issue 18 [Performance], the persistent compilation cache: on by default in
 $JAXTRIP_CACHE_DIR, a second run reads its programs back (and says so), identical results, and
 a corrupt or unusable cache never fails a run. Uses the hoist-only validation run (a 5 s
-compile) in subprocesses, each with its own cache folder."""
+compile) in subprocesses, each with its own cache folder; the sweep engine's program store
+with a two-scenario sweep."""
 from __future__ import annotations
 
 import os
 import subprocess
 import sys
 from pathlib import Path
+
+import hashlib
 
 from jaxtrip import cache
 
@@ -34,8 +37,10 @@ def test_second_run_reads_the_cache_and_gives_the_same_numbers(tmp_path):
     assert len(hit) == 1 and str(cdir) in hit[0]
     assert (tmp_path / "a" / "trace.csv").read_bytes() == (tmp_path / "b" / "trace.csv").read_bytes()
     # --no-cache compiles afresh and says nothing about the cache
+    before = {p: p.stat().st_mtime_ns for p in cdir.rglob("*")}
     r3 = _simulate(tmp_path / "c", cdir, "--no-cache")
     assert r3.returncode == 0 and "compilation cache" not in r3.stderr
+    assert {p: p.stat().st_mtime_ns for p in cdir.rglob("*")} == before      # nothing written
     # a corrupt entry: JAX warns and compiles; the run succeeds with the same numbers
     for p in cdir.rglob("*"):
         if p.is_file():
@@ -77,3 +82,72 @@ def test_cache_info_and_clear(tmp_path, monkeypatch, capsys):
     assert str(d) in out and "entries: 1" in out
     assert cli.main(["cache", "clear"]) == 0
     assert "1 file(s) removed" in capsys.readouterr().out and not d.exists()
+
+
+_TWO = """[run]
+title = "two scenarios"
+seed = 1
+[sweep]
+mode = ["active"]
+Hs = [4.0, 6.0]
+seeds = 1
+"""
+
+
+def _sweep(cfg: Path, out: Path, cache_dir: Path, *extra: str) -> subprocess.CompletedProcess:
+    """The sweep on one XLA host device: one program to compile and store."""
+    env = {**os.environ, "JAX_PLATFORMS": "cpu", "JAXTRIP_CACHE_DIR": str(cache_dir),
+           "XLA_FLAGS": "--xla_force_host_platform_device_count=1"}
+    return subprocess.run([sys.executable, "-m", "jaxtrip.cli", "sweep", str(cfg), "--out", str(out), "--force",
+                           "--lanes", "1", "--no-progress", *extra],
+                          env=env, capture_output=True, text=True, timeout=600, cwd=ROOT)
+
+
+def _intact(path: Path) -> bool:
+    """A program file whose payload matches its stored sha256 (the store's own check)."""
+    _head, digest, _meta, payload = path.read_bytes().split(b"\n", 3)
+    return hashlib.sha256(payload).hexdigest().encode() == digest
+
+
+def test_a_sweep_in_a_fresh_process_runs_its_stored_programs_without_tracing(tmp_path):
+    cfg = tmp_path / "two.toml"
+    cfg.write_text(_TWO)
+    cdir = tmp_path / "cache"
+    r1 = _sweep(cfg, tmp_path / "a", cdir)
+    assert r1.returncode == 0, r1.stderr[-2000:]
+    assert "read from the compilation cache" not in r1.stderr
+    programs = sorted((cdir / "programs").glob("*.bin"))
+    assert len(programs) == 1 and _intact(programs[0])
+    # JAX's own entries set aside: a hit can only come from the program store, and nothing is
+    # traced or compiled (no JAX entry is written back)
+    aside = tmp_path / "aside"
+    aside.mkdir()
+    for p in [p for p in cdir.iterdir() if p.is_file()]:
+        p.rename(aside / p.name)
+    r2 = _sweep(cfg, tmp_path / "b", cdir)
+    assert r2.returncode == 0, r2.stderr[-2000:]
+    hit = [ln for ln in r2.stderr.splitlines() if "read from the compilation cache" in ln]
+    assert len(hit) == 1 and hit[0].startswith(f"jaxtrip: {len(programs)} compiled program(s)")
+    assert not [p for p in cdir.iterdir() if p.is_file()]
+    summary = (tmp_path / "a" / "summary.csv").read_bytes()
+    assert (tmp_path / "b" / "summary.csv").read_bytes() == summary
+    # a damaged program: one warning line each, compiled again (from JAX's entries), stored
+    # again intact, the same numbers
+    for p in aside.iterdir():
+        p.rename(cdir / p.name)
+    for p in programs:
+        blob = bytearray(p.read_bytes())
+        blob[-100] ^= 0xFF
+        p.write_bytes(bytes(blob))
+    r3 = _sweep(cfg, tmp_path / "c", cdir)
+    assert r3.returncode == 0, r3.stderr[-2000:]
+    warn = [ln for ln in r3.stderr.splitlines() if "stored program" in ln]
+    assert len(warn) == len(programs) and all("compiling it afresh" in w for w in warn)
+    assert (tmp_path / "c" / "summary.csv").read_bytes() == summary
+    assert all(_intact(p) for p in programs)
+    # --no-cache: no folder, no file
+    fresh = tmp_path / "unused-cache"
+    r4 = _sweep(cfg, tmp_path / "d", fresh, "--no-cache")
+    assert r4.returncode == 0, r4.stderr[-2000:]
+    assert not fresh.exists() and "compilation cache" not in r4.stderr
+    assert (tmp_path / "d" / "summary.csv").read_bytes() == summary

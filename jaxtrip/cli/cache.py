@@ -15,10 +15,12 @@ def setup(sub: Any) -> None:
 #: ``jaxtrip cache --help``: its one line in the command list, its description and examples.
 _HELP = "report or clear the persistent compilation cache"
 _DESCRIPTION = (
-    "simulate, sweep, tune and operability keep their compiled programs in a persistent\n"
-    "cache ($JAXTRIP_CACHE_DIR, else $XDG_CACHE_HOME/jaxtrip, else ~/.cache/jaxtrip): any\n"
-    "config with the same compiled shapes (lanes, cells, dtype, switches) reuses them,\n"
-    "whatever its parameter values. --no-cache on those commands compiles afresh.")
+    "simulate, sweep, tune, design, operability and plan keep their compiled programs in a\n"
+    "persistent cache ($JAXTRIP_CACHE_DIR, else $XDG_CACHE_HOME/jaxtrip, else\n"
+    "~/.cache/jaxtrip): any config with the same compiled shapes (lanes, cells, dtype,\n"
+    "switches) reuses them, whatever its parameter values. sweep, operability and plan\n"
+    "also keep the executables themselves in its programs/ folder, read back without tracing.\n"
+    "--no-cache on those commands compiles afresh and writes nothing.")
 _EXAMPLES = (
     "jaxtrip cache info",
     "jaxtrip cache clear",

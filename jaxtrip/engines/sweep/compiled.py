@@ -42,7 +42,9 @@ def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devic
     """jit(vmap(scenario)) over ``n_lanes`` scenarios, compiled once per device in ``devices``
     (in parallel threads); inputs: every parameter leaf (n_lanes, n_leaves) and the seeds
     (n_lanes,); output (n_lanes, n_outputs). Returns ``(executables, output names, leaf names,
-    numpy dtype, compile seconds)``, cached by signature (compile seconds 0 on a cache hit).
+    numpy dtype, compile seconds)``, cached by signature in this process (compile seconds 0 on
+    a hit) and, with the cache on, in the program store (:func:`jaxtrip.cache.load_program`:
+    read back without tracing).
     ``mpd``: the outputs include the MPD topside's metrics (NaN where a group has no RCD).
 
     Data parallelism over devices is one executable per device with the lane batches dealt
@@ -55,9 +57,9 @@ def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devic
     import jax
     import jax.numpy as jnp
 
-    from ...model.trip import precision, simulate_trip
-
+    from ... import cache
     from ...config import trip_reference
+    from ...model.trip import precision, simulate_trip
 
     treedef = jax.tree_util.tree_structure(params)
     sig = _signature(params, twin, chi_gammas, n_lanes, devices, mpd)
@@ -86,10 +88,17 @@ def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devic
     fn = jax.jit(jax.vmap(one))
 
     def build(dev):
+        key = cache.program_key(sig, dev.platform, dev.device_kind, dev.id, params.sim.dtype, names)
+        exe = cache.load_program(key, dev)
+        if exe is not None:             # read back from the program store: no tracing at all
+            return exe
+        t = time.perf_counter()
         sh = jax.sharding.SingleDeviceSharding(dev)
         x_spec = jax.ShapeDtypeStruct((int(n_lanes), len(leaf_keys)), dtype, sharding=sh)
         s_spec = jax.ShapeDtypeStruct((int(n_lanes),), jnp.int32, sharding=sh)
-        return fn.lower(x_spec, s_spec).compile()
+        exe = fn.lower(x_spec, s_spec).compile()
+        cache.save_program(key, exe, time.perf_counter() - t)
+        return exe
 
     with precision(params.sim.dtype):   # float64 in its own scope, never process-wide
         if params.trip.reference_file:
