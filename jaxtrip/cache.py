@@ -20,14 +20,15 @@ The sweep engine's programs (every ``sweep``, ``operability`` and ``plan`` run) 
 kept one level higher, in ``programs/`` of the same folder (:func:`load_program`,
 :func:`save_program`): the compiled executable itself, zlib-compressed, keyed by what the
 engine knows before tracing (the parameter structure with its static values, the options,
-lanes, device and dtype) and by a digest of this package's source, the JAX, jaxlib and numpy
-versions, the XLA flags and the CPU. A hit skips the tracing and lowering that JAX's cache
-still pays (3-4 s of the main job; results/benchmarks.md). An entry carries a sha256 of its
-payload; one that does not match, does not load or was stored under another key is reported
-in one line and compiled afresh. Like JAX's own cache, an entry is a serialized executable
-that is loaded and run: keep the folder private to its user (files are written mode 0600).
-A model function patched in a running process does not change the key: such work calls
-:func:`enable` with ``programs=False``.
+lanes, device, dtype and x64 mode) and by a digest of this package's source, the JAX, jaxlib
+and numpy versions, the XLA flags, the ``JAX_*`` variables and the CPU. A hit skips the
+tracing and lowering that JAX's cache still pays (3-4 s of the main job;
+results/benchmarks.md). An entry carries a sha256 of its payload; one that does not match,
+does not load or was stored under another key is reported in one line and compiled afresh.
+Like JAX's own cache, an entry is a serialized executable that is loaded and run: keep the
+folder private to its user (files are written mode 0600). A model function patched in a
+running process does not change the key: such work calls :func:`enable` with
+``programs=False``.
 """
 from __future__ import annotations
 
@@ -130,7 +131,8 @@ def clear(path: str | os.PathLike | None = None) -> int:
 @functools.lru_cache(maxsize=1)
 def _environment() -> str:
     """Digest of what a stored program depends on besides its key: this package's source,
-    the JAX, jaxlib and numpy versions, the XLA flags and the CPU (its model and flags)."""
+    the JAX, jaxlib and numpy versions, the XLA flags, the ``JAX_*`` environment variables and
+    the CPU (its model and flags)."""
     import jax
     import jaxlib
     import numpy as np
@@ -143,8 +145,9 @@ def _environment() -> str:
     if Path("/proc/cpuinfo").is_file():
         lines = Path("/proc/cpuinfo").read_text(errors="replace").splitlines()
         cpu = "|".join(sorted({ln for ln in lines if ln.startswith(("model name", "flags"))}))
+    jax_env = "|".join(f"{k}={v}" for k, v in sorted(os.environ.items()) if k.startswith("JAX_"))
     for part in (jax.__version__, jaxlib.__version__, np.__version__, os.environ.get("XLA_FLAGS", ""),
-                 platform.machine(), cpu):
+                 jax_env, platform.machine(), cpu):
         h.update(part.encode() + b"\0")
     return h.hexdigest()
 

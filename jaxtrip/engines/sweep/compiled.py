@@ -88,7 +88,7 @@ def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devic
     fn = jax.jit(jax.vmap(one))
 
     def build(dev):
-        key = cache.program_key(sig, dev.platform, dev.device_kind, dev.id, params.sim.dtype, names)
+        key = cache.program_key(sig, dev.platform, dev.device_kind, dev.id, params.sim.dtype, x64, names)
         exe = cache.load_program(key, dev)
         if exe is not None:             # read back from the program store: no tracing at all
             return exe
@@ -101,6 +101,7 @@ def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devic
         return exe
 
     with precision(params.sim.dtype):   # float64 in its own scope, never process-wide
+        x64 = bool(jax.config.jax_enable_x64)    # JAX_ENABLE_X64=1 traces a float32 run differently
         if params.trip.reference_file:
             designed.append(trip_reference(params))
         if len(devices) == 1:
