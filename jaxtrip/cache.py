@@ -24,7 +24,9 @@ lanes, device, dtype and x64 mode) and by a digest of this package's source, the
 and numpy versions, the XLA flags, the ``JAX_*`` variables and the CPU. A hit skips the
 tracing and lowering that JAX's cache still pays (3-4 s of the main job;
 results/benchmarks.md). An entry carries a sha256 of its payload; one that does not match,
-does not load or was stored under another key is reported in one line and compiled afresh.
+does not load or was stored under another key is reported in one line, removed and compiled
+afresh. Only programs compiled in full are stored, never one JAX read from its own cache
+(:func:`compile_program`).
 Like JAX's own cache, an entry is a serialized executable that is loaded and run: keep the
 folder private to its user (files are written mode 0600). A model function patched in a
 running process does not change the key: such work calls :func:`enable` with
@@ -32,6 +34,7 @@ running process does not change the key: such work calls :func:`enable` with
 """
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import json
@@ -41,16 +44,18 @@ import platform
 import shutil
 import sys
 import tempfile
+import threading
 import zlib
 from pathlib import Path
 
 __all__ = ["MIN_COMPILE_S", "cache_dir", "enable", "saved", "info", "clear", "program_key", "load_program",
-           "save_program"]
+           "compile_program", "save_program"]
 
 #: Programs that compile faster than this [s] are not written to the cache.
 MIN_COMPILE_S = 1.0
 
 _SAVED = {"hits": 0, "seconds": 0.0}
+_THREAD = threading.local()      # JAX cache hits of the compiles run in this thread
 _LISTENING = {"on": False}
 _PROGRAMS: dict[str, Path | None] = {"dir": None}
 _MAGIC = b"jaxtrip-program-1\n"
@@ -80,6 +85,7 @@ def _on_duration(event: str, seconds: float, **_kw) -> None:
     if event == "/jax/compilation_cache/compile_time_saved_sec":
         _SAVED["hits"] += 1
         _SAVED["seconds"] += max(float(seconds), 0.0)
+        _THREAD.jax_hits = getattr(_THREAD, "jax_hits", 0) + 1
 
 
 def enable(path: str | os.PathLike | None = None, *, stream=None, programs: bool = True) -> Path | None:
@@ -190,10 +196,27 @@ def load_program(key: str | None, device):
         exe = serialize_executable.deserialize_and_load(zlib.decompress(payload), *trees, execution_devices=[device])
     except (OSError, ValueError, RuntimeError, zlib.error, json.JSONDecodeError,
             pickle.UnpicklingError, EOFError, AttributeError, ImportError, IndexError) as e:  # pickle's
-        _warn(f"stored program {path.name} not used ({type(e).__name__}: {e}); compiling it afresh")
+        _warn(f"stored program {path.name} not used ({type(e).__name__}: {e}); removed, compiling it afresh")
+        with contextlib.suppress(OSError):
+            path.unlink()
         return None
     _SAVED["hits"] += 1
     _SAVED["seconds"] += float(stored.get("compile_s", 0.0))
+    return exe
+
+
+def compile_program(key: str | None, lowered, started: float):
+    """``lowered.compile()``, stored under ``key`` when it was compiled here (``started``: the
+    ``time.perf_counter()`` its tracing began). An executable that JAX read from its own cache
+    is used but not stored: XLA:CPU re-serializes such an executable without its kernels (it
+    loads, then fails at its first call with "Function ... not found"; measured with JAX
+    0.10.2), so the store only ever holds programs compiled in full."""
+    import time
+
+    hits = getattr(_THREAD, "jax_hits", 0)
+    exe = lowered.compile()
+    if getattr(_THREAD, "jax_hits", 0) == hits:
+        save_program(key, exe, time.perf_counter() - started)
     return exe
 
 

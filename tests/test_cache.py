@@ -131,20 +131,24 @@ def test_a_sweep_in_a_fresh_process_runs_its_stored_programs_without_tracing(tmp
     assert not [p for p in cdir.iterdir() if p.is_file()]
     summary = (tmp_path / "a" / "summary.csv").read_bytes()
     assert (tmp_path / "b" / "summary.csv").read_bytes() == summary
-    # a damaged program: one warning line each, compiled again (from JAX's entries), stored
-    # again intact, the same numbers
+    # a damaged program: one warning line, removed, compiled again from JAX's entries, the same
+    # numbers; an executable JAX read from its cache is not stored (XLA:CPU re-serializes it
+    # without its kernels), so the next run reads JAX's cache again, without a warning
     for p in aside.iterdir():
         p.rename(cdir / p.name)
-    for p in programs:
-        blob = bytearray(p.read_bytes())
-        blob[-100] ^= 0xFF
-        p.write_bytes(bytes(blob))
+    blob = bytearray(programs[0].read_bytes())
+    blob[-100] ^= 0xFF
+    programs[0].write_bytes(bytes(blob))
     r3 = _sweep(cfg, tmp_path / "c", cdir)
     assert r3.returncode == 0, r3.stderr[-2000:]
     warn = [ln for ln in r3.stderr.splitlines() if "stored program" in ln]
-    assert len(warn) == len(programs) and all("compiling it afresh" in w for w in warn)
+    assert len(warn) == 1 and "removed, compiling it afresh" in warn[0]
     assert (tmp_path / "c" / "summary.csv").read_bytes() == summary
-    assert all(_intact(p) for p in programs)
+    assert not programs[0].exists() and not list((cdir / "programs").glob("*.bin"))
+    r3b = _sweep(cfg, tmp_path / "c2", cdir)
+    assert r3b.returncode == 0, r3b.stderr[-2000:]
+    assert "stored program" not in r3b.stderr and "read from the compilation cache" in r3b.stderr
+    assert (tmp_path / "c2" / "summary.csv").read_bytes() == summary
     # --no-cache: no folder, no file
     fresh = tmp_path / "unused-cache"
     r4 = _sweep(cfg, tmp_path / "d", fresh, "--no-cache")

@@ -39,12 +39,12 @@ def _leaf_keys(params: Params) -> list[str]:
 
 
 def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devices: tuple, mpd: bool = False):
-    """jit(vmap(scenario)) over ``n_lanes`` scenarios, compiled once per device in ``devices``
-    (in parallel threads); inputs: every parameter leaf (n_lanes, n_leaves) and the seeds
-    (n_lanes,); output (n_lanes, n_outputs). Returns ``(executables, output names, leaf names,
-    numpy dtype, compile seconds)``, cached by signature in this process (compile seconds 0 on
-    a hit) and, with the cache on, in the program store (:func:`jaxtrip.cache.load_program`:
-    read back without tracing).
+    """jit(vmap(scenario)) over ``n_lanes`` scenarios, traced once and compiled once per
+    device in ``devices`` (in parallel threads); inputs: every parameter leaf (n_lanes,
+    n_leaves) and the seeds (n_lanes,); output (n_lanes, n_outputs). Returns ``(executables,
+    output names, leaf names, numpy dtype, compile seconds)``, cached by signature in this
+    process (compile seconds 0 on a hit) and, with the cache on, in the program store
+    (:func:`jaxtrip.cache.load_program`: read back without tracing).
     ``mpd``: the outputs include the MPD topside's metrics (NaN where a group has no RCD).
 
     Data parallelism over devices is one executable per device with the lane batches dealt
@@ -52,8 +52,6 @@ def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devic
     program partitioned over a 2-device mesh slightly differently (fusion), which changes the
     last float32 bits, whereas per-device executables of the same function are bit-identical,
     so the numbers never depend on the device or process count."""
-    import concurrent.futures
-
     import jax
     import jax.numpy as jnp
 
@@ -87,33 +85,48 @@ def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devic
 
     fn = jax.jit(jax.vmap(one))
 
-    def build(dev):
-        key = cache.program_key(sig, dev.platform, dev.device_kind, dev.id, params.sim.dtype, x64, names)
-        exe = cache.load_program(key, dev)
-        if exe is not None:             # read back from the program store: no tracing at all
-            return exe
-        t = time.perf_counter()
+    def lower(dev):
         sh = jax.sharding.SingleDeviceSharding(dev)
         x_spec = jax.ShapeDtypeStruct((int(n_lanes), len(leaf_keys)), dtype, sharding=sh)
         s_spec = jax.ShapeDtypeStruct((int(n_lanes),), jnp.int32, sharding=sh)
-        exe = fn.lower(x_spec, s_spec).compile()
-        cache.save_program(key, exe, time.perf_counter() - t)
-        return exe
+        return fn.lower(x_spec, s_spec)
+
+    def build(key, lowered_at):
+        t0, lowered = lowered_at
+        return cache.compile_program(key, lowered, t0)
 
     with precision(params.sim.dtype):   # float64 in its own scope, never process-wide
         x64 = bool(jax.config.jax_enable_x64)    # JAX_ENABLE_X64=1 traces a float32 run differently
         if params.trip.reference_file:
             designed.append(trip_reference(params))
-        if len(devices) == 1:
-            exes = [build(devices[0])]
-        else:
-            with concurrent.futures.ThreadPoolExecutor(len(devices)) as pool:
-                exes = list(pool.map(build, devices))
+        keys = [cache.program_key(sig, d.platform, d.device_kind, d.id, params.sim.dtype, x64, names)
+                for d in devices]
+        # read back without tracing, in parallel threads (8 % faster on the main job than one
+        # after the other; results/benchmarks.md)
+        exes = _each(lambda i: cache.load_program(keys[i], devices[i]), range(len(devices)))
+        todo = [i for i, e in enumerate(exes) if e is None]
+        # traced once, in this thread (the other devices' lowerings reuse the trace), then
+        # compiled in parallel threads (XLA releases the GIL)
+        lowered = {i: (time.perf_counter(), lower(devices[i])) for i in todo}
+        for i, exe in zip(todo, _each(lambda i: build(keys[i], lowered[i]), todo)):
+            exes[i] = exe
     entry = (exes, names, leaf_keys, np.dtype(dtype))
     _COMPILED[sig] = entry
     while len(_COMPILED) > MAX_PROGRAMS:
         _COMPILED.pop(next(iter(_COMPILED)))
     return (*entry, time.perf_counter() - t0)
+
+
+def _each(fn, items) -> list:
+    """``[fn(x) for x in items]``, in parallel threads when there are several (XLA's compile
+    and the loading of a stored program release the GIL)."""
+    import concurrent.futures
+
+    items = list(items)
+    if len(items) <= 1:
+        return [fn(x) for x in items]
+    with concurrent.futures.ThreadPoolExecutor(len(items)) as pool:
+        return list(pool.map(fn, items))
 
 
 def _signature(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devices: tuple,
