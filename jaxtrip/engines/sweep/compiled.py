@@ -55,7 +55,7 @@ def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devic
     import jax
     import jax.numpy as jnp
 
-    from ... import cache
+    from ...cache import compile_program, load_program, program_key
     from ...config import trip_reference
     from ...model.trip import precision, simulate_trip
 
@@ -91,24 +91,20 @@ def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devic
         s_spec = jax.ShapeDtypeStruct((int(n_lanes),), jnp.int32, sharding=sh)
         return fn.lower(x_spec, s_spec)
 
-    def build(key, lowered_at):
-        t0, lowered = lowered_at
-        return cache.compile_program(key, lowered, t0)
-
     with precision(params.sim.dtype):   # float64 in its own scope, never process-wide
         x64 = bool(jax.config.jax_enable_x64)    # JAX_ENABLE_X64=1 traces a float32 run differently
         if params.trip.reference_file:
             designed.append(trip_reference(params))
-        keys = [cache.program_key(sig, d.platform, d.device_kind, d.id, params.sim.dtype, x64, names)
+        keys = [program_key(sig, d.platform, d.device_kind, d.id, params.sim.dtype, x64, names)
                 for d in devices]
         # read back without tracing, in parallel threads (8 % faster on the main job than one
         # after the other; results/benchmarks.md)
-        exes = _each(lambda i: cache.load_program(keys[i], devices[i]), range(len(devices)))
+        exes = _each(lambda i: load_program(keys[i], devices[i]), range(len(devices)))
         todo = [i for i, e in enumerate(exes) if e is None]
         # traced once, in this thread (the other devices' lowerings reuse the trace), then
         # compiled in parallel threads (XLA releases the GIL)
         lowered = {i: (time.perf_counter(), lower(devices[i])) for i in todo}
-        for i, exe in zip(todo, _each(lambda i: build(keys[i], lowered[i]), todo)):
+        for i, exe in zip(todo, _each(lambda i: compile_program(keys[i], lowered[i][1], lowered[i][0]), todo)):
             exes[i] = exe
     entry = (exes, names, leaf_keys, np.dtype(dtype))
     _COMPILED[sig] = entry
