@@ -20,10 +20,12 @@ The sweep engine's programs (every ``sweep``, ``operability`` and ``plan`` run) 
 kept one level higher, in ``programs/`` of the same folder (:func:`load_program`,
 :func:`save_program`): the compiled executable itself, zlib-compressed, keyed by what the
 engine knows before tracing (the parameter structure with its static values, the options,
-lanes, device, dtype and x64 mode) and by a digest of this package's source, the JAX, jaxlib
-and numpy versions, the XLA flags, the ``JAX_*`` variables and the CPU. A hit skips the
-tracing and lowering that JAX's cache still pays (3-4 s of the main job;
-results/benchmarks.md). An entry carries a sha256 of its payload; one that does not match,
+lanes, device kind, dtype and x64 mode) and by a digest of this package's source, the JAX,
+jaxlib and numpy versions, the XLA flags, the ``JAX_*`` variables and the CPU. A hit skips
+the tracing and lowering that JAX's cache still pays (3-4 s of the main job;
+results/benchmarks.md). A program is compiled once, for the first device, and loaded onto
+every other device of the run (:func:`on_device`), with the cache or without: one XLA
+compile instead of one per core. An entry carries a sha256 of its payload; one that does not match,
 does not load or was stored under another key is reported in one line, removed and compiled
 afresh. Only programs compiled in full are stored, never one JAX read from its own cache
 (:func:`compile_program`). Like JAX's own cache, an entry is a serialized executable that is
@@ -45,10 +47,11 @@ import sys
 import tempfile
 import threading
 import zlib
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 __all__ = ["MIN_COMPILE_S", "cache_dir", "enable", "saved", "info", "clear", "program_key", "load_program",
-           "compile_program", "save_program"]
+           "compile_program", "save_program", "on_device", "each"]
 
 #: Programs that compile faster than this [s] are not written to the cache.
 MIN_COMPILE_S = 1.0
@@ -136,8 +139,8 @@ def clear(path: str | os.PathLike | None = None) -> int:
 @functools.lru_cache(maxsize=1)
 def _environment() -> str:
     """Digest of what a stored program depends on besides its key: this package's source,
-    the JAX, jaxlib and numpy versions, the XLA flags, the ``JAX_*`` environment variables and
-    the CPU (its model and flags)."""
+    the JAX, jaxlib and numpy versions, the XLA flags (but the host device count), the
+    ``JAX_*`` environment variables and the CPU (its model and flags)."""
     import jax
     import jaxlib
     import numpy as np
@@ -151,7 +154,10 @@ def _environment() -> str:
         lines = Path("/proc/cpuinfo").read_text(errors="replace").splitlines()
         cpu = "|".join(sorted({ln for ln in lines if ln.startswith(("model name", "flags"))}))
     jax_env = "|".join(f"{k}={v}" for k, v in sorted(os.environ.items()) if k.startswith("JAX_"))
-    for part in (jax.__version__, jaxlib.__version__, np.__version__, os.environ.get("XLA_FLAGS", ""),
+    # the host device count does not change a program (one program serves every device)
+    xla_flags = " ".join(f for f in os.environ.get("XLA_FLAGS", "").split()
+                         if not f.startswith("--xla_force_host_platform_device_count"))
+    for part in (jax.__version__, jaxlib.__version__, np.__version__, xla_flags,
                  jax_env, platform.machine(), cpu):
         h.update(part.encode() + b"\0")
     return h.hexdigest()
@@ -172,17 +178,16 @@ def _warn(msg: str) -> None:
     print(f"jaxtrip: warning: {msg}", file=sys.stderr)
 
 
-def load_program(key: str | None, device):
-    """The stored program ``key`` loaded onto ``device``, or None: not stored, the store off,
-    or an entry that is corrupt or does not load (one line, then the caller compiles)."""
+def load_program(key: str | None, devices: Sequence, trees: tuple):
+    """The stored program ``key`` loaded onto each of ``devices`` (read once, loaded in
+    parallel threads; ``trees``: its (input, output) pytree structures), or None: not
+    stored, the store off, or an entry that is corrupt or does not load (one line, then the
+    caller compiles)."""
     if key is None or _PROGRAMS["dir"] is None:
         return None
     path = _PROGRAMS["dir"] / f"{key}.bin"
     if not path.is_file():
         return None
-    import jax
-    from jax.experimental import serialize_executable
-
     try:
         blob = path.read_bytes()
         head, digest, meta, payload = blob.split(b"\n", 3) if blob.startswith(_MAGIC) else (b"", b"", b"", b"")
@@ -191,8 +196,8 @@ def load_program(key: str | None, device):
         stored = json.loads(meta)
         if stored.get("key") != key:
             raise ValueError("stored under another key")
-        trees = jax.tree_util.tree_structure(((0, 0), {})), jax.tree_util.tree_structure(0)
-        exe = serialize_executable.deserialize_and_load(zlib.decompress(payload), *trees, execution_devices=[device])
+        serialized = zlib.decompress(payload)
+        exes = each(lambda d: on_device(serialized, d, trees), devices)
     except (OSError, ValueError, RuntimeError, zlib.error, json.JSONDecodeError,
             pickle.UnpicklingError, EOFError, AttributeError, ImportError, IndexError) as e:  # pickle's
         _warn(f"stored program {path.name} not used ({type(e).__name__}: {e}); removed, compiling it afresh")
@@ -201,35 +206,96 @@ def load_program(key: str | None, device):
         return None
     _SAVED["hits"] += 1
     _SAVED["seconds"] += float(stored.get("compile_s", 0.0))
-    return exe
+    return exes
 
 
-def compile_program(key: str | None, lowered, started: float):
-    """``lowered.compile()``, stored under ``key`` when it was compiled here (``started``: the
-    ``time.perf_counter()`` its tracing began). An executable that JAX read from its own cache
-    is used but not stored: XLA:CPU re-serializes such an executable without its kernels (it
-    loads, then fails at its first call with "Function ... not found"; measured with JAX
-    0.10.2), so the store only ever holds programs compiled in full."""
+def compile_program(key: str | None, lower: Callable, devices: Sequence, started: float) -> list:
+    """One executable per device in ``devices`` from a single XLA compile: ``lower(device)``
+    is compiled for the first device, serialized, stored under ``key`` (when the store is on)
+    and loaded onto the others (:func:`on_device`), so a machine with one XLA device per core
+    compiles once, not once per core (results/benchmarks.md). ``started``: the
+    ``time.perf_counter()`` the program's tracing began.
+
+    An executable that JAX read from its own cache cannot be serialized: XLA:CPU
+    re-serializes it without its kernels (it loads, then fails at its first call with
+    "Function ... not found"; measured with JAX 0.10.2). Such a program is neither stored nor
+    copied: the next device is compiled instead, and the first one compiled in full is."""
     import time
 
-    hits = getattr(_THREAD, "jax_hits", 0)
-    exe = lowered.compile()
-    if getattr(_THREAD, "jax_hits", 0) == hits:
-        save_program(key, exe, time.perf_counter() - started)
-    return exe
+    from jax.experimental import serialize_executable
+
+    exes: list = [None] * len(devices)
+    for i, device in enumerate(devices):
+        hits = getattr(_THREAD, "jax_hits", 0)
+        exes[i] = lower(device).compile()
+        if getattr(_THREAD, "jax_hits", 0) != hits:      # read from JAX's cache
+            continue
+        try:
+            serialized, in_tree, out_tree = serialize_executable.serialize(exes[i])
+        except (ValueError, NotImplementedError) as e:   # not serializable: compile per device
+            _warn(f"compiled program not copied to the other devices ({type(e).__name__}: {e})")
+            continue
+        save_program(key, serialized, time.perf_counter() - started)
+        rest = list(range(i + 1, len(devices)))
+        for j, exe in zip(rest, each(lambda j: on_device(serialized, devices[j], (in_tree, out_tree)), rest)):
+            exes[j] = exe
+        break
+    return exes
 
 
-def save_program(key: str | None, executable, compile_s: float) -> None:
-    """Store ``executable`` under ``key`` (written atomically; nothing while the store is off
-    or the program compiled in under :data:`MIN_COMPILE_S`; a failed write is one line)."""
+def on_device(serialized: bytes, device, trees: tuple):
+    """A serialized single-device executable (``jax.experimental.serialize_executable``)
+    loaded onto ``device``, whichever device it was compiled for: its device assignment is
+    replaced by ``device`` (the machine code of an XLA:CPU program does not depend on the
+    device, so the results are bit-identical; tested). ``trees``: (input, output) pytree
+    structures."""
+    import io
+
+    import jax
+    import numpy as np
+    from jax._src.lib import xla_client as xc
+
+    backend = device.client
+    options = xc.CompileOptions()
+    options.device_assignment = xc.DeviceAssignment.create(np.array([[device.id]]))
+
+    class _Unpickler(pickle.Unpickler):     # serialize_executable's persistent ids, one device
+        def persistent_load(self, pid):
+            if pid[0] == "exec":
+                return backend.deserialize_executable(pid[1], executable_devices=xc.DeviceList((device,)),
+                                                      compile_options=options)
+            if pid[0] == "device":
+                return device
+            if pid[0] == "client":
+                return backend
+            raise pickle.UnpicklingError(f"unknown persistent id {pid[0]!r}")
+
+    unloaded, args_info_flat, no_kwargs = _Unpickler(io.BytesIO(serialized)).load()
+    in_tree, out_tree = trees
+    return jax.stages.Compiled(unloaded.load(), [], in_tree.unflatten(args_info_flat), out_tree, no_kwargs=no_kwargs)
+
+
+def each(fn: Callable, items) -> list:
+    """``[fn(x) for x in items]``, in parallel threads when there are several (XLA's compile
+    and the loading of a stored program release the GIL)."""
+    import concurrent.futures
+
+    items = list(items)
+    if len(items) <= 1:
+        return [fn(x) for x in items]
+    with concurrent.futures.ThreadPoolExecutor(len(items)) as pool:
+        return list(pool.map(fn, items))
+
+
+def save_program(key: str | None, serialized: bytes, compile_s: float) -> None:
+    """Store a serialized executable under ``key`` (written atomically; nothing while the store
+    is off or the program compiled in under :data:`MIN_COMPILE_S`; a failed write is one line)."""
     folder = _PROGRAMS["dir"]
     if key is None or folder is None or compile_s < MIN_COMPILE_S:
         return
-    from jax.experimental import serialize_executable
-
     part = None
     try:
-        payload = zlib.compress(serialize_executable.serialize(executable)[0], 1)   # 5x smaller
+        payload = zlib.compress(serialized, 1)   # 5x smaller
         meta = json.dumps({"key": key, "compile_s": round(float(compile_s), 3)}).encode()
         folder.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=folder, prefix=".part-", delete=False) as f:

@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import hashlib
+import json
 
 from jaxtrip import cache
 
@@ -94,10 +95,10 @@ seeds = 1
 """
 
 
-def _sweep(cfg: Path, out: Path, cache_dir: Path, *extra: str) -> subprocess.CompletedProcess:
-    """The sweep on one XLA host device: one program to compile and store."""
+def _sweep(cfg: Path, out: Path, cache_dir: Path, *extra: str, devices: int = 1) -> subprocess.CompletedProcess:
+    """The sweep (one program to compile and store) on ``devices`` XLA host devices."""
     env = {**os.environ, "JAX_PLATFORMS": "cpu", "JAXTRIP_CACHE_DIR": str(cache_dir),
-           "XLA_FLAGS": "--xla_force_host_platform_device_count=1"}
+           "XLA_FLAGS": f"--xla_force_host_platform_device_count={devices}"}
     return subprocess.run([sys.executable, "-m", "jaxtrip.cli", "sweep", str(cfg), "--out", str(out), "--force",
                            "--lanes", "1", "--no-progress", *extra],
                           env=env, capture_output=True, text=True, timeout=600, cwd=ROOT)
@@ -113,41 +114,50 @@ def test_a_sweep_in_a_fresh_process_runs_its_stored_programs_without_tracing(tmp
     cfg = tmp_path / "two.toml"
     cfg.write_text(_TWO)
     cdir = tmp_path / "cache"
-    r1 = _sweep(cfg, tmp_path / "a", cdir)
+    # two devices, one scenario each: compiled once (one JAX entry of the sweep's program)
+    # and loaded onto the second device
+    r1 = _sweep(cfg, tmp_path / "a", cdir, devices=2)
     assert r1.returncode == 0, r1.stderr[-2000:]
     assert "read from the compilation cache" not in r1.stderr
+    assert len(json.loads((tmp_path / "a" / "manifest.json").read_text())["local_devices"]) == 2
     programs = sorted((cdir / "programs").glob("*.bin"))
     assert len(programs) == 1 and _intact(programs[0])
+    assert len([p for p in cdir.iterdir() if p.name.startswith("jit_one-")]) == 1
     # JAX's own entries set aside: a hit can only come from the program store, and nothing is
     # traced or compiled (no JAX entry is written back)
     aside = tmp_path / "aside"
     aside.mkdir()
     for p in [p for p in cdir.iterdir() if p.is_file()]:
         p.rename(aside / p.name)
-    r2 = _sweep(cfg, tmp_path / "b", cdir)
+    r2 = _sweep(cfg, tmp_path / "b", cdir, devices=2)
     assert r2.returncode == 0, r2.stderr[-2000:]
     hit = [ln for ln in r2.stderr.splitlines() if "read from the compilation cache" in ln]
     assert len(hit) == 1 and hit[0].startswith(f"jaxtrip: {len(programs)} compiled program(s)")
     assert not [p for p in cdir.iterdir() if p.is_file()]
     summary = (tmp_path / "a" / "summary.csv").read_bytes()
     assert (tmp_path / "b" / "summary.csv").read_bytes() == summary
-    # a damaged program: one warning line, removed, compiled again from JAX's entries, the same
-    # numbers; an executable JAX read from its cache is not stored (XLA:CPU re-serializes it
-    # without its kernels), so the next run reads JAX's cache again, without a warning
+    # a damaged program: one warning line, removed, the same numbers. Device 0's executable
+    # comes from JAX's entry, which XLA:CPU re-serializes without its kernels, so it is
+    # neither stored nor copied; device 1 is compiled in full (a second JAX entry) and stored
+    # under the same key
     for p in aside.iterdir():
         p.rename(cdir / p.name)
     blob = bytearray(programs[0].read_bytes())
     blob[-100] ^= 0xFF
     programs[0].write_bytes(bytes(blob))
-    r3 = _sweep(cfg, tmp_path / "c", cdir)
+    r3 = _sweep(cfg, tmp_path / "c", cdir, devices=2)
     assert r3.returncode == 0, r3.stderr[-2000:]
     warn = [ln for ln in r3.stderr.splitlines() if "stored program" in ln]
     assert len(warn) == 1 and "removed, compiling it afresh" in warn[0]
     assert (tmp_path / "c" / "summary.csv").read_bytes() == summary
-    assert not programs[0].exists() and not list((cdir / "programs").glob("*.bin"))
-    r3b = _sweep(cfg, tmp_path / "c2", cdir)
+    assert sorted((cdir / "programs").glob("*.bin")) == programs and _intact(programs[0])
+    assert len([p for p in cdir.iterdir() if p.name.startswith("jit_one-")]) == 2
+    # one device (other XLA flags, so JAX's entries do not apply): the stored program runs, so
+    # it holds its kernels, and its key does not depend on the device count
+    r3b = _sweep(cfg, tmp_path / "c2", cdir, devices=1)
     assert r3b.returncode == 0, r3b.stderr[-2000:]
-    assert "stored program" not in r3b.stderr and "read from the compilation cache" in r3b.stderr
+    assert "stored program" not in r3b.stderr and "1 compiled program(s) read from the compilation cache" in r3b.stderr
+    assert len([p for p in cdir.iterdir() if p.name.startswith("jit_one-")]) == 2
     assert (tmp_path / "c2" / "summary.csv").read_bytes() == summary
     # --no-cache: no folder, no file
     fresh = tmp_path / "unused-cache"

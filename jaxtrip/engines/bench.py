@@ -4,10 +4,12 @@ The reference scenario is the 1 m/s, Hs 6 m active trip at the default resolutio
 dt = 1/140 s) and dtype. The CLI splits the CPU into one XLA host device per core
 (:func:`jaxtrip.cli.use_host_cores`; ``--host-devices N`` or ``XLA_FLAGS`` override), and a
 forward batch is cut into calls of at most 128 lanes dealt round-robin to them, as the sweep
-engine deals its chunks. Each measurement compiles the batched run once (``compile_s``: the
-first call, lowering + XLA compile + first run minus one steady run), then times steady
-calls (``wall_s``, best of ``--repeat``). ``sim_seconds`` counts every plant second a
-scenario integrates (the recorded duration plus the 10 s plant pre-roll);
+engine deals its chunks, and compiled once, for the first device, then loaded onto the
+others (:func:`jaxtrip.cache.compile_program`), as the sweep engine does. Each measurement
+compiles the batched run (``compile_s``: the first call, tracing + lowering + XLA compile +
+loading + first run minus one steady run), then times steady calls (``wall_s``, best of
+``--repeat``). ``sim_seconds`` counts every plant second a scenario integrates (the
+recorded duration plus the 10 s plant pre-roll);
 ``sim_seconds_per_wall_second`` = batch * sim_seconds / wall_s. The gradient measurement is
 one ``value_and_grad`` of the mean soft delta p over the batch with respect to
 (zeta, omega_b, a_peak), with block checkpointing.
@@ -62,6 +64,7 @@ def measure(batch: int, sim_seconds: float = 50.0, dtype: str = "float32", grad:
     import jax
     import jax.numpy as jnp
 
+    from ..cache import compile_program
     from ..model.trip import simulate_trip
 
     ctx = jax.enable_x64(True) if dtype == "float64" else _null()
@@ -94,9 +97,17 @@ def measure(batch: int, sim_seconds: float = 50.0, dtype: str = "float32", grad:
             used = devices[:min(len(devices), n_calls)]
             chunks = [jax.device_put(keys[i * n_lanes:(i + 1) * n_lanes], used[i % len(used)])
                       for i in range(n_calls)]
+            exes = []
+
+            def lower(dev):
+                spec = jax.ShapeDtypeStruct((n_lanes,) + keys.shape[1:], keys.dtype,
+                                            sharding=jax.sharding.SingleDeviceSharding(dev))
+                return f.lower(spec)
 
             def run():
-                return [f(c) for c in chunks]            # asynchronous dispatch, one queue per device
+                if not exes:       # compiled once and loaded onto every device, as the sweep engine does
+                    exes.extend(compile_program(None, lower, used, time.perf_counter()))
+                return [exes[i % len(used)](c) for i, c in enumerate(chunks)]   # asynchronous dispatch
         t0 = time.perf_counter()
         jax.block_until_ready(run())
         first = time.perf_counter() - t0

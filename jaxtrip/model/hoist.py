@@ -82,7 +82,7 @@ import numpy as np
 from .params import HoistParams
 from .pytree import pytree_dataclass
 
-__all__ = ["HoistState", "HoistInputs", "DesignModel", "hoist_inputs", "initial_state", "sheave_ratios", "psi_squared", "sheave_inertia", "drum_radius_of_layers", "layer_lengths", "layer_boundaries", "drum_geometry", "J_total", "gamma_of", "friction_torque", "crown_preload", "hoist_rhs", "hoist_step", "hoist_outputs", "design_model", "holding_current"]
+__all__ = ["HoistState", "HoistInputs", "DesignModel", "hoist_inputs", "initial_state", "sheave_ratios", "psi_squared", "sheave_inertia", "drum_radius_of_layers", "layer_lengths", "layer_boundaries", "drum_geometry", "J_total", "gamma_of", "friction_torque", "crown_preload", "hoist_rhs", "hoist_step", "step_forces", "current_response", "hoist_outputs", "design_model", "holding_current"]
 
 _SQRT3 = math.sqrt(3.0)
 _G = 9.81
@@ -273,8 +273,10 @@ def crown_preload(hp: HoistParams, inputs: HoistInputs):
     return hp.cmc_preload * ((hp.m_t + hp.m_c) * inputs.g + inputs.F_hl0)
 
 
-def _forces(state: HoistState, inputs: HoistInputs, hp: HoistParams) -> dict:
-    """Everything the continuous and discrete right-hand sides share."""
+def step_forces(state: HoistState, inputs: HoistInputs, hp: HoistParams) -> dict:
+    """Everything the continuous and discrete right-hand sides share: the explicit forces,
+    the drum geometry and the mass matrix at ``state``. They do not depend on the voltage, so
+    a plant step computes them once for :func:`current_response` and :func:`hoist_step`."""
     geo = _geometry(hp, state.spooled)
     g = inputs.g
     w = state.omega_m
@@ -307,7 +309,7 @@ def hoist_rhs(state: HoistState, inputs: HoistInputs, hp: HoistParams, cmc_free)
     Mass matrix [[J_tot + m_t gamma^2, m_t gamma], [m_t gamma, m_t + m_c]] acting on
     (dw_m/dt, d^2 s/dt^2); locked CMC (cmc_free = 0): s'' = 0 and the motor row alone.
     """
-    F = _forces(state, inputs, hp)
+    F = step_forces(state, inputs, hp)
     free = jnp.asarray(cmc_free) > 0.5
     s, sd, w = state.crown_stroke, state.crown_stroke_rate, state.omega_m
     di = (inputs.u - hp.K_v * w - hp.R_a * state.i_a) / hp.L_a        # (2.5)
@@ -324,14 +326,16 @@ def hoist_rhs(state: HoistState, inputs: HoistInputs, hp: HoistParams, cmc_free)
 # Discrete step
 # ----------------------------------------------------------------------------------------------
 
-def hoist_step(state: HoistState, inputs: HoistInputs, hp: HoistParams, cmc_free, dt) -> HoistState:
+def hoist_step(state: HoistState, inputs: HoistInputs, hp: HoistParams, cmc_free, dt, forces=None) -> HoistState:
     """One step of length ``dt``: linearly implicit (backward) Euler, see module notes.
 
     Implicit: armature (R_a, L_a, back-emf), viscous B_a, CMC damper and spring. Explicit: sheave
     friction, gravity, hook load, heave and the w^2 terms. Locked CMC freezes s and sets ds/dt = 0.
     Stable at dt = 5 ms for b_c in [0, 1e7] (the crown sub-system is exactly backward Euler).
+    ``forces``: this state's and inputs' explicit forces (:func:`step_forces`) when the
+    caller has them already.
     """
-    F = _forces(state, inputs, hp)
+    F = step_forces(state, inputs, hp) if forces is None else forces
     free = jnp.asarray(cmc_free) > 0.5
     s, sd, w, i = state.crown_stroke, state.crown_stroke_rate, state.omega_m, state.i_a
     # backward Euler armature: i1 = i_pred - g_i * w1
@@ -352,14 +356,16 @@ def hoist_step(state: HoistState, inputs: HoistInputs, hp: HoistParams, cmc_free
                       crown_stroke=s + dt * sd1, crown_stroke_rate=sd1)
 
 
-def current_response(state: HoistState, inputs: HoistInputs, hp: HoistParams, cmc_free, dt):
+def current_response(state: HoistState, inputs: HoistInputs, hp: HoistParams, cmc_free, dt, forces=None):
     """(c0, c1) with the end-of-step armature current of :func:`hoist_step` = c0 + c1 * u.
 
     The step is linearly implicit, so the new current is affine in the step's voltage; the
-    drive uses this to limit the power at the end of the step exactly.
+    drive uses this to limit the power at the end of the step exactly. ``forces``: as in
+    :func:`hoist_step`.
     """
-    i0 = hoist_step(state, dataclasses.replace(inputs, u=jnp.zeros_like(inputs.F_hl)), hp, cmc_free, dt).i_a
-    i1 = hoist_step(state, dataclasses.replace(inputs, u=jnp.ones_like(inputs.F_hl)), hp, cmc_free, dt).i_a
+    F = step_forces(state, inputs, hp) if forces is None else forces
+    i0 = hoist_step(state, dataclasses.replace(inputs, u=jnp.zeros_like(inputs.F_hl)), hp, cmc_free, dt, F).i_a
+    i1 = hoist_step(state, dataclasses.replace(inputs, u=jnp.ones_like(inputs.F_hl)), hp, cmc_free, dt, F).i_a
     return i0, i1 - i0
 
 
@@ -377,7 +383,7 @@ def hoist_outputs(state: HoistState, inputs: HoistInputs, hp: HoistParams, cmc_f
     or of the structure (locked) on the crown; ``layers`` continuous, ``layers_complete`` integer,
     ``layer_number`` = 1-based layer being wound.
     """
-    F = _forces(state, inputs, hp)
+    F = step_forces(state, inputs, hp)
     geo = F["geo"]
     free = jnp.asarray(cmc_free) > 0.5
     d = hoist_rhs(state, inputs, hp, cmc_free)

@@ -95,11 +95,12 @@ def plant_step(ps: PlantState, u, rig, params: Params, grid, F_hl0, dt, limit_po
     if removed_weight is not None:
         F_hl = F_hl - removed_weight
     inp = hoist.HoistInputs(u=u, F_hl=F_hl, z_wt=z, v_wt=v, a_wt=a, F_hl0=F_hl0, g=params.well.g)
+    forces = hoist.step_forces(ps.hoist, inp, hp)        # the same with any voltage
     if limit_power:
-        c0, c1 = hoist.current_response(ps.hoist, inp, hp, params.control.cmc_free, dt)
+        c0, c1 = hoist.current_response(ps.hoist, inp, hp, params.control.cmc_free, dt, forces)
         u = power_limited_voltage(u, c0, c1, params.control)
         inp = dataclasses.replace(inp, u=u)
-    hs = hoist.hoist_step(ps.hoist, inp, hp, params.control.cmc_free, dt)
+    hs = hoist.hoist_step(ps.hoist, inp, hp, params.control.cmc_free, dt, forces)
     gam = hoist.gamma_of(hp, hoist.drum_geometry(hp, hs.spooled)["r_d"])
     v_block = v + gam * hs.omega_m + hs.crown_stroke_rate
     if slips is not None:

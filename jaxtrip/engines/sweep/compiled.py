@@ -39,12 +39,13 @@ def _leaf_keys(params: Params) -> list[str]:
 
 
 def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devices: tuple, mpd: bool = False):
-    """jit(vmap(scenario)) over ``n_lanes`` scenarios, traced once and compiled once per
-    device in ``devices`` (in parallel threads); inputs: every parameter leaf (n_lanes,
-    n_leaves) and the seeds (n_lanes,); output (n_lanes, n_outputs). Returns ``(executables,
-    output names, leaf names, numpy dtype, compile seconds)``, cached by signature in this
-    process (compile seconds 0 on a hit) and, with the cache on, in the program store
-    (:func:`jaxtrip.cache.load_program`: read back without tracing).
+    """jit(vmap(scenario)) over ``n_lanes`` scenarios, traced and compiled once, for the first
+    device in ``devices``, and loaded onto the others (:func:`jaxtrip.cache.compile_program`);
+    inputs: every parameter leaf (n_lanes, n_leaves) and the seeds (n_lanes,); output
+    (n_lanes, n_outputs). Returns ``(executables, output names, leaf names, numpy dtype,
+    compile seconds)``, cached by signature in this process (compile seconds 0 on a hit) and,
+    with the cache on, in the program store (:func:`jaxtrip.cache.load_program`: read back
+    without tracing, one entry for every device).
     ``mpd``: the outputs include the MPD topside's metrics (NaN where a group has no RCD).
 
     Data parallelism over devices is one executable per device with the lane batches dealt
@@ -95,34 +96,19 @@ def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devic
         x64 = bool(jax.config.jax_enable_x64)    # JAX_ENABLE_X64=1 traces a float32 run differently
         if params.trip.reference_file:
             designed.append(trip_reference(params))
-        keys = [program_key(sig, d.platform, d.device_kind, d.id, params.sim.dtype, x64, names)
-                for d in devices]
-        # read back without tracing, in parallel threads (8 % faster on the main job than one
-        # after the other; results/benchmarks.md)
-        exes = _each(lambda i: load_program(keys[i], devices[i]), range(len(devices)))
-        todo = [i for i, e in enumerate(exes) if e is None]
-        # traced once, in this thread (the other devices' lowerings reuse the trace), then
-        # compiled in parallel threads (XLA releases the GIL)
-        lowered = {i: (time.perf_counter(), lower(devices[i])) for i in todo}
-        for i, exe in zip(todo, _each(lambda i: compile_program(keys[i], lowered[i][1], lowered[i][0]), todo)):
-            exes[i] = exe
+        # one program for every device: stored once, loaded onto each (jaxtrip.cache.on_device)
+        d0 = devices[0]
+        key = program_key(_signature(params, twin, chi_gammas, n_lanes, (), mpd), d0.platform, d0.device_kind,
+                          params.sim.dtype, x64, names)
+        trees = jax.tree_util.tree_structure(((0, 0), {})), jax.tree_util.tree_structure(0)
+        exes = load_program(key, devices, trees)
+        if exes is None:   # compiled once, for the first device, and copied to the others
+            exes = compile_program(key, lower, devices, t0)
     entry = (exes, names, leaf_keys, np.dtype(dtype))
     _COMPILED[sig] = entry
     while len(_COMPILED) > MAX_PROGRAMS:
         _COMPILED.pop(next(iter(_COMPILED)))
     return (*entry, time.perf_counter() - t0)
-
-
-def _each(fn, items) -> list:
-    """``[fn(x) for x in items]``, in parallel threads when there are several (XLA's compile
-    and the loading of a stored program release the GIL)."""
-    import concurrent.futures
-
-    items = list(items)
-    if len(items) <= 1:
-        return [fn(x) for x in items]
-    with concurrent.futures.ThreadPoolExecutor(len(items)) as pool:
-        return list(pool.map(fn, items))
 
 
 def _signature(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devices: tuple,
