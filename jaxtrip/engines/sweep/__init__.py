@@ -75,7 +75,8 @@ Definitions and conventions
 Devices
 -------
 Each compiled call runs ``lanes`` scenarios (vmapped); the lane batches of a chunk are dealt
-round-robin to every local device (one executable per device, asynchronous dispatch), so
+round-robin to every local device (one executable per device: compiled once and loaded onto
+the others, :func:`jaxtrip.cache.compile_program`; asynchronous dispatch), so
 ``XLA_FLAGS=--xla_force_host_platform_device_count=N`` on CPU, or several GPUs, are all used.
 An SPMD program partitioned over a device mesh (``jax.sharding`` + ``shard_map``) was tried
 and rejected: XLA compiles it slightly differently from the one-device program, which changes

@@ -51,8 +51,8 @@ def _compiled(params: Params, twin: bool, chi_gammas: tuple, n_lanes: int, devic
     Data parallelism over devices is one executable per device with the lane batches dealt
     out round-robin (asynchronous dispatch), not an SPMD-partitioned program: XLA compiles a
     program partitioned over a 2-device mesh slightly differently (fusion), which changes the
-    last float32 bits, whereas per-device executables of the same function are bit-identical,
-    so the numbers never depend on the device or process count."""
+    last float32 bits, whereas the per-device executables are one machine code (one compile,
+    loaded onto each device), so the numbers never depend on the device or process count."""
     import jax
     import jax.numpy as jnp
 
