@@ -25,9 +25,9 @@ jaxlib and numpy versions, the XLA flags, the ``JAX_*`` variables and the CPU. A
 the tracing and lowering that JAX's cache still pays (3-4 s of the main job;
 results/benchmarks.md). A program is compiled once, for the first device, and loaded onto
 every other device of the run (:func:`on_device`), with the cache or without: one XLA
-compile instead of one per core. An entry carries a sha256 of its payload; one that does not match,
-does not load or was stored under another key is reported in one line, removed and compiled
-afresh. Only programs compiled in full are stored, never one JAX read from its own cache
+compile instead of one per core. An entry carries a sha256 of its payload; one that does not
+match, does not load or was stored under another key is reported in one line, removed and
+compiled afresh. Only programs compiled in full are stored, never one JAX read from its own cache
 (:func:`compile_program`). Like JAX's own cache, an entry is a serialized executable that is
 loaded and run: keep the folder private to its user (files are written mode 0600). A model
 function patched in a running process does not change the key: such work calls

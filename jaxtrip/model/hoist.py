@@ -82,7 +82,10 @@ import numpy as np
 from .params import HoistParams
 from .pytree import pytree_dataclass
 
-__all__ = ["HoistState", "HoistInputs", "DesignModel", "hoist_inputs", "initial_state", "sheave_ratios", "psi_squared", "sheave_inertia", "drum_radius_of_layers", "layer_lengths", "layer_boundaries", "drum_geometry", "J_total", "gamma_of", "friction_torque", "crown_preload", "hoist_rhs", "hoist_step", "step_forces", "current_response", "hoist_outputs", "design_model", "holding_current"]
+__all__ = ["HoistState", "HoistInputs", "DesignModel", "hoist_inputs", "initial_state", "sheave_ratios",
+           "psi_squared", "sheave_inertia", "drum_radius_of_layers", "layer_lengths", "layer_boundaries",
+           "drum_geometry", "J_total", "gamma_of", "friction_torque", "crown_preload", "hoist_rhs", "hoist_step",
+           "step_forces", "current_response", "hoist_outputs", "design_model", "holding_current"]
 
 _SQRT3 = math.sqrt(3.0)
 _G = 9.81
