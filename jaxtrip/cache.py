@@ -237,7 +237,12 @@ def compile_program(key: str | None, lower: Callable, devices: Sequence, started
             continue
         save_program(key, serialized, time.perf_counter() - started)
         rest = list(range(i + 1, len(devices)))
-        for j, exe in zip(rest, each(lambda j: on_device(serialized, devices[j], (in_tree, out_tree)), rest)):
+        try:
+            copies = each(lambda j: on_device(serialized, devices[j], (in_tree, out_tree)), rest)
+        except (RuntimeError, ValueError, pickle.UnpicklingError) as e:   # a backend that refuses
+            _warn(f"compiled program not copied to the other devices ({type(e).__name__}: {e}); compiling each")
+            copies = [lower(devices[j]).compile() for j in rest]
+        for j, exe in zip(rest, copies):
             exes[j] = exe
         break
     return exes

@@ -165,3 +165,46 @@ def test_a_sweep_in_a_fresh_process_runs_its_stored_programs_without_tracing(tmp
     assert r4.returncode == 0, r4.stderr[-2000:]
     assert not fresh.exists() and "compilation cache" not in r4.stderr
     assert (tmp_path / "d" / "summary.csv").read_bytes() == summary
+
+
+def _tiny_program():
+    import jax
+    import jax.numpy as jnp
+
+    f = jax.jit(lambda x: jnp.sin(x) * 2.0 + jnp.cumsum(x))
+    x = jnp.linspace(0.0, 3.0, 64, dtype=jnp.float32)
+    return f, x, (lambda dev: f.lower(jax.ShapeDtypeStruct(x.shape, x.dtype,
+                                                           sharding=jax.sharding.SingleDeviceSharding(dev))))
+
+
+def test_one_compile_is_copied_onto_the_other_devices(capsys):
+    import jax
+    import numpy as np
+
+    f, x, lower = _tiny_program()
+    d0 = jax.devices()[0]
+    compiled = []
+    exes = cache.compile_program(None, lambda d: compiled.append(d) or lower(d), [d0, d0, d0], 0.0)
+    assert len(compiled) == 1 and len(exes) == 3          # one XLA compile, three executables
+    want = np.asarray(f(x))
+    for exe in exes:
+        assert np.array_equal(np.asarray(exe(x)), want)
+    assert capsys.readouterr().err == ""
+
+
+def test_a_backend_that_refuses_the_copy_compiles_each_device(monkeypatch, capsys):
+    import jax
+    import numpy as np
+
+    def refuse(*_a):
+        raise RuntimeError("device assignment not accepted")
+
+    monkeypatch.setattr(cache, "on_device", refuse)
+    f, x, lower = _tiny_program()
+    d0 = jax.devices()[0]
+    compiled = []
+    exes = cache.compile_program(None, lambda d: compiled.append(d) or lower(d), [d0, d0], 0.0)
+    assert len(compiled) == 2
+    assert all(np.array_equal(np.asarray(e(x)), np.asarray(f(x))) for e in exes)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not copied to the other devices (RuntimeError" in err[0]
