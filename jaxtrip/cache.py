@@ -90,6 +90,15 @@ def _on_duration(event: str, seconds: float, **_kw) -> None:
         _THREAD.jax_hits = getattr(_THREAD, "jax_hits", 0) + 1
 
 
+def _listen() -> None:
+    """Count JAX's cache hits (:func:`_on_duration`), once per process."""
+    import jax
+
+    if not _LISTENING["on"]:
+        jax.monitoring.register_event_duration_secs_listener(_on_duration)
+        _LISTENING["on"] = True
+
+
 def enable(path: str | os.PathLike | None = None, *, stream=None, programs: bool = True) -> Path | None:
     """Turn JAX's persistent compilation cache on in ``path`` (default :func:`cache_dir`), and
     with ``programs`` the sweep engine's program store in its ``programs/`` folder.
@@ -106,9 +115,7 @@ def enable(path: str | os.PathLike | None = None, *, stream=None, programs: bool
     jax.config.update("jax_compilation_cache_dir", str(folder))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", MIN_COMPILE_S)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
-    if not _LISTENING["on"]:
-        jax.monitoring.register_event_duration_secs_listener(_on_duration)
-        _LISTENING["on"] = True
+    _listen()
     _PROGRAMS["dir"] = folder / "programs" if programs else None
     return folder
 
@@ -219,29 +226,31 @@ def compile_program(key: str | None, lower: Callable, devices: Sequence, started
     An executable that JAX read from its own cache cannot be serialized: XLA:CPU
     re-serializes it without its kernels (it loads, then fails at its first call with
     "Function ... not found"; measured with JAX 0.10.2). Such a program is neither stored nor
-    copied: the next device is compiled instead, and the first one compiled in full is."""
+    copied: the next device is compiled instead, and the first one compiled in full is. The
+    hits are counted whether or not :func:`enable` turned JAX's cache on (it may be on through
+    ``JAX_COMPILATION_CACHE_DIR``). A program is stored only once it loaded onto every device;
+    one that cannot be serialized or copied is one warning line and a compile per device."""
     import time
 
     from jax.experimental import serialize_executable
 
+    _listen()
     exes: list = [None] * len(devices)
     for i, device in enumerate(devices):
         hits = getattr(_THREAD, "jax_hits", 0)
         exes[i] = lower(device).compile()
         if getattr(_THREAD, "jax_hits", 0) != hits:      # read from JAX's cache
             continue
-        try:
-            serialized, in_tree, out_tree = serialize_executable.serialize(exes[i])
-        except (ValueError, NotImplementedError) as e:   # not serializable: compile per device
-            _warn(f"compiled program not copied to the other devices ({type(e).__name__}: {e})")
-            continue
-        save_program(key, serialized, time.perf_counter() - started)
+        compile_s = time.perf_counter() - started
         rest = list(range(i + 1, len(devices)))
         try:
+            serialized, in_tree, out_tree = serialize_executable.serialize(exes[i])
             copies = each(lambda j: on_device(serialized, devices[j], (in_tree, out_tree)), rest)
-        except (RuntimeError, ValueError, pickle.UnpicklingError) as e:   # a backend that refuses
+        except (RuntimeError, ValueError, NotImplementedError, pickle.UnpicklingError) as e:
             _warn(f"compiled program not copied to the other devices ({type(e).__name__}: {e}); compiling each")
             copies = [lower(devices[j]).compile() for j in rest]
+        else:
+            save_program(key, serialized, compile_s)
         for j, exe in zip(rest, copies):
             exes[j] = exe
         break

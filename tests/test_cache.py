@@ -152,8 +152,9 @@ def test_a_sweep_in_a_fresh_process_runs_its_stored_programs_without_tracing(tmp
     assert (tmp_path / "c" / "summary.csv").read_bytes() == summary
     assert sorted((cdir / "programs").glob("*.bin")) == programs and _intact(programs[0])
     assert len([p for p in cdir.iterdir() if p.name.startswith("jit_one-")]) == 2
-    # one device (other XLA flags, so JAX's entries do not apply): the stored program runs, so
-    # it holds its kernels, and its key does not depend on the device count
+    # one device (no JAX entry is used or written: the program comes from the store): the
+    # stored program runs, so it holds its kernels, and its key does not depend on the device
+    # count
     r3b = _sweep(cfg, tmp_path / "c2", cdir, devices=1)
     assert r3b.returncode == 0, r3b.stderr[-2000:]
     assert "stored program" not in r3b.stderr and "1 compiled program(s) read from the compilation cache" in r3b.stderr

@@ -1,5 +1,5 @@
-"""The compiled scenario function: ``jit(vmap(scenario))`` per static signature and device
-(:func:`_compiled`, cached), a chunk's inputs from the lazy index (:func:`_chunk_inputs`) and
+"""The compiled scenario function: ``jit(vmap(scenario))`` per static signature, compiled
+once and loaded onto every device (:func:`_compiled`, cached), a chunk's inputs from the lazy index (:func:`_chunk_inputs`) and
 its run over the devices (:func:`_run_chunk`)."""
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ _COMPILED: dict[tuple, Any] = {}
 #: Compiled programs kept in this process, least recently used dropped first: each holds a few
 #: hundred MB of code, so a run of many static groups (a trip plan: one program per depth run
 #: and speed) would otherwise grow by that per group; a dropped one that is needed again is
-#: read back from the persistent compilation cache (:mod:`jaxtrip.cache`).
+#: read back from the program store (:mod:`jaxtrip.cache`; with the cache off, compiled again).
 MAX_PROGRAMS = 2
 
 

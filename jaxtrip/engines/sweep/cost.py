@@ -38,7 +38,8 @@ STEP_COST_NS = (230.0, 17.0)
 #: float64 runs at 6,069 / 10,387 of the float32 throughput (results/benchmarks.md).
 FLOAT64_COST = 10_387 / 6_069
 #: Compile time per group without a measurement: 12.9-21.0 s per operability group
-#: (results/benchmarks.md, two devices compiled in parallel threads); the upper end.
+#: (results/benchmarks.md, measured when each device compiled its own copy); the upper end,
+#: kept as a bound since one compile serves every device (the main job's: 16-20 s).
 COMPILE_S = 21.0
 #: Process memory of a sweep without a measurement: peak RSS 1.9 GB after the first
 #: operability sweep (one compiled group, 2 devices x 128 lanes, 32 cells, its chunks and
