@@ -27,10 +27,10 @@ results/benchmarks.md). A program is compiled once, for the first device, and lo
 every other device of the run (:func:`on_device`), with the cache or without: one XLA
 compile instead of one per core. An entry carries a sha256 of its payload; one that does not
 match, does not load or was stored under another key is reported in one line, removed and
-compiled afresh. Only programs compiled in full are stored, never one JAX read from its own cache
-(:func:`compile_program`). Like JAX's own cache, an entry is a serialized executable that is
-loaded and run: keep the folder private to its user (files are written mode 0600). A model
-function patched in a running process does not change the key: such work calls
+compiled afresh. Only programs compiled in full are stored, never one JAX read from its own
+cache (:func:`compile_program`). Like JAX's own cache, an entry is a serialized executable
+that is loaded and run: keep the folder private to its user (files are written mode 0600).
+A model function patched in a running process does not change the key: such work calls
 :func:`enable` with ``programs=False``.
 """
 from __future__ import annotations
@@ -51,7 +51,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 __all__ = ["MIN_COMPILE_S", "cache_dir", "enable", "saved", "info", "clear", "program_key", "load_program",
-           "compile_program", "save_program", "on_device", "each"]
+           "compile_program", "save_program", "on_device"]
 
 #: Programs that compile faster than this [s] are not written to the cache.
 MIN_COMPILE_S = 1.0
@@ -204,7 +204,7 @@ def load_program(key: str | None, devices: Sequence, trees: tuple):
         if stored.get("key") != key:
             raise ValueError("stored under another key")
         serialized = zlib.decompress(payload)
-        exes = each(lambda d: on_device(serialized, d, trees), devices)
+        exes = _each(lambda d: on_device(serialized, d, trees), devices)
     except (OSError, ValueError, RuntimeError, zlib.error, json.JSONDecodeError,
             pickle.UnpicklingError, EOFError, AttributeError, ImportError, IndexError) as e:  # pickle's
         _warn(f"stored program {path.name} not used ({type(e).__name__}: {e}); removed, compiling it afresh")
@@ -245,7 +245,7 @@ def compile_program(key: str | None, lower: Callable, devices: Sequence, started
         rest = list(range(i + 1, len(devices)))
         try:
             serialized, in_tree, out_tree = serialize_executable.serialize(exes[i])
-            copies = each(lambda j: on_device(serialized, devices[j], (in_tree, out_tree)), rest)
+            copies = _each(lambda j: on_device(serialized, devices[j], (in_tree, out_tree)), rest)
         except (RuntimeError, ValueError, NotImplementedError, pickle.UnpicklingError) as e:
             _warn(f"compiled program not copied to the other devices ({type(e).__name__}: {e}); compiling each")
             copies = [lower(devices[j]).compile() for j in rest]
@@ -289,7 +289,7 @@ def on_device(serialized: bytes, device, trees: tuple):
     return jax.stages.Compiled(unloaded.load(), [], in_tree.unflatten(args_info_flat), out_tree, no_kwargs=no_kwargs)
 
 
-def each(fn: Callable, items) -> list:
+def _each(fn: Callable, items) -> list:
     """``[fn(x) for x in items]``, in parallel threads when there are several (XLA's compile
     and the loading of a stored program release the GIL)."""
     import concurrent.futures

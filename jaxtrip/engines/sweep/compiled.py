@@ -1,6 +1,6 @@
 """The compiled scenario function: ``jit(vmap(scenario))`` per static signature, compiled
-once and loaded onto every device (:func:`_compiled`, cached), a chunk's inputs from the lazy index (:func:`_chunk_inputs`) and
-its run over the devices (:func:`_run_chunk`)."""
+once and loaded onto every device (:func:`_compiled`, cached), a chunk's inputs from the lazy
+index (:func:`_chunk_inputs`) and its run over the devices (:func:`_run_chunk`)."""
 from __future__ import annotations
 
 import time
