@@ -353,10 +353,12 @@ def test_schedule_trip_time_and_downtime_by_hand():
     counts = TP.depth_counts(pd.DataFrame(rows), spec, Params())
     calm = pd.DataFrame({"mode": ["constant"] * 2, "well.L_d": [1000.0, 400.0], "p_win_mean_rel_bar": [-4.0, -2.0]})
     sch = TP.schedule_table(counts, calm, spec)
-    assert list(sch["v_safe_m_s"]) == [1.0, 0.5] and list(sch["swab_steady_bar"]) == [4.0, 2.0]
+    # 1 m/s passes at 1000 m but fails at 400 m, the top of the bin 1000-400 m: the bin gets 0.5
+    assert list(sch["v_safe_depth_m_s"]) == [1.0, 0.5] and list(sch["v_safe_m_s"]) == [0.5, 0.5]
+    assert list(sch["governing_depth_m"]) == [400.0, 400.0] and list(sch["swab_steady_bar"]) == [4.0, 2.0]
     tt = TP.trip_time_table(sch, spec)
-    # 600 m at 70 s per 30 m stand, then 400 m at 100 s per stand
-    assert tt["trip_time_h"].iloc[0] == pytest.approx((20.0 * 70.0 + 400.0 / 30.0 * 100.0) / 3600.0)
+    # 1000 m at 100 s per 30 m stand (0.5 m/s in both bins)
+    assert tt["trip_time_h"].iloc[0] == pytest.approx(1000.0 / 30.0 * 100.0 / 3600.0)
     assert bool(tt["operable"].iloc[0]) and tt["slowest_depth_m"].iloc[0] == 400.0
     mapped, down = TP.plan_downtime(tt, spec)
     f = float(mapped["constant"].loc[mapped["constant"]["Hs_m"] <= 2.0, "probability"].sum())

@@ -50,6 +50,11 @@ def headline(m: dict) -> str:
              f"  peak drive power {f(m['peak_power_kW'], ' kW', '.4g')}; drive saturated in "
              f"{f(100.0 * m['saturated_frac'], ' %', '.2g')} of the steps",
              f"  status {m['status']}" + (f"; flags: {m['flags']}" if m["flags"] else "")]
+    if "stand_travel_m" in m:   # achieved motion against the plan
+        travel = ", ".join(f"{x:.2f}" for x in m["stand_travel_m"])
+        lines.insert(-1, f"  hoisted per stand [m]: {travel} (smallest {f(100.0 * m['travel_frac_min'], ' %', '.4g')} "
+                         f"of the plan); trip time {f(m['trip_time_s'], ' s', '.4g')} achieved, "
+                         f"{f(m['trip_time_plan_s'], ' s', '.4g')} planned")
     return "\n".join(lines)
 
 
@@ -220,23 +225,33 @@ def _trip_run(cfg: RunConfig):
         metrics, trace = jax.jit(lambda q, k, r: simulate_trip(q, k, record_every=2, twin=True, reference=r))(
             p, key, ref)
     rec = _np(trace)
-    m = {k: float(v) for k, v in metrics.items()}
+    per_stand = {k: [float(x) for x in np.asarray(metrics[k]).reshape(-1)]
+                 for k in ("stand_travel", "travel_frac", "stand_time")}
+    m = {k: float(v) for k, v in metrics.items() if k not in per_stand}
+    mpd = ({"relief_open_s": m["relief_open_s"], "choke_limit_s": m["choke_limit_s"], "choke_p_max": m["choke_p_max"],
+            "choke_p_min": m["choke_p_min"], "p_rcd_max": float(p.mpd.p_rcd_max)} if "choke_p_max" in m else None)
     status, flags = status_and_flags(
         diverged=bool(m["diverged"]), window_complete=bool(m["window_complete"]), p_abs_min=m["p_abs_min"],
-        p_vap=float(p.well.p_vap), saturated_frac=m["saturated_frac"], implausible=bool(implausible(cfg)))
+        p_vap=float(p.well.p_vap), saturated_frac=m["saturated_frac"], implausible=bool(implausible(cfg)),
+        travel_frac=m["travel_frac_min"], mpd=mpd)
     summary = {"dp_bh_bar": m["dp_bh"] / 1e5, "rms_persist_bar": m["rms_persist"] / 1e5,
                "p_min_rel_bar": m["p_min_rel"] / 1e5, "p_max_rel_bar": m["p_max_rel"] / 1e5,
                "p_abs_min_bar": m["p_abs_min"] / 1e5,
                "peak_power_kW": m["peak_power"] / 1e3, "saturated_frac": m["saturated_frac"],
-               "bit_travel_m": m["bit_travel"], "trip_time_s": m["trip_time"],
+               "bit_travel_m": m["bit_travel"], "travel_frac_min": m["travel_frac_min"],
+               "trip_time_s": m["trip_time"], "trip_time_plan_s": m["trip_time_plan"],
                "t1_s": m["t1"], "t2_s": m["t2"], "status": str(status[0]), "flags": str(flags[0])}
     if "choke_p_max" in m:   # the MPD topside (mpd.rcd): in-slips range and the topside's summary columns
         summary.update({"p_slips_min_rel_bar": m["p_slips_min_rel"] / 1e5, "p_slips_max_rel_bar": m["p_slips_max_rel"] / 1e5,
                         "choke_p_max_bar": m["choke_p_max"] / 1e5, "choke_p_min_bar": m["choke_p_min"] / 1e5,
-                        "bpp_q_max_m3_s": m["bpp_q_max"], "mpd_saturated_frac": m["mpd_saturated_frac"]})
+                        "bpp_q_max_m3_s": m["bpp_q_max"], "mpd_saturated_frac": m["mpd_saturated_frac"],
+                        "relief_open_s": m["relief_open_s"], "choke_limit_s": m["choke_limit_s"]})
     if int(p.sim.n_bb_cells) > 1:   # a column below the bit: the watch cell's extremes (sim.x_watch)
         summary.update({"p_watch_min_rel_bar": m["p_watch_min_rel"] / 1e5,
                         "p_watch_max_rel_bar": m["p_watch_max_rel"] / 1e5})
+    # achieved motion per stand against the plan (jaxtrip.model.trip_metrics.stand_progress)
+    summary.update({"stand_travel_m": per_stand["stand_travel"], "stand_travel_frac": per_stand["travel_frac"],
+                    "stand_time_s": per_stand["stand_time"]})
     if m["diverged"]:   # as in a sweep row: no number from a run that left the model's range
         summary.update({k: float("nan") for k, v in summary.items() if isinstance(v, float)})
     figure, title = trip_figure(rec, cfg)

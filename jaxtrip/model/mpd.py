@@ -323,7 +323,7 @@ def init_mpd(mp: MPDParams, p_top, p_atm, dtype) -> MPDLoop:
     ctrl = MPDController(o_cmd=o0.astype(dtype), q_cmd=q0, integ=z,
                          dp_ref=jnp.asarray(dp, dtype), saturated=z)
     big = jnp.asarray(1e30, dtype)
-    acc = dict(p_max=-big, p_min=big, q_max=z, sat_ticks=z, n_ticks=z)
+    acc = dict(p_max=-big, p_min=big, q_max=z, sat_ticks=z, n_ticks=z, relief_s=z, limit_s=z)
     return MPDLoop(hw=hw, ctrl=ctrl, p_meas=jnp.asarray(p_top, dtype), acc=acc)
 
 
@@ -363,7 +363,8 @@ def substep(ml: MPDLoop, q_a0, mp: MPDParams, *, p_atm, p_vap, dt, take, z_pc, r
     a = ml.acc
     acc = dict(a, p_max=jnp.where(recorded, jnp.maximum(a["p_max"], p_ex), a["p_max"]),
                p_min=jnp.where(recorded, jnp.minimum(a["p_min"], p_ex), a["p_min"]),
-               q_max=jnp.where(recorded, jnp.maximum(a["q_max"], hw.q_bpp), a["q_max"]))
+               q_max=jnp.where(recorded, jnp.maximum(a["q_max"], hw.q_bpp), a["q_max"]),
+               relief_s=a["relief_s"] + jnp.where(recorded & (mp.on > 0.5) & (q_prv > 0.0), dt, 0.0))
     return MPDLoop(hw=hw, ctrl=ml.ctrl, p_meas=p_meas, acc=acc), (q_c, q_prv)
 
 
@@ -374,8 +375,12 @@ def tick(ml: MPDLoop, mp: MPDParams, *, v_rig_hat, a_rig_hat, v_hoist, p_atm, dt
                         v_hoist=v_hoist, p_atm=p_atm, dt_c=dt_c, v_ref=v_ref,
                         v_ref_ahead=v_ref_ahead, slips=slips, slips_ahead=slips_ahead, active=active)
     a = ml.acc
+    # the choke's range exhausted: demand not met (split-range limits, RCD override) or the
+    # setpoint held on its cap (clip returns the cap itself, so the comparison is exact)
+    at_limit = (ctrl.saturated > 0.5) | (ctrl.dp_ref >= mp.sp_cap * mp.p_rcd_max)
     acc = dict(a, sat_ticks=a["sat_ticks"] + jnp.where(recorded, ctrl.saturated, 0.0),
-               n_ticks=a["n_ticks"] + jnp.where(recorded, 1.0, 0.0))
+               n_ticks=a["n_ticks"] + jnp.where(recorded, 1.0, 0.0),
+               limit_s=a["limit_s"] + jnp.where(recorded & (mp.on > 0.5) & at_limit, dt_c, 0.0))
     return MPDLoop(hw=ml.hw, ctrl=ctrl, p_meas=ml.p_meas, acc=acc)
 
 
@@ -394,10 +399,15 @@ def trace_row(ml: MPDLoop, q_a0, flows, p_atm, on) -> dict:
 def finish(acc, mp: MPDParams, p_atm) -> dict:
     """The MPD summary metrics (SI; NaN while MPD is off): ``choke_p_max``/``choke_p_min``
     (gauge, Pa), ``bpp_q_max`` (m^3/s) over the recorded run, ``mpd_saturated_frac`` of the
-    recorded controller ticks whose demand the choke and pump limits cut."""
+    recorded controller ticks whose demand the choke and pump limits cut, ``relief_open_s``
+    the time the relief valve passed mud [s] and ``choke_limit_s`` the time the choke's range
+    was exhausted [s] (ticks whose demand was cut, or whose setpoint sat on its cap
+    ``mpd.sp_cap p_rcd_max``). :mod:`jaxtrip.report.flags` turns them into flags."""
     on = mp.on > 0.5
     nan = jnp.nan
     return {"choke_p_max": jnp.where(on, acc["p_max"] - p_atm, nan),
             "choke_p_min": jnp.where(on, acc["p_min"] - p_atm, nan),
             "bpp_q_max": jnp.where(on, acc["q_max"], nan),
-            "mpd_saturated_frac": jnp.where(on, acc["sat_ticks"] / jnp.maximum(acc["n_ticks"], 1.0), nan)}
+            "mpd_saturated_frac": jnp.where(on, acc["sat_ticks"] / jnp.maximum(acc["n_ticks"], 1.0), nan),
+            "relief_open_s": jnp.where(on, acc["relief_s"], nan),
+            "choke_limit_s": jnp.where(on, acc["limit_s"], nan)}

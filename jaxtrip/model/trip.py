@@ -60,7 +60,7 @@ from .plant import faded, hermite_weights, plant_step, precision, run_dtype, sta
 from .pytree import pytree_dataclass, static_field
 from .reference import make_reference, stand_clock, trip_duration
 from .reference_family import sample_reference
-from .trip_metrics import accumulate, finish_metrics, hold_metrics, metrics_init, sqrt0
+from .trip_metrics import accumulate, finish_metrics, hold_metrics, metrics_init, sqrt0, stand_progress, track_stands
 
 __all__ = ["timeline", "precision", "simulate_trip", "TripContext", "plant_substep", "control_tick",
            "run_block"]
@@ -140,7 +140,7 @@ def _init_loop(ctx: TripContext, field, mru_pre, n_mru_pre: int, scale):
     return _Loop(plant=ctx.plant0, ctrl=ctx.ctrl0, hfs=hfs,
                  phasor=waves.heave_phasors(fld, jnp.asarray(t_begin, dtype), ctx.steps_per_tick * ctx.dt),
                  u_cmd=ctx.u_hold, hl_raw=F_hl, hl_lp=F_hl,
-                 v_trip_est=jnp.zeros((), dtype), acc=metrics_init(dtype),
+                 v_trip_est=jnp.zeros((), dtype), acc=metrics_init(dtype, ctx.n_stands),
                  mpd=mpd.init_mpd(params.mpd, ctx.grid.p_top, params.well.p_atm, dtype) if ctx.mpd else None)
 
 
@@ -185,7 +185,7 @@ def plant_substep(ctx: TripContext, lp: _Loop, xs_step, tick_index, z_hl, nodes)
     j_global = tick_index * ctx.steps_per_tick + j_in_tick
     t_new = ctx.t_begin + (j_global + 1).astype(dtype) * dt   # times in the run's precision
     rig = faded(wz @ nodes, wv @ nodes, wa @ nodes, t_new, ctx.t_begin, ctx.t_fade)
-    tau, _, slips = stand_clock(ctx.ref, t_new, ctx.n_stands, ctx.t_conn)
+    tau, k_stand, slips = stand_clock(ctx.ref, t_new, ctx.n_stands, ctx.t_conn)
     w_off, F_static, parked, u_hold = static_load(ctx, _stands_off(ctx, t_new))
     p_top_dev = mpd.top_deviation(lp.mpd.hw, grid.p_top, grid.p_vap, params.mpd.on) if ctx.mpd else None
     plant_new, v_block, _, u, step_info = plant_step(lp.plant, lp.u_cmd, rig, params, grid, F_static, dt,
@@ -215,6 +215,8 @@ def plant_substep(ctx: TripContext, lp: _Loop, xs_step, tick_index, z_hl, nodes)
                      p_watch=(None if ctx.watch is None
                               else dh.watch_deviation(plant_new.downhole, grid, ctx.watch)),
                      p_abs_min=step_info["p_abs_min"], soft_tau=ctx.soft_tau)
+    acc = track_stands(acc, k=k_stand, tau=tau, ref=ctx.ref, dt=dt, spooled=plant_new.hoist.spooled,
+                       v_rig_hat=lp.hfs.v, live=t_new <= ctx.t_record)
     new = dataclasses.replace(lp, plant=plant_new, hl_raw=hl_raw, hl_lp=hl_lp, acc=acc)
     rec = None
     if ctx.record_every:
@@ -339,8 +341,10 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     whole simulated run); ``p_abs_min`` the lowest absolute
     pressure anywhere in the mud over the recorded run (>= p_vap unless the bore is linear); ``peak_power`` |u i_a|;
     ``saturated_frac`` of plant steps whose applied voltage differs from the command;
-    ``bit_travel``; ``trip_time`` (the whole trip: ``trip.n_stands`` x (t3 - t0 +
-    ``trip.t_connection``)); ``t1``, ``t2`` (of the first stand); ``diverged``;
+    ``bit_travel`` (the bit's rise at the end of the recorded run); achieved motion per stand
+    (:func:`jaxtrip.model.trip_metrics.stand_progress`): ``stand_travel``, ``travel_frac``,
+    ``stand_time`` (arrays over the stands), ``travel_frac_min``, ``trip_time`` (achieved) and
+    ``trip_time_plan`` (``trip.n_stands`` x (t3 - t0 + ``trip.t_connection``)); ``t1``, ``t2`` (of the first stand); ``diverged``;
     ``p_slips_min_rel``/``p_slips_max_rel`` over the time in slips (NaN without slips);
     ``p_watch_min_rel``/``p_watch_max_rel``, the extreme deviations of the below-bit cell
     holding ``sim.x_watch`` over the recorded run (NaN without a column, ``sim.n_bb_cells`` = 1).
@@ -462,6 +466,8 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
                              trip_time=trip_duration(ref, n_stands, t_conn),
                              complete=ctx.t2 <= jnp.minimum(t_end, t_record) + 0.5 * dt, rms_persist=rms_persist,
                              diverged_twin=diverged_twin, soft_tau=soft_tau)
+    metrics.update(stand_progress(final.acc, ref=ref, active=params.control.active, n_lines=params.hoist.n_lines,
+                                  t_connection=t_conn))
     if use_mpd:
         metrics.update(mpd.finish(final.mpd.acc, params.mpd, params.well.p_atm))
     if chi_gammas:

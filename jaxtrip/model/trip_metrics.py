@@ -9,7 +9,14 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-__all__ = ["sqrt0", "metrics_init", "accumulate", "finish_metrics", "hold_metrics"]
+__all__ = ["sqrt0", "metrics_init", "accumulate", "track_stands", "stand_progress", "finish_metrics",
+           "hold_metrics", "TRAVEL_TOL", "MIN_TRAVEL_FRAC"]
+
+#: A stand is reached when the hoisted distance is at least (1 - TRAVEL_TOL) of the plan.
+TRAVEL_TOL = 0.01
+#: Floor of the achieved fraction in the extrapolated stand time (a stand stuck at 0 m reads
+#: 100 x its planned time, a finite number; its status says it was not reached).
+MIN_TRAVEL_FRAC = 0.01
 
 
 def sqrt0(x):
@@ -18,11 +25,13 @@ def sqrt0(x):
     return jnp.where(pos, jnp.sqrt(jnp.where(pos, x, 1.0)), 0.0)
 
 
-def metrics_init(dtype):
-    """The accumulators before the first step."""
+def metrics_init(dtype, n_stands: int = 1):
+    """The accumulators before the first step (``n_stands``: the trip's stands, static)."""
     big = jnp.asarray(1e30, dtype)
     z = jnp.zeros((), dtype)
-    return dict(p_win_max=-big, p_win_min=big, p_min=big, p_max=-big, power_peak=z,
+    zs = jnp.zeros((int(n_stands),), dtype)
+    return dict(st_s0=zs, st_z0=zs, st_s3=zs, st_z3=zs, z_rig_hat=z,
+                p_win_max=-big, p_win_min=big, p_min=big, p_max=-big, power_peak=z,
                 sat_steps=z, n_steps=z, bit_rise_end=z, diverged=jnp.zeros((), bool),
                 # smooth statistics over the window for gradient-based tuning
                 hi_max=-big, hi_sum=z, lo_max=-big, lo_sum=z, win_n=z, win_sum=z, win_sum2=z,
@@ -47,6 +56,7 @@ def accumulate(acc, *, p_bh, p_static, power, u, u_cmd, u_max, slips, in_win, re
     deviation (None without a column below the bit)."""
     sat = ~slips & (jnp.abs(u - u_cmd) > 1e-3 * (1.0 + jnp.abs(u_cmd)))   # drive limited the command
     return dict(
+        acc,     # the stands' latches (track_stands) pass through
         p_win_max=jnp.where(in_win, jnp.maximum(acc["p_win_max"], p_bh), acc["p_win_max"]),
         p_win_min=jnp.where(in_win, jnp.minimum(acc["p_win_min"], p_bh), acc["p_win_min"]),
         p_max=jnp.where(recorded, jnp.maximum(acc["p_max"], p_bh), acc["p_max"]),
@@ -71,6 +81,55 @@ def accumulate(acc, *, p_bh, p_static, power, u, u_cmd, u_max, slips, in_win, re
         watch_max=(acc["watch_max"] if p_watch is None
                    else jnp.where(recorded, jnp.maximum(acc["watch_max"], p_watch), acc["watch_max"])),
     )
+
+
+def track_stands(acc, *, k, tau, ref, dt, spooled, v_rig_hat, live):
+    """The drum's spooled length [m] and the controller's heave estimate integrated to a
+    position (``v_rig_hat`` [m/s], the heave filter's velocity, summed over the plant steps)
+    latched at each stand's start (the last live step with ``tau <= t0 + dt``: the first step
+    of stands after the first) and at its planned end (the last live step with ``tau <= t3``),
+    in arrays over the stands (``k``: the stand's index from
+    :func:`jaxtrip.model.reference.stand_clock`)."""
+    n = acc["st_s0"].shape[0]
+    this = jnp.arange(n) == k
+    start = this & live & (tau <= ref.t0 + dt)
+    end = this & live & (tau <= ref.t3)
+    z_hat = acc["z_rig_hat"] + v_rig_hat * dt
+    return dict(acc, z_rig_hat=z_hat,
+                st_s0=jnp.where(start, spooled, acc["st_s0"]), st_z0=jnp.where(start, z_hat, acc["st_z0"]),
+                st_s3=jnp.where(end, spooled, acc["st_s3"]), st_z3=jnp.where(end, z_hat, acc["st_z3"]))
+
+
+def stand_progress(acc, *, ref, active, n_lines, t_connection):
+    """Achieved motion against the plan, per stand (SI).
+
+    The hoisted distance of stand k is the drive's travel in the frame its reference is
+    given in, from the stand's start to its planned end t3: the block's travel from the drum,
+    ``2 / n_lines`` times the spooled length (Sec. 2.2, the block and tackle), plus, when the
+    hoist compensates (``control.active`` = 1: the reference is relative to the seabed;
+    constant hoisting: relative to the drill floor), the heave the controller estimated over
+    the stand. That is the integral of the loop's own velocity, v_t_hat = gamma w + v_rig_hat
+    (5.8, 6.x), so what it measures is what the drive made good against the command: the
+    drive's power and voltage limits and the loop's lag. The heave filter's drift (a position
+    error of the estimate, there in a position hold too), the crown compensator's stroke and
+    the string's stretch do not enter it. Returns ``stand_travel`` (n_stands,) [m, along the
+    trip direction], ``travel_frac`` = stand_travel / stand_length, ``stand_time`` (n_stands,)
+    [s]: the planned ``t3 - t0`` where the stand reached ``1 - TRAVEL_TOL`` of the plan, else
+    that time at the stand's achieved mean speed, ``(t3 - t0) / travel_frac`` (the stand
+    finished at the speed the drive made good; fraction floored at MIN_TRAVEL_FRAC), and
+    ``trip_time`` (achieved: stand times plus ``t_connection`` each) beside ``trip_time_plan``
+    (:func:`jaxtrip.model.reference.trip_duration`). A reference that does not move (a
+    position hold) reaches its plan by definition (fraction 1)."""
+    n = acc["st_s0"].shape[0]
+    travel = ref.direction * (2.0 / n_lines * (acc["st_s3"] - acc["st_s0"]) + active * (acc["st_z3"] - acc["st_z0"]))
+    moving = (ref.t3 > ref.t0) & (ref.stand_length > 0)
+    frac = jnp.where(moving, travel / jnp.where(moving, ref.stand_length, 1.0), 1.0)
+    t_move = ref.t3 - ref.t0
+    reached = frac >= 1.0 - TRAVEL_TOL
+    stand_time = jnp.where(reached, t_move, t_move / jnp.maximum(frac, MIN_TRAVEL_FRAC))
+    return {"stand_travel": jnp.where(moving, travel, 0.0), "travel_frac": frac, "stand_time": stand_time,
+            "travel_frac_min": jnp.min(frac), "trip_time": jnp.sum(stand_time) + n * t_connection,
+            "trip_time_plan": n * (t_move + t_connection)}
 
 
 def finish_metrics(acc, *, p_static, t1, t2, trip_time, complete, rms_persist, diverged_twin,

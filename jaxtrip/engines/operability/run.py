@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from ...io import default_out_dir
-from .downtime import downtime_table, map_scatter
+from .downtime import downtime_table, finite_csv, map_scatter
 from .envelope import count_exceedances, safe_speeds
 from .figures import fig_downtime, fig_safe_speed
 from .plan import describe_plan, plan_operability
@@ -85,9 +85,9 @@ def run_operability(cfg, out_dir: str | os.PathLike | None = None, resume: bool 
     envelope = safe_speeds(counts, spec.epsilon, criterion=spec.criterion, confidence=spec.confidence,
                            n_stands=spec.n_stands, trip_stands=spec.trip_stands)
     mapped = {m: map_scatter(envelope[envelope["mode"] == m], spec.scatter.bins) for m in spec.modes}
-    downtime = downtime_table(mapped, spec.thresholds, spec.baseline)
+    downtime = downtime_table(mapped, spec.thresholds, spec.baseline, series=spec.hindcast)
 
-    csv_kw = {"index": False, "na_rep": "nan", "float_format": "%.6g"}
+    csv_kw = {"index": False, "na_rep": "", "float_format": "%.6g"}
     sessions = [r for v in spec.speeds
                 for r in json.loads((out / "runs" / f"v_{speed_tag(v)}" / "manifest.json").read_text())
                 .get("compute_sessions", [])]
@@ -110,10 +110,11 @@ def _write_results(cfg, spec: OperabilitySpec, out: Path, *, summary, counts, en
     from ...config import resolved_toml
 
     atomic_write_text(out / "config.resolved.toml", resolved_toml(cfg))
-    atomic_write_text(out / "counts.csv", counts.to_csv(**csv_kw))
-    atomic_write_text(out / "envelope.csv", envelope.to_csv(**csv_kw))
-    atomic_write_text(out / "downtime.csv", downtime.to_csv(**csv_kw))
-    atomic_write_text(out / "scatter_mapped.csv", _mapped_frame(mapped).to_csv(**csv_kw))
+    # no inf / NaN as numbers: empty cells, explained by the operable / never_operable and reason columns
+    atomic_write_text(out / "counts.csv", finite_csv(counts, csv_kw["float_format"]))
+    atomic_write_text(out / "envelope.csv", finite_csv(_flagged_envelope(envelope), csv_kw["float_format"]))
+    atomic_write_text(out / "downtime.csv", finite_csv(downtime, csv_kw["float_format"]))
+    atomic_write_text(out / "scatter_mapped.csv", finite_csv(_mapped_frame(mapped), csv_kw["float_format"]))
     title = cfg.title or "Safe tripping speed and weather downtime"
     atomic_write_text(out / "tables.md", tables_markdown(spec, counts, envelope, downtime, title=title,
                                                             n_diverged=int((summary["status"] != "ok").sum())))
@@ -127,6 +128,7 @@ def _write_results(cfg, spec: OperabilitySpec, out: Path, *, summary, counts, en
         "dp_below_bar": spec.dp_below_bar, "dp_above_bar": spec.dp_above_bar, "window": spec.window,
         "n_scenarios": len(summary), "n_diverged": int((summary["status"] != "ok").sum()),
         "runs": [f"runs/v_{speed_tag(v)}" for v in spec.speeds], "scatter": spec.scatter.path,
+        "hindcast": spec.hindcast_info,
         "figures": [f.name for f in figs], "resumed": bool(resume), "wall_time_s": round(wall, 2),
         # what the sweeps' computing invocations measured (kept across resumes)
         "compute_wall_time_s": round(sum(r["wall_time_s"] for r in sessions), 1),
@@ -143,4 +145,15 @@ def _mapped_frame(mapped: Mapping[str, Any]):
     for m, b in mapped.items():
         df[f"v_safe_m_s_{m}"] = b["v_safe_m_s"].to_numpy()
         df[f"trip_time_h_{m}"] = b["trip_time_h"].to_numpy()
+        if "operable" in b.columns:
+            df[f"operable_{m}"] = b["operable"].to_numpy()
+            df[f"not_operable_reason_{m}"] = b["not_operable_reason"].to_numpy()
     return pd.DataFrame(df)
+
+
+def _flagged_envelope(envelope):
+    """``envelope`` with ``operable`` (v_safe > 0) and ``not_operable_reason`` (the slowest
+    candidate failed; empty when operable): the flags of its empty trip-time cells."""
+    op = envelope["v_safe_m_s"].to_numpy(float) > 0
+    return envelope.assign(operable=op, not_operable_reason=[
+        "" if o else "v_safe = 0: the slowest candidate speed fails, trip time unbounded" for o in op])

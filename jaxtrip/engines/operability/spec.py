@@ -14,7 +14,23 @@ from ..sweep.spec import TABLE as SWEEP_TABLE
 from .bounds import clopper_pearson_upper, n_needed
 from .keys import _OPT, CRITERIA, OPERABILITY_KEYS, _err, _int, _num, _num_list
 from .scatter import DEFAULT_SCATTER, Scatter, load_scatter
+from .weather import SHIPPED_HINDCAST, read_hindcast, synthetic_hindcast
 from .window import pressure_window
+
+#: The hindcast keys of ``[operability]`` and ``[plan]``: name -> (default, meaning); read with
+#: the table's own keys (:func:`table_hindcast`).
+HINDCAST_KEYS: dict[str, tuple[Any, str]] = {
+    "hindcast": ("none", ('"none" (memoryless downtime only), "synthetic" (a series generated from the scatter '
+                          'diagram, translated Gaussian AR(1)), "default" (jaxtrip/data/hindcast_synthetic.csv) or '
+                          "a CSV path (time or time_h, Hs_m, Tp_s at a constant step): adds the waiting on weather "
+                          "with persistence")),
+    "persistence_h": (None, 'hindcast = "synthetic": decorrelation time [h] of the latent AR(1), >= 0 (default 18)'),
+    "hindcast_hours": (None, 'hindcast = "synthetic": length of the series [h] (default 43830, 5 years)'),
+    "hindcast_dt_h": (None, 'hindcast = "synthetic": time step [h], > 0 (default 3)'),
+    "hindcast_seed": (None, 'hindcast = "synthetic": seed of the series, an integer >= 0 (default 0)'),
+}
+_SYNTHETIC_DEFAULTS = {"persistence_h": 18.0, "hindcast_hours": 5 * 365.25 * 24, "hindcast_dt_h": 3.0,
+                       "hindcast_seed": 0}
 
 #: The ``[operability]`` table as the config layer sees it: it takes ``seeds``, and its sweeps
 #: set each group's ``sim.duration`` themselves (the trip-duration check is skipped).
@@ -48,6 +64,8 @@ class OperabilitySpec:
     sweep_options: dict
     n_needed: int
     warnings: tuple[str, ...]
+    hindcast: Any = None          # the sea-state series (time_h, Hs_m, Tp_s) or None
+    hindcast_info: dict | None = None
 
     @property
     def n(self) -> int:
@@ -101,6 +119,48 @@ def table_scatter(opt: dict, cfg, options) -> tuple[float, Scatter]:
         return tz_gamma, load_scatter(path, tz_gamma)
     except ConfigError as e:
         raise options.err("scatter", sc, e.message) from None
+
+
+def table_hindcast(opt: dict, cfg, options, scatter: Scatter) -> tuple[Any, dict | None]:
+    """``(series, info)`` of an engine table's :data:`HINDCAST_KEYS` (``(None, None)`` for
+    ``"none"``): the synthetic series of ``scatter``, the shipped file or the CSV at a path
+    (relative to the config file); each bad value raises the one-line error of its key."""
+    hc = opt["hindcast"]
+    if not isinstance(hc, str) or not hc.strip():
+        raise options.err("hindcast", hc, '"none", "synthetic", "default" or the path of a hindcast CSV')
+    hc = hc.strip()
+    given = [k for k in _SYNTHETIC_DEFAULTS if opt[k] is not None]
+    if hc != "synthetic" and given:
+        raise options.err(given[0], opt[given[0]], f'applies only to hindcast = "synthetic" (hindcast = "{hc}")')
+    if hc == "none":
+        return None, None
+    if hc == "synthetic":
+        v = {k: (opt[k] if opt[k] is not None else d) for k, d in _SYNTHETIC_DEFAULTS.items()}
+        tau = options.num("persistence_h", v["persistence_h"])
+        if not (math.isfinite(tau) and 0.0 <= tau <= 1e4):
+            raise options.err("persistence_h", v["persistence_h"], "must lie within [0, 10000] h (0: independent steps)")
+        dt = options.num("hindcast_dt_h", v["hindcast_dt_h"])
+        if not (math.isfinite(dt) and 0.0 < dt <= 24.0):
+            raise options.err("hindcast_dt_h", v["hindcast_dt_h"], "must lie within (0, 24] h")
+        hours = options.num("hindcast_hours", v["hindcast_hours"])
+        if not (math.isfinite(hours) and 2 * dt <= hours and hours / dt <= 2e6):
+            raise options.err("hindcast_hours", v["hindcast_hours"], f"must hold 2 to 2e6 steps of hindcast_dt_h = "
+                              f"{dt:g} h")
+        seed = v["hindcast_seed"]
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise options.err("hindcast_seed", seed, "must be an integer >= 0")
+        series = synthetic_hindcast(scatter.bins, hours, seed, dt, tau)
+        return series, {"source": "synthetic", "persistence_h": tau, "hours": hours, "dt_h": dt, "seed": seed,
+                        "n_steps": len(series)}
+    path = SHIPPED_HINDCAST if hc == "default" else find_file(hc, Path(cfg.path).parent if cfg.path is not None
+                                                               else None)
+    try:
+        series = read_hindcast(path)
+    except ValueError as e:
+        raise options.err("hindcast", hc, str(e)) from None
+    dt = float(series["time_h"].iloc[1] - series["time_h"].iloc[0])
+    return series, {"source": "default (" + SHIPPED_HINDCAST.name + ")" if hc == "default" else str(path),
+                    "hours": float(series["time_h"].iloc[-1] + dt), "dt_h": dt, "n_steps": len(series)}
 
 
 def candidate_speeds(raw: Any, params, options, key: str = "speeds") -> tuple[float, ...]:
@@ -179,7 +239,7 @@ def parse_operability(cfg) -> OperabilitySpec:
         raise ConfigError(SWEEP_TABLE.name, cfg.table(SWEEP_TABLE.name), "an operability config takes its axes from [operability]; "
                           "remove the [sweep] table")
     _OPT.need_trip(cfg, "jaxtrip operability", reference_use="simulate and sweep")
-    opt = _OPT.read(cfg, OPERABILITY_KEYS)
+    opt = _OPT.read(cfg, {**OPERABILITY_KEYS, **HINDCAST_KEYS})
     p = cfg.params
 
     modes_in = opt["modes"] if isinstance(opt["modes"], (list, tuple)) else [opt["modes"]]
@@ -220,6 +280,7 @@ def parse_operability(cfg) -> OperabilitySpec:
         ts_default = False
 
     tz_gamma, scatter = table_scatter(opt, cfg, _OPT)
+    hindcast, hindcast_info = table_hindcast(opt, cfg, _OPT, scatter)
 
     if opt["speed_thresholds"] is None:
         thresholds = tuple(speeds)
@@ -241,4 +302,5 @@ def parse_operability(cfg) -> OperabilitySpec:
         criterion=criterion, dp_below_bar=dp_below, dp_above_bar=dp_above, window=window,
         trip_stands=trip_stands, trip_stands_default=ts_default, n_stands=n_stands, t_connection=t_conn,
         scatter=scatter, tz_gamma=tz_gamma, thresholds=thresholds, baseline=baseline,
-        sweep_options=sweep_options, n_needed=nn, warnings=tuple(warns))
+        sweep_options=sweep_options, n_needed=nn, warnings=tuple(warns), hindcast=hindcast,
+        hindcast_info=hindcast_info)

@@ -119,7 +119,8 @@ def tables_markdown(spec: OperabilitySpec, counts, envelope, downtime, *, title:
               "is >= v), fraction operable at all (v_safe > 0) f, expected trip time when operable E[T | op] "
               "(probability-weighted over the operable bins), expected weather downtime per trip "
               "E[T | op] (1/f - 1): the waiting time implied by the fraction of time operable, from the marginal "
-              "scatter diagram, without persistence statistics (weather-window lengths) or partial trips. "
+              "scatter diagram, without persistence statistics (weather-window lengths: the next section, with "
+              "operability.hindcast) or partial trips. "
               f"Saved: {base} minus the mode."), ""]
     head = ["mode"] + [f">= {v:g} m/s" for v in spec.thresholds] + ["operable (> 0)", "trip time when operable [h]",
                                                                      "downtime per trip [h]", "trip + downtime [h]",
@@ -131,7 +132,34 @@ def tables_markdown(spec: OperabilitySpec, counts, envelope, downtime, *, title:
                        _fmt(r["downtime_per_trip_h"], digits=4), _fmt(r["time_per_trip_h"], digits=4),
                        _fmt(r["downtime_saved_h"], digits=4)])
     parts += [markdown_table(head, rows), ""]
+    parts += persistence_markdown(downtime, spec.hindcast_info, base)
     return "\n".join(parts)
+
+
+def persistence_markdown(downtime, info, baseline: str) -> list[str]:
+    """The section on waiting on weather with persistence (the downtime table's ``wow_*``
+    columns, from the hindcast described by ``info``); no lines without them."""
+    if "wow_persistence_h" not in downtime.columns or info is None:
+        return []
+    src = info.get("source", "")
+    how = (f"a synthetic series from the scatter diagram ({info['hours']:g} h at {info['dt_h']:g} h steps, translated "
+           f"Gaussian AR(1) of decorrelation time {info['persistence_h']:g} h, seed {info['seed']})"
+           if src == "synthetic" else f"the hindcast {src} ({info['n_steps']} steps of {info['dt_h']:g} h)")
+    head = ["mode", "operable fraction of the series", "memoryless downtime per trip [h]",
+            "waiting on weather with persistence [h]", "window [steps]", "starts with no window in the series",
+            f"saved vs {baseline} [h]"]
+    rows = [[str(r["mode"]), _fmt(r["frac_operable_series"], digits=4), _fmt(r["downtime_per_trip_h"], digits=4),
+             _fmt(r["wow_persistence_h"], digits=4), str(int(r["wow_window_steps"])),
+             _fmt(r["never_within_series_frac"], digits=3), _fmt(r["wow_saved_h"], digits=4)]
+            for _, r in downtime.iterrows()]
+    return ["## Waiting on weather with persistence", "",
+            (f"From {how}: each step operable when its sea state, mapped onto the scatter bins as the bins are mapped "
+             "onto the simulated grid, has v_safe > 0; the waiting time until the trip time of consecutive operable "
+             "weather opens (whole steps), averaged over every start step of the series that finds such a window; "
+             "the starts that find none before the series ends are counted, not averaged. The memoryless downtime "
+             "E[T | op] (1/f - 1) assumes operable time can be collected in pieces; bad weather comes in spells, so "
+             "it understates the wait for a continuous window."), "",
+            markdown_table(head, rows), ""]
 
 
 def _seed_text(seeds: Sequence[int]) -> str:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 #: Metric columns of summary.csv (chi_* and rms_hold_bar added for position-hold sweeps).
 METRIC_COLUMNS = ("dp_bh_bar", "rms_persist_bar", "p_min_rel_bar", "p_max_rel_bar", "p_abs_min_bar", "peak_power_kW",
-                  "saturated_frac", "bit_travel_m", "trip_time_s", "t1_s", "t2_s")
+                  "saturated_frac", "bit_travel_m", "travel_frac_min", "trip_time_s", "trip_time_plan_s", "t1_s", "t2_s")
 #: The leading columns of summary.csv.
 SUMMARY_COLUMNS = ("scenario", "mode", "v_peak", "a_peak", "Hs", "Tp", "seed", "zeta", "omega_b")
 
@@ -19,15 +19,17 @@ _LABELS = {"dp_bh_bar": "bottom-hole pressure variation dp [bar]",
            "p_watch_max_rel_bar": "max deviation at sim.x_watch [bar]",
            "p_abs_min_bar": "lowest absolute pressure in the mud [bar]",
            "saturated_frac": "saturated fraction [-]", "bit_travel_m": "bit travel [m]",
-           "trip_time_s": "trip time [s]", "rms_hold_bar": "rms of p_bh about its mean [bar]",
+           "trip_time_s": "trip time, achieved [s]", "trip_time_plan_s": "trip time, planned [s]",
+           "travel_frac_min": "smallest stand's hoisted distance / plan [-]", "rms_hold_bar": "rms of p_bh about its mean [bar]",
            "Hs": "significant wave height Hs [m]", "a_peak": "peak tripping acceleration a_peak [m/s^2]",
            "v_peak": "peak tripping velocity v_peak [m/s]",
            "p_slips_swing_bar": "in-slips p_bh swing (max - min) [bar]"}
 # raw metrics of simulate_trip taken into the summary, in this order
 _RAW = ("dp_bh", "rms_persist", "p_min_rel", "p_max_rel", "peak_power", "saturated_frac", "bit_travel",
         "trip_time", "t1", "t2", "p_static", "diverged", "p_slips_min_rel", "p_slips_max_rel", "p_abs_min",
-        "p_win_mean_rel", "p_watch_min_rel", "p_watch_max_rel")
+        "p_win_mean_rel", "p_watch_min_rel", "p_watch_max_rel", "travel_frac_min", "trip_time_plan")
 # ... and those of the MPD topside, when a group compiles it in (mpd.rcd; NaN in non-MPD modes)
-_MPD_RAW = ("choke_p_max", "choke_p_min", "bpp_q_max", "mpd_saturated_frac")
+_MPD_RAW = ("choke_p_max", "choke_p_min", "bpp_q_max", "mpd_saturated_frac", "relief_open_s", "choke_limit_s")
 #: The MPD columns of summary.csv (sweeps with mpd.rcd), from :data:`_MPD_RAW`.
-MPD_COLUMNS = ("choke_p_max_bar", "choke_p_min_bar", "bpp_q_max_m3_s", "mpd_saturated_frac")
+MPD_COLUMNS = ("choke_p_max_bar", "choke_p_min_bar", "bpp_q_max_m3_s", "mpd_saturated_frac", "relief_open_s",
+               "choke_limit_s")

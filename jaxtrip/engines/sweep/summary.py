@@ -33,7 +33,8 @@ def _summary_frame(plan: SweepPlan, values: np.ndarray, names: list[str]):
         "dp_bh_bar": v["dp_bh"] / 1e5, "rms_persist_bar": v["rms_persist"] / 1e5,
         "p_min_rel_bar": v["p_min_rel"] / 1e5, "p_max_rel_bar": v["p_max_rel"] / 1e5,
         "p_abs_min_bar": v["p_abs_min"] / 1e5, "peak_power_kW": v["peak_power"] / 1e3, "saturated_frac": v["saturated_frac"],
-        "bit_travel_m": v["bit_travel"], "trip_time_s": v["trip_time"], "t1_s": v["t1"], "t2_s": v["t2"],
+        "bit_travel_m": v["bit_travel"], "travel_frac_min": v["travel_frac_min"], "trip_time_s": v["trip_time"],
+        "trip_time_plan_s": v["trip_time_plan"], "t1_s": v["t1"], "t2_s": v["t2"],
     }
     if any(float(np.max(np.asarray(g.params.trip.t_connection))) > 0 for g in plan.groups) \
             or "trip.t_connection" in df.columns:
@@ -42,7 +43,8 @@ def _summary_frame(plan: SweepPlan, values: np.ndarray, names: list[str]):
         cols["p_slips_max_rel_bar"] = v["p_slips_max_rel"] / 1e5
     if "choke_p_max" in v:   # the MPD topside (mpd.rcd): NaN in the modes without MPD
         cols.update(choke_p_max_bar=v["choke_p_max"] / 1e5, choke_p_min_bar=v["choke_p_min"] / 1e5,
-                    bpp_q_max_m3_s=v["bpp_q_max"], mpd_saturated_frac=v["mpd_saturated_frac"])
+                    bpp_q_max_m3_s=v["bpp_q_max"], mpd_saturated_frac=v["mpd_saturated_frac"],
+                    relief_open_s=v["relief_open_s"], choke_limit_s=v["choke_limit_s"])
     if plan.window_mean:     # [sweep] window_mean: the window's mean deviation (the steady swab at calm sea)
         cols["p_win_mean_rel_bar"] = v["p_win_mean_rel"] / 1e5
     if any(int(g.params.sim.n_bb_cells) > 1 for g in plan.groups):
@@ -59,15 +61,19 @@ def _summary_frame(plan: SweepPlan, values: np.ndarray, names: list[str]):
     hold = np.asarray(df["v_peak"] <= 0)
     duration = np.zeros(len(df))
     p_vap = np.zeros(len(df))
+    p_rcd = np.full(len(df), np.nan)
     implausible = np.zeros(len(df), bool)
     for g in plan.groups:
         duration[g.rows] = g.duration
         p_vap[g.rows] = float(np.max(np.asarray(g.params.well.p_vap, float)))
+        p_rcd[g.rows] = float(np.min(np.asarray(g.params.mpd.p_rcd_max, float)))
         swept = {a.key: np.asarray(df[a.column].to_numpy()[g.rows], float) for a in plan.axes
                  if a.key is not None and plausible_range(a.key) is not None}
         implausible[g.rows] = implausible_rows(g.params, swept, len(g.rows))
     if "well.p_vap" in {a.key for a in plan.axes}:
         p_vap = np.asarray(df[[a.column for a in plan.axes if a.key == "well.p_vap"][0]], float)
+    if "mpd.p_rcd_max" in {a.key for a in plan.axes}:
+        p_rcd = np.asarray(df[[a.column for a in plan.axes if a.key == "mpd.p_rcd_max"][0]], float)
     # the window [t1, t2] inside the simulated run (simulate_trip's window_complete); the
     # sweep plan sizes every group to cover it, so this holds unless a group was cut short
     complete = hold | ~(v["t2"] > duration + 1e-6)
@@ -85,8 +91,11 @@ def _summary_frame(plan: SweepPlan, values: np.ndarray, names: list[str]):
     df = pd.concat([df, metrics], axis=1)
     df["p_static_bar"] = v["p_static"] / 1e5
     df["duration_s"] = duration
+    mpd = ({"relief_open_s": v["relief_open_s"], "choke_limit_s": v["choke_limit_s"], "choke_p_max": v["choke_p_max"],
+            "choke_p_min": v["choke_p_min"], "p_rcd_max": p_rcd} if "choke_p_max" in v else None)
     status, flags = status_and_flags(diverged=diverged, window_complete=complete, p_abs_min=v["p_abs_min"],
-                                     p_vap=p_vap, saturated_frac=v["saturated_frac"], implausible=implausible)
+                                     p_vap=p_vap, saturated_frac=v["saturated_frac"], implausible=implausible,
+                                     travel_frac=v["travel_frac_min"], mpd=mpd)
     df["status"] = status
     df["flags"] = flags
     return df

@@ -20,14 +20,19 @@ PLAN_KEYS: dict[str, tuple[Any, str]] = {
     "pore_emw_sg": (None, "pore-pressure equivalent mud weight [sg], below the mud's; the window at each bit depth "
                           "is (rho_mud - pore) g TVD_w below the static pressure (TVD_w: see shoe_depth)"),
     "frac_emw_sg": (None, "fracture equivalent mud weight [sg], above the mud's: (frac - rho_mud) g TVD_w above it"),
-    "shoe_depth": (0.0, "depth of the last casing shoe [m], in [0, td): the window protects the open hole below it, "
-                        "so it is taken at the bit while the bit is below the shoe and at the shoe while the bit is "
-                        "in the casing (TVD_w = max(bit, shoe)); 0 = open hole from the surface"),
+    "shoe_depth": (None, "depth of the last casing shoe [m], in [0, td): the window protects the open hole below it, "
+                         "so it is taken at the bit while the bit is below the shoe and at the shoe while the bit is "
+                         "in the casing (TVD_w = max(bit, shoe)); the hydraulics at every depth have the same casing "
+                         "(well.casing on, inner area well.A_c: default 9 5/8 in 47 lb/ft, ID 8.681 in, or the base "
+                         "config's well.casing_id) from the surface to the shoe, and the shoe is always a bin end. "
+                         "Default: the base config's well.shoe_depth when it has a casing, else 0 = open hole from "
+                         "the surface"),
     "td": (None, "total depth of the well [m] (default: well.L_d + well.L_bb of the base config)"),
     "depth_step": (200.0, "length of a depth bin [m], > 0: bit depths from the base config's (well.L_d) up in these "
                           "steps while the string stays longer than the BHA plus two pipe cells"),
     "depths": (None, "explicit bit depths [m] instead of the bins (each within [0, td], distinct); a bin reaches "
-                     "from its depth up to the next shallower one (the last: to the surface)"),
+                     "from its depth up to the next shallower one (the last: to the surface) and passes a speed "
+                     "only where both its simulated ends do"),
     "v_swab": (1.0, "speed [m/s] of the calm-sea steady swab reported per depth (swab_steady_bar)"),
     "cell_length": (50.0, "target length [m] of the string and below-bit cells at each depth (static counts: "
                           "floor(length / cell_length), >= the CFL length of sim.dt)"),

@@ -13,8 +13,10 @@ from ..sweep.spec import TABLE as SWEEP_TABLE
 from .mpd_gains import GAINS, depth_gains
 from .spec import TABLE, PlanSpec, parse_plan
 
-#: The depth axes of every sweep of a plan, varied together (one value per bit depth).
+#: The depth axes of every sweep of a plan, varied together (one value per bit depth); with a
+#: casing also ``well.shoe_depth`` (:data:`CASED_AXES`: each depth's shoe, capped at its BHA top).
 DEPTH_AXES = ("well.L_d", "well.L_bb", "sim.n_cells", "sim.n_bb_cells", "sim.x_watch")
+CASED_AXES = DEPTH_AXES + ("well.shoe_depth",)
 #: The run folder of the calm-sea sweep of the non-MPD modes under ``DIR/runs/`` (run first:
 #: its steady swab scales the MPD gains), and of the MPD modes' calm sweep.
 CALM, CALM_MPD = "calm", "calm_mpd"
@@ -31,8 +33,8 @@ def calm_modes(spec: PlanSpec) -> tuple[tuple[str, ...], tuple[str, ...]]:
 def _sweep_table(spec: PlanSpec, gains, *, modes, Hs, Tp, seeds, **extra) -> dict[str, Any]:
     table: dict[str, Any] = {"mode": list(modes), "Hs": list(Hs), "Tp": list(Tp), "seeds": list(seeds),
                              "tables": [], "figures": [], **spec.sweep_options, **extra}
-    axes = list(DEPTH_AXES)
-    for k in DEPTH_AXES:
+    axes = list(CASED_AXES if spec.shoe_depth > 0 else DEPTH_AXES)
+    for k in tuple(axes):
         table[k] = [w[k] for w in spec.wells]
     if gains is not None:
         axes += list(GAINS)
@@ -43,11 +45,14 @@ def _sweep_table(spec: PlanSpec, gains, *, modes, Hs, Tp, seeds, **extra) -> dic
     return table
 
 
-def _sub(cfg, table: dict, v: float, name: str, t_record: float | None = None):
+def _sub(cfg, spec: PlanSpec, table: dict, v: float, name: str, t_record: float | None = None):
+    """The sweep config: ``table`` as its [sweep], ``trip.v_peak = v``, the recorded time and
+    the plan's fixed parameters (:attr:`PlanSpec.fixed_params`: the casing of the window's shoe)."""
     from ...config import set_params
 
     sub = cfg.with_table(TABLE, None).with_table(SWEEP_TABLE, table)
-    values = {"trip.v_peak": float(v)} | ({} if t_record is None else {"sim.t_record": float(t_record)})
+    values = ({"trip.v_peak": float(v)} | spec.fixed_params
+              | ({} if t_record is None else {"sim.t_record": float(t_record)}))
     return sub.replace(params=set_params(cfg.params, values), name=name)
 
 
@@ -55,7 +60,8 @@ def plan_trip(cfg, spec: PlanSpec | None = None,
               swab: Mapping[float, float] | None = None) -> list[tuple[str, float, Any, Any]]:
     """``[(run folder, speed, sweep RunConfig, SweepPlan)]`` in run order, every scenario
     validated (:func:`jaxtrip.engines.sweep.plan_sweep`), nothing compiled; an error names the
-    sweep:
+    sweep. Every sweep has the plan's one geometry: each depth's remaining string and, with a
+    casing shoe, the casing above it (``well.casing`` on, ``well.shoe_depth`` a depth axis):
 
     * ``calm``: Hs = 0, one seed, at ``plan.v_swab``, the non-MPD modes (:func:`calm_modes`),
       with the window's mean deviation: the steady swab per depth;
@@ -86,7 +92,7 @@ def plan_trip(cfg, spec: PlanSpec | None = None,
         jobs.append((CALM_MPD, spec.v_swab, _sweep_table(spec, gains, modes=mpd, **calm)))
 
     def planned(tag, v, table, t_record=None):
-        sub = _sub(cfg, table, v, f"{cfg.name}_{tag}", t_record)
+        sub = _sub(cfg, spec, table, v, f"{cfg.name}_{tag}", t_record)
         try:
             return sub, plan_sweep(sub)
         except ConfigError as e:
@@ -108,7 +114,11 @@ def plan_trip(cfg, spec: PlanSpec | None = None,
 def describe_plan(plans, spec: PlanSpec) -> str:
     lines = [f"plan: {len(spec.modes)} mode(s) x {len(spec.Hs)} Hs x {len(spec.Tp)} Tp x {len(spec.bins)} bit depths "
              f"x {len(spec.speeds)} speeds x {spec.n} seeds = {spec.n_scenarios} trips of {spec.n_stands} stand(s), "
-             f"TD {spec.td:g} m; bit depths " + ", ".join(f"{d:g}" for d in spec.depths) + " m"]
+             f"TD {spec.td:g} m; bit depths " + ", ".join(f"{d:g}" for d in spec.depths) + " m",
+             f"  bins: each from its depth up to the next, passing a speed only where both its ends do (the "
+             f"last, above {spec.depths[-1]:g} m, at its depth alone); "
+             + (f"cased to the shoe at {spec.shoe_depth:g} m (well.A_c) at every depth, the window's shoe"
+                if spec.shoe_depth > 0 else "open hole from the surface")]
     for tag, v, _, plan in plans:
         durs = sorted({g.duration for g in plan.groups})
         lines.append(f"  {tag} (v_peak = {v:g} m/s): {plan.n_scenarios} scenarios in {len(plan.groups)} compiled "

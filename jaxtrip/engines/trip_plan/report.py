@@ -13,6 +13,7 @@ from ...model.params import mode_mpd
 from ...report.plotting import save_png
 from ...report.tables import _fmt
 from ..operability.bounds import clopper_pearson_upper
+from ..operability.tables import persistence_markdown
 from .spec import PlanSpec
 
 _STYLE = {"active": ("tab:blue", "o"), "constant": ("tab:red", "s"), "active_mpd": ("tab:green", "^"),
@@ -100,11 +101,23 @@ def fig_trip_time(trip_time, spec: PlanSpec, path: Path, title: str | None = Non
 
 
 def _pivot(schedule, mode: str, hs_tp, col: str, digits: int = 3) -> str:
+    """``col`` per bin (rows: deep end - top) and sea state; a cell set by the bin's shallower
+    end below its deep end's own value names that end ("0.5 (1400)")."""
     s = schedule[schedule["mode"] == mode]
-    depths = sorted(set(s["bit_depth_m"]), reverse=True)
-    look = {(float(r["bit_depth_m"]), float(r["Hs"]), float(r["Tp"])): r[col] for _, r in s.iterrows()}
-    head = ["bit depth [m]"] + [f"Hs {h:g} / Tp {t:g}" for h, t in hs_tp]
-    rows = [[f"{d:g}"] + [_fmt(look.get((d, h, t), math.nan), digits=digits) for h, t in hs_tp] for d in depths]
+    tops = dict(zip(s["bit_depth_m"], s["bin_top_m"]))
+    depths = sorted(tops, reverse=True)
+    look = {(float(r["bit_depth_m"]), float(r["Hs"]), float(r["Tp"])): r for _, r in s.iterrows()}
+
+    def cell(d, h, t):
+        r = look.get((d, h, t))
+        if r is None:
+            return _fmt(math.nan)
+        x = _fmt(r[col], digits=digits)
+        shallow = col == "v_safe_m_s" and r["governing_depth_m"] != d and r["v_safe_m_s"] < r["v_safe_depth_m_s"]
+        return x + (f" ({r['governing_depth_m']:g})" if shallow else "")
+
+    head = ["bin [m]"] + [f"Hs {h:g} / Tp {t:g}" for h, t in hs_tp]
+    rows = [[f"{d:g}-{tops[d]:g}"] + [cell(d, h, t) for h, t in hs_tp] for d in depths]
     return markdown_table(head, rows)
 
 
@@ -116,13 +129,18 @@ def tables_markdown(spec: PlanSpec, schedule, trip_time, downtime, *, title: str
     n_st = sum(b.stands for b in spec.bins)
     parts = [f"# {title}", "", "## Set-up", "",
              f"* Well: vertical, TD {spec.td:g} m; the bit simulated at " + ", ".join(f"{d:g}" for d in spec.depths)
-             + f" m, each depth standing for its bin up to the next ({n_st:.1f} stands of {spec.stand_length:g} m in "
-             "all); at each depth the string is well.L_d = bit depth long and the hole below the bit a mud column of "
-             "its own (sim.n_bb_cells cells).",
+             + f" m, the ends of the bins ({n_st:.1f} stands of {spec.stand_length:g} m in all): a bin passes a speed "
+             "only where both its ends do (the last, up to the surface, at its depth alone: the string grid needs the "
+             "BHA plus two cells); at each depth the string is the remaining one, well.L_d = bit depth long (its mass "
+             "and hook load those of the string still in the hole), and the hole below the bit a mud column of its "
+             "own (sim.n_bb_cells cells).",
              f"* Window per depth: the bit-cell pressure within the pore and fracture pressures of EMW "
              f"{spec.pore_emw_sg:g} and {spec.frac_emw_sg:g} sg at the window depth's TVD, i.e. deviations "
              "dp_below = (p_static - p_atm) - rho_pore g TVD and dp_above = rho_frac g TVD - (p_static - p_atm) "
-             "(table below). " + (f"The open hole starts at the casing shoe at {spec.shoe_depth:g} m: the window is "
+             "(table below). " + (f"The open hole starts at the casing shoe at {spec.shoe_depth:g} m (ID "
+                                  f"{spec.casing_id_m / 0.0254:.4g} in, in the hydraulics at every depth: the pipe's "
+                                  "annulus above the shoe is the casing's, the BHA's and the hole below the bit the "
+                                  "open hole's): the window is "
                                   "taken at the bit while it is below the shoe and at the shoe while the bit is in the "
                                   "casing (the open hole below sees the bit's pressure change through the column below "
                                   "the bit: counted at the column cell holding the shoe), so it narrows as the bit comes "
@@ -173,7 +191,8 @@ def tables_markdown(spec: PlanSpec, schedule, trip_time, downtime, *, title: str
     parts += [f"## Window and calm-sea steady swab at {spec.v_swab:g} m/s per bit depth", "",
               markdown_table(head, rows), ""]
     for m in spec.modes:
-        parts += [f"## Safe peak speed [m/s], {m}", "", _pivot(schedule, m, hs_tp, "v_safe_m_s"), ""]
+        parts += [f"## Safe peak speed [m/s], {m}", "", "Per bin (deep end - top); in brackets the shallower end "
+                  "where it is slower than the deep end.", "", _pivot(schedule, m, hs_tp, "v_safe_m_s"), ""]
     head = ["mode"] + [f"Hs {h:g} / Tp {t:g}" for h, t in hs_tp]
     rows = []
     for m in spec.modes:
@@ -188,4 +207,5 @@ def tables_markdown(spec: PlanSpec, schedule, trip_time, downtime, *, title: str
              _fmt(r["downtime_per_trip_h"], digits=4), _fmt(r["downtime_saved_h"], digits=4)]
             for _, r in downtime.iterrows()]
     parts += [f"## Weather downtime of the whole trip (baseline {spec.baseline})", "", markdown_table(head, rows), ""]
+    parts += persistence_markdown(downtime, spec.hindcast_info, spec.baseline)
     return "\n".join(parts)

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from ...io import default_out_dir
+from ..operability.downtime import downtime_table, finite_csv
 from .mpd_gains import gain_scales
 from .plan import CALM, CALM_MPD, describe_plan, plan_trip
 from .report import fig_schedule, fig_trip_time, tables_markdown
@@ -91,6 +92,8 @@ def run_trip_plan(cfg, out_dir: str | os.PathLike | None = None, resume: bool = 
     schedule = schedule_table(counts, pd.concat(calm, ignore_index=True), spec, gain_scales=scales)
     trip_time = trip_time_table(schedule, spec)
     mapped, downtime = plan_downtime(trip_time, spec)
+    if spec.hindcast is not None:   # plan.hindcast: the same table with the waiting on weather with persistence
+        downtime = downtime_table(mapped, spec.speeds, spec.baseline, series=spec.hindcast)
     sessions = [r for tag, *_ in plans
                 for r in json.loads((out / "runs" / tag / "manifest.json").read_text()).get("compute_sessions", [])]
     with staged_dir(out, keep=("runs",)) as stage:
@@ -151,7 +154,8 @@ def _write_results(cfg, spec: PlanSpec, out: Path, *, counts, schedule, trip_tim
     atomic_write_text(out / "schedule.csv", schedule.to_csv(**csv_kw))
     atomic_write_text(out / "trip_time.csv", trip_time.to_csv(**csv_kw))
     atomic_write_text(out / "counts.csv", counts.to_csv(**csv_kw))
-    atomic_write_text(out / "downtime.csv", downtime.to_csv(**csv_kw))
+    # no inf / NaN as numbers: empty cells, explained by its never_operable and reason columns
+    atomic_write_text(out / "downtime.csv", finite_csv(downtime, csv_kw["float_format"]))
     title = cfg.title or "Trip plan: safe speed against bit depth"
     atomic_write_text(out / "tables.md", tables_markdown(spec, schedule, trip_time, downtime, title=title,
                                                          n_diverged=n_diverged))
@@ -163,7 +167,7 @@ def _write_results(cfg, spec: PlanSpec, out: Path, *, counts, schedule, trip_tim
         "n_realisations": spec.n, "epsilon": spec.epsilon, "confidence": spec.confidence,
         "criterion": spec.criterion, "pore_emw_sg": spec.pore_emw_sg, "frac_emw_sg": spec.frac_emw_sg,
         "n_scenarios": spec.n_scenarios, "n_diverged": n_diverged, "runs": [f"runs/{t}" for t in runs],
-        "scatter": spec.scatter.path, "figures": [f.name for f in figs], "resumed": bool(resume),
+        "scatter": spec.scatter.path, "hindcast": spec.hindcast_info, "figures": [f.name for f in figs], "resumed": bool(resume),
         "wall_time_s": round(time.perf_counter() - T0, 2),
         "compute_wall_time_s": round(sum(r["wall_time_s"] for r in sessions), 1),
         "compile_time_s": round(sum(r["compile_time_s"] for r in sessions), 1),

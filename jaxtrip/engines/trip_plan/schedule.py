@@ -72,39 +72,72 @@ def depth_counts(summary, spec: PlanSpec, params):
             .drop(columns="_m").reset_index(drop=True))
 
 
+def _spare(row) -> float:
+    """The least margin [bar] a counts row leaves to its window: min(p_min_worst + dp_below,
+    dp_above - p_max_worst); negative where a realisation left it."""
+    return min(float(row["p_min_rel_bar_worst"]) + float(row["dp_below_bar"]),
+               float(row["dp_above_bar"]) - float(row["p_max_rel_bar_worst"]))
+
+
+def _at(c, mode, hs, tp, depth, v):
+    r = c[(c["mode"] == mode) & (c["Hs"] == hs) & (c["Tp"] == tp) & (c["bit_depth_m"] == depth) & (c["v_peak"] == v)]
+    return r.iloc[0] if len(r) else None
+
+
 def schedule_table(counts, calm, spec: PlanSpec, gain_scales=None):
-    """One row per (mode, Hs, Tp, bit_depth_m): the safe peak speed ``v_safe_m_s`` (the rule of
-    :func:`jaxtrip.engines.operability.safe_speeds`), ``swab_steady_bar`` (the calm-sea steady
-    swab at ``plan.v_swab``: minus the mean deviation of the bit-cell pressure over the
-    constant-speed window, positive = below static), ``p_min_rel_bar`` / ``p_max_rel_bar`` (the
-    worst over the realisations at v_safe; NaN when v_safe = 0), the window and where it is
-    taken (``window_depth_m``: the bit, or the shoe while the bit is above it), ``stand_time_s`` at
-    v_safe, ``n_realisations`` and ``mpd_gain_scale`` (MPD modes: the factor on the MPD gains
-    at that depth, ``gain_scales`` ``{depth: s}``, 1 when they were not retuned; NaN otherwise)."""
+    """One row per (mode, Hs, Tp) and bin, ``bit_depth_m`` its deep end and ``bin_top_m`` its top.
+
+    The bin's safe peak speed ``v_safe_m_s``: the fastest candidate safe over the whole bin,
+    i.e. safe (the rule of :func:`jaxtrip.engines.operability.safe_speeds`, with every slower
+    one) at both its simulated ends (:attr:`PlanSpec.ends`; the last bin at its deep end
+    alone): the smaller of the two ends' own safe speeds. Between the ends the window and the
+    swab change about linearly with the bit depth (the shoe, where the window's slope changes,
+    is always an end), so their worst lies at an end; below the shoe that is the shallower one
+    (the window shrinks by 1.96 bar per 200 m there, the swab by about 0.9 bar). Columns:
+    ``v_safe_depth_m_s`` (the deep end's own safe speed), ``governing_depth_m`` (the end with
+    the smaller safe speed; on a tie the smaller ``spare_bar``), ``spare_bar`` (the least
+    margin to the window over the bin's ends at v_safe, NaN when v_safe = 0), at the deep end:
+    ``swab_steady_bar`` (the calm-sea steady swab at ``plan.v_swab``: minus the mean deviation
+    of the bit-cell pressure over the constant-speed window, positive = below static),
+    ``p_min_rel_bar`` / ``p_max_rel_bar`` (the worst over the realisations at the bin's v_safe;
+    NaN when it is 0), the window and where it is taken (``window_depth_m``: the bit, or the
+    shoe while the bit is above it, ``dp_below_bar`` / ``dp_above_bar``); for the bin:
+    ``stand_time_s`` at v_safe (the slower end's mean, with its connection; inf at 0),
+    ``bin_stands``, ``n_realisations`` and ``k_exceed`` (the governing end's at v_safe, at the
+    slowest candidate when v_safe = 0) and ``mpd_gain_scale`` (MPD modes: the factor on the MPD
+    gains at the deep end, ``gain_scales`` ``{depth: s}``, 1 when not retuned; NaN otherwise)."""
     from ...model.params import mode_mpd
 
     import pandas as pd
 
     swab = {(m, float(d)): -float(x) for m, d, x in
             zip(calm["mode"], calm[DEPTH_COLUMN], calm["p_win_mean_rel_bar"])}
+    own = {}                                                  # (mode, Hs, Tp, depth) -> safe speed there
+    for d in spec.depths:
+        env = safe_speeds(counts[counts["bit_depth_m"] == d], spec.epsilon, criterion=spec.criterion,
+                          confidence=spec.confidence)
+        own.update({(e["mode"], e["Hs"], e["Tp"], d): float(e["v_safe_m_s"]) for _, e in env.iterrows()})
+    slowest = min(spec.speeds)
     rows = []
-    for b in spec.bins:
-        c = counts[counts["bit_depth_m"] == b.depth]
-        env = safe_speeds(c, spec.epsilon, criterion=spec.criterion, confidence=spec.confidence,
-                          n_stands=spec.n_stands, trip_stands=1)
-        for _, e in env.iterrows():
-            at = c[(c["mode"] == e["mode"]) & (c["Hs"] == e["Hs"]) & (c["Tp"] == e["Tp"])
-                   & (c["v_peak"] == e["v_safe_m_s"])]
-            rows.append({"mode": e["mode"], "Hs": e["Hs"], "Tp": e["Tp"], "bit_depth_m": b.depth,
-                         "v_safe_m_s": e["v_safe_m_s"], "swab_steady_bar": swab.get((e["mode"], b.depth), math.nan),
-                         "p_min_rel_bar": float(at["p_min_rel_bar_worst"].iloc[0]) if len(at) else math.nan,
-                         "p_max_rel_bar": float(at["p_max_rel_bar_worst"].iloc[0]) if len(at) else math.nan,
-                         "window_depth_m": float(c["window_depth_m"].iloc[0]),
-                         **{k: float(c.loc[c["mode"] == e["mode"], k].iloc[0]) for k in ("dp_below_bar", "dp_above_bar")},
-                         "stand_time_s": e["stand_time_s"], "bin_stands": b.stands,
-                         "n_realisations": int(e["n_realisations"]), "k_exceed": int(e["k_exceed"]),
-                         "mpd_gain_scale": ((gain_scales or {}).get(b.depth, 1.0) if mode_mpd(e["mode"])
-                                            else math.nan)})
+    for b, ends in zip(spec.bins, spec.ends):
+        for mode, hs, tp in sorted({k[:3] for k in own if k[3] == b.depth}, key=lambda k: (k[0], k[1], k[2])):
+            v = min(own[(mode, hs, tp, d)] for d in ends)
+            v_ref = v if v > 0 else slowest
+            at = {d: _at(counts, mode, hs, tp, d, v_ref) for d in ends}
+            gov = min(ends, key=lambda d: (own[(mode, hs, tp, d)], _spare(at[d])))
+            deep, g = at[b.depth], at[gov]
+            st = (max(float(at[d]["trip_time_s_mean"]) for d in ends) / max(spec.n_stands, 1) if v > 0
+                  else math.inf)
+            rows.append({"mode": mode, "Hs": hs, "Tp": tp, "bit_depth_m": b.depth, "bin_top_m": b.top,
+                         "v_safe_m_s": v, "v_safe_depth_m_s": own[(mode, hs, tp, b.depth)],
+                         "governing_depth_m": gov, "spare_bar": min(_spare(at[d]) for d in ends) if v > 0 else math.nan,
+                         "swab_steady_bar": swab.get((mode, b.depth), math.nan),
+                         "p_min_rel_bar": float(deep["p_min_rel_bar_worst"]) if v > 0 else math.nan,
+                         "p_max_rel_bar": float(deep["p_max_rel_bar_worst"]) if v > 0 else math.nan,
+                         **{k: float(deep[k]) for k in ("window_depth_m", "dp_below_bar", "dp_above_bar")},
+                         "stand_time_s": st, "bin_stands": b.stands, "n_realisations": int(g["n"]),
+                         "k_exceed": int(g["k"]),
+                         "mpd_gain_scale": ((gain_scales or {}).get(b.depth, 1.0) if mode_mpd(mode) else math.nan)})
     order = {m: i for i, m in enumerate(spec.modes)}
     df = pd.DataFrame(rows)
     df = (df.assign(_m=df["mode"].map(order)).sort_values(["_m", "Hs", "Tp", "bit_depth_m"],
@@ -117,7 +150,8 @@ def trip_time_table(schedule, spec: PlanSpec):
     """Per (mode, Hs, Tp): ``trip_time_h``, the whole trip from the deepest bin to the surface,
     sum over the bins of (stands in the bin) x (the stand time at that depth's safe speed, with
     its connection), and ``operable`` (every bin has v_safe > 0; else the trip time is inf);
-    also the slowest bin's speed ``v_safe_min_m_s`` and its depth."""
+    also the slowest bin's speed ``v_safe_min_m_s`` and ``slowest_depth_m``, the depth that
+    sets it (the deepest such bin's ``governing_depth_m``, else its deep end)."""
     import pandas as pd
 
     rows = []
@@ -126,7 +160,8 @@ def trip_time_table(schedule, spec: PlanSpec):
         t_h = float((s["bin_stands"] * s["stand_time_s"]).sum() / 3600.0) if op else math.inf
         worst = s.loc[s["v_safe_m_s"].idxmin()]
         rows.append({"mode": mode, "Hs": float(hs), "Tp": float(tp), "trip_time_h": t_h, "operable": op,
-                     "v_safe_min_m_s": float(worst["v_safe_m_s"]), "slowest_depth_m": float(worst["bit_depth_m"])})
+                     "v_safe_min_m_s": float(worst["v_safe_m_s"]),
+                     "slowest_depth_m": float(worst.get("governing_depth_m", worst["bit_depth_m"]))})
     return pd.DataFrame(rows)
 
 

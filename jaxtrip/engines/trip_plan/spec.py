@@ -12,11 +12,11 @@ from ...config import EngineTable
 from ..operability.bounds import n_needed
 from ..operability.keys import CRITERIA
 from ..operability.scatter import Scatter
-from ..operability.spec import (baseline_mode, candidate_speeds, grid_axis, passed_sweep_options, seeds_warnings,
-                               table_scatter)
+from ..operability.spec import (HINDCAST_KEYS, baseline_mode, candidate_speeds, grid_axis, passed_sweep_options,
+                               seeds_warnings, table_hindcast, table_scatter)
 from ..operability.window import BAR, RHO_WATER
 from ..sweep.spec import TABLE as SWEEP_TABLE
-from .depths import DepthBin, depth_bins, depth_wells, shallowest_depth, stepped_depths
+from .depths import DepthBin, bin_ends, depth_bins, depth_wells, shallowest_depth, stepped_depths, with_shoe
 from .keys import _OPT, PLAN_KEYS, _err, _num
 
 #: The ``[plan]`` table as the config layer sees it.
@@ -38,12 +38,14 @@ class PlanSpec:
     criterion: str
     pore_emw_sg: float
     frac_emw_sg: float
-    shoe_depth: float              # m along the hole; 0 = open hole from the surface
+    shoe_depth: float              # m along the hole; 0 = open hole from the surface (else cased above it)
+    casing_id_m: float             # m, the casing's inner diameter sqrt(4 well.A_c / pi) (0 without a casing)
     mpd_retune: bool               # MPD gains scaled per depth (any MPD mode listed and plan.mpd_retune)
     gains_depth: float             # m, the depth the base MPD gains are given for (well.L_d)
     td: float                      # m, total (measured) depth
     bins: tuple[DepthBin, ...]     # deepest first
-    wells: tuple[dict, ...]        # per bin: well.L_d, well.L_bb, sim.n_cells, sim.n_bb_cells
+    wells: tuple[dict, ...]        # per bin: well.L_d, well.L_bb, sim.n_cells, sim.n_bb_cells, sim.x_watch
+    #                                (and well.shoe_depth with a casing)
     v_swab: float
     cell_length: float
     n_stands: int
@@ -53,10 +55,26 @@ class PlanSpec:
     sweep_options: dict
     n_needed: int
     warnings: tuple[str, ...]
+    hindcast: Any = None           # the sea-state series for waiting on weather (plan.hindcast), or None
+    hindcast_info: dict | None = None
 
     @property
     def depths(self) -> tuple[float, ...]:
         return tuple(b.depth for b in self.bins)
+
+    @property
+    def ends(self) -> tuple[tuple[float, ...], ...]:
+        """Each bin's simulated ends (:func:`~.depths.bin_ends`)."""
+        return bin_ends(self.bins)
+
+    @property
+    def fixed_params(self) -> dict[str, Any]:
+        """The parameters every sweep of the plan sets besides its depth axes: with a casing
+        (``shoe_depth`` > 0) ``well.casing = true`` and the deepest depth's ``well.shoe_depth``
+        (each depth's own is an axis), the window's shoe in the hydraulics too; else none."""
+        if not self.shoe_depth > 0:
+            return {}
+        return {"well.casing": True, "well.shoe_depth": self.wells[0]["well.shoe_depth"]}
 
     @property
     def n(self) -> int:
@@ -158,6 +176,25 @@ def _depths(opt: dict, params, td: float, cell_length: float) -> tuple[float, ..
     return stepped_depths(d0, step, low)
 
 
+def _shoe(opt: dict, params, td: float) -> float:
+    """``plan.shoe_depth``: given, or the base config's casing shoe (0 without a casing); with a
+    base casing it must be that shoe (one geometry for the window and the hydraulics)."""
+    w = params.well
+    if opt["shoe_depth"] is None:
+        shoe = float(w.shoe_depth) if w.casing else 0.0
+        if w.casing and not shoe < td:
+            raise _err("shoe_depth", shoe, f"the base config's well.shoe_depth must lie above plan.td = {td:g} m")
+        return shoe
+    shoe = _num("shoe_depth", opt["shoe_depth"])
+    if not 0.0 <= shoe < td:
+        raise _err("shoe_depth", opt["shoe_depth"], f"must lie within [0, plan.td = {td:g} m) (0: open hole from the "
+                   "surface)")
+    if w.casing and not math.isclose(shoe, float(w.shoe_depth), rel_tol=0.0, abs_tol=1e-6):
+        raise _err("shoe_depth", opt["shoe_depth"], f"differs from the base config's casing shoe well.shoe_depth = "
+                   f"{float(w.shoe_depth):g} m: the window and the hydraulics take one shoe (leave plan.shoe_depth out)")
+    return shoe
+
+
 def _window(opt: dict, params, depths, shoe: float, td: float, modes) -> tuple[float, float]:
     for k, other in (("pore_emw_sg", "frac_emw_sg"), ("frac_emw_sg", "pore_emw_sg")):
         if opt[k] is None:
@@ -192,7 +229,7 @@ def _check_cells(params, wells, depths, cell_length: float) -> None:
     from ...model import downhole
 
     for d, wd in zip(depths, wells):
-        p = set_params(params, wd, check=False)
+        p = set_params(params, dict(wd, **({"well.casing": True} if "well.shoe_depth" in wd else {})), check=False)
         try:
             downhole.check_cfl(p.well, p.sim.n_cells, float(p.sim.dt), n_bha_cells=p.sim.n_bha_cells,
                                n_bb_cells=p.sim.n_bb_cells)
@@ -213,7 +250,7 @@ def parse_plan(cfg) -> PlanSpec:
         if cfg.table(other) is not None:
             raise ConfigError(other, cfg.table(other), f"a trip-plan config takes its axes from [plan]; remove [{other}]")
     _OPT.need_trip(cfg, "jaxtrip plan", reference_use="simulate and sweep")
-    opt = _OPT.read(cfg, PLAN_KEYS)
+    opt = _OPT.read(cfg, {**PLAN_KEYS, **HINDCAST_KEYS})
     p = cfg.params
     modes = _modes(opt["modes"], p)
     Hs, Tp = grid_axis(_OPT, "Hs", opt["Hs"], "waves.Hs"), grid_axis(_OPT, "Tp", opt["Tp"], "waves.Tp")
@@ -235,15 +272,14 @@ def parse_plan(cfg) -> PlanSpec:
         raise _err("td", opt["td"], f"must be deeper than the BHA, well.L_bha = {float(p.well.L_bha):g} m")
     if opt["depths"] is None and not td > float(p.well.L_d):
         raise _err("td", td, f"must be deeper than the base bit depth well.L_d = {float(p.well.L_d):g} m")
-    depths = _depths(opt, p, td, cell_length)
-    shoe = _num("shoe_depth", opt["shoe_depth"])
-    if not 0.0 <= shoe < td:
-        raise _err("shoe_depth", opt["shoe_depth"], f"must lie within [0, plan.td = {td:g} m) (0: open hole from the "
-                   "surface)")
+    shoe = _shoe(opt, p, td)
+    # the shoe a bin end: the smallest margin of the bin holding it (depths.with_shoe)
+    depths = with_shoe(_depths(opt, p, td, cell_length), shoe, shallowest_depth(float(p.well.L_bha), cell_length))
     pore, frac = _window(opt, p, depths, shoe, td, modes)
     # the below-bit cells' CFL length at sim.dt (check_cfl's Courant limit 0.9)
     min_bb_cell = math.sqrt(float(p.well.beta_bb) / float(p.well.rho_bb)) * float(p.sim.dt) / 0.9
-    wells = depth_wells(depths, td, float(p.well.L_bha), int(p.sim.n_bha_cells), cell_length, min_bb_cell)
+    wells = depth_wells(depths, td, float(p.well.L_bha), int(p.sim.n_bha_cells), cell_length, min_bb_cell,
+                        shoe_depth=shoe)
     # the shoe watched in the hole below the bit while the bit is above it (else the bit cell)
     wells = tuple(dict(w, **{"sim.x_watch": shoe if shoe > d else 0.0}) for w, d in zip(wells, depths))
     _check_cells(p, wells, depths, cell_length)
@@ -267,8 +303,10 @@ def parse_plan(cfg) -> PlanSpec:
         warns.append("trip.remove_stands = false: the stands pulled in a realisation stay on the hook")
     return PlanSpec(modes=modes, Hs=Hs, Tp=Tp, speeds=speeds, seeds=seeds, epsilon=epsilon, confidence=confidence,
                     criterion=criterion, pore_emw_sg=pore, frac_emw_sg=frac, shoe_depth=shoe,
+                    casing_id_m=math.sqrt(4.0 * float(p.well.A_c) / math.pi) if shoe > 0 else 0.0,
                     mpd_retune=retune, gains_depth=gains_depth, td=td,
                     bins=depth_bins(depths, float(p.trip.stand_length)), wells=wells, v_swab=v_swab,
                     cell_length=cell_length, n_stands=int(p.trip.n_stands),
                     stand_length=float(p.trip.stand_length), scatter=scatter, baseline=baseline,
-                    sweep_options=sweep_options, n_needed=nn, warnings=tuple(warns))
+                    sweep_options=sweep_options, n_needed=nn, warnings=tuple(warns),
+                    **dict(zip(("hindcast", "hindcast_info"), table_hindcast(opt, cfg, _OPT, scatter))))
