@@ -141,7 +141,8 @@ def test_each_depth_has_the_casing_of_its_window(text, sets, a_c):
     for tag, _, sub, _ in plans:
         t = sub.table("sweep")
         assert sub.params.well.casing and sub.params.well.A_c == pytest.approx(a_c, rel=1e-12), tag
-        assert t["well.shoe_depth"] == [min(1000.0, d - 100.0) for d in t["well.L_d"]] and "well.shoe_depth" in t["zip"][0]
+        assert t["well.shoe_depth"] == [min(1000.0, d - 100.0) for d in t["well.L_d"]]
+        assert "well.shoe_depth" in t["zip"][0]
     _, _, sub, _ = plans[1]
     t = sub.table("sweep")
     with jax.enable_x64(True):
@@ -152,7 +153,8 @@ def test_each_depth_has_the_casing_of_its_window(text, sets, a_c):
             assert (w.L_d, w.L_bb, w.shoe_depth) == (d, 1640.0 - d, x_s)
             grid = dh.make_grid(w, p.sim.n_cells, jnp.float64, p.sim.n_bha_cells, n_bb_cells=p.sim.n_bb_cells)
             n_p = p.sim.n_cells - 1 - p.sim.n_bha_cells
-            faces = [(k * (d - 100.0) / n_p, float(grid.A_a[k])) for k in range(1, n_p + 1)]
+            dx_p = (d - 100.0) / (n_p + 0.5)                # pipe cells and a half shoulder cell
+            faces = [(k * dx_p, float(grid.A_a[k])) for k in range(1, n_p + 1)]   # the pipe's momentum faces
             for x, area in faces:
                 assert area == pytest.approx((a_c if x < x_s else w.A_w) - A_o, rel=1e-12), (d, x)
             assert any(x < x_s for x, _ in faces) and (x_s == d - 100.0 or any(x > x_s for x, _ in faces))

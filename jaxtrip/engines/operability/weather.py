@@ -109,14 +109,16 @@ def read_hindcast(path: str | os.PathLike):
     if np.isnan(t).any():       # not hours: ISO timestamps
         try:
             ts = pd.to_datetime(raw[c_t], format="ISO8601", errors="coerce")
-        except (ValueError, TypeError) as e:
-            raise ValueError(f"hindcast {shown}: column {c_t}: not hours or ISO timestamps ({e})") from None
-        bad = np.flatnonzero(ts.isna().to_numpy())
+            bad = np.flatnonzero(ts.isna().to_numpy())
+            if not bad.size:
+                t = ((ts - ts.iloc[0]) / pd.Timedelta(hours=1)).to_numpy(float)
+        except (ValueError, TypeError) as e:       # e.g. time zones mixed with naive times
+            raise ValueError(f"hindcast {shown}: column {c_t}: not hours or ISO timestamps of one kind "
+                             f"({str(e).splitlines()[0]})") from None
         if bad.size:
             i = int(bad[0])
             raise ValueError(f"hindcast {shown}: column {c_t} = {raw[c_t].iloc[i]!r} on line {line_of[i]}: "
                              "not a number of hours or an ISO timestamp")
-        t = ((ts - ts.iloc[0]) / pd.Timedelta(hours=1)).to_numpy(float)
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
         i = int(bad[0])

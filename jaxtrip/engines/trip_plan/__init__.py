@@ -6,8 +6,9 @@ For each hoisting mode, simulated sea state (Hs, Tp) and bit depth from the base
 speed give the safe peak speed by the rule of ``jaxtrip operability`` (the fastest candidate
 that passes with every slower one; Clopper-Pearson bound or estimate <= epsilon). The window is
 given as pore and fracture equivalent mud weights, so it narrows as the bit comes up (to the
-last casing shoe, ``plan.shoe_depth``, if there is one); the schedule then gives the whole trip's time per mode and sea state and, with a scatter diagram,
-the expected weather downtime of the trip::
+last casing shoe, ``plan.shoe_depth``, if there is one, the hydraulics cased above it); a bin
+passes a speed only where both its ends do; the schedule then gives the whole trip's time per
+mode and sea state and, with a scatter diagram, the expected weather downtime of the trip::
 
     # sweeps/trip_plan.toml (abridged): a trip config near TD ...
     "trip.n_stands" = 2
@@ -33,9 +34,18 @@ Every key, its default and meaning: :data:`PLAN_KEYS` (and ``jaxtrip plan --help
 Method
 ------
 1. *Each depth's well* (:func:`~.depths.depth_wells`): the bit at depth d of a well of total
-   depth TD: ``well.L_d = d`` (the string, BHA included, hangs from the mud line) and
-   ``well.L_bb = TD - d``, the open hole below the bit, a mud column of ``sim.n_bb_cells``
-   cells (:mod:`jaxtrip.model.well_grid`). The lengths are traced, the cell counts static. The
+   depth TD: ``well.L_d = d``, the remaining string (BHA included, hanging from the mud line:
+   its length, mass, buoyed weight and static hook load are those of the string still in the
+   hole, every stand pulled since TD off; tested by hand) and ``well.L_bb = TD - d``, the hole
+   below the bit, a mud column of ``sim.n_bb_cells`` cells (:mod:`jaxtrip.model.well_grid`).
+   With a shoe (``plan.shoe_depth``, by default the base config's casing shoe) every depth has
+   that casing (``well.casing`` on, ``well.A_c``: the base config's ``well.casing_id`` or the
+   default 9 5/8 in 47 lb/ft, ID 8.681 in) from the surface to ``well.shoe_depth = min(shoe,
+   d - L_BHA)``, a traced depth axis: the window's geometry is the hydraulics'. The model's
+   casing lines the pipe annulus only, so with the bit less than a BHA length below the shoe
+   or above it, the BHA's annulus and the hole from the bit down to the shoe keep the open
+   hole's ``well.A_w`` (the default 8 1/2 in hole and the 8.681 in casing differ by 4 % in
+   area). The lengths are traced, the cell counts static. The
    explicit scheme's CFL limit sets a minimum cell length (the steel wave: 5.2 km/s x sim.dt
    = 37 m at the default step; the mud below the bit about 11 m), so one static count cannot
    span a 200 m and a 1600 m string. The depths are one zipped sweep axis and runs of depths
@@ -66,21 +76,28 @@ Method
    lossless), so the plan counts the extremes of the column cell holding the shoe
    (``sim.x_watch``, metrics ``p_watch_min_rel`` / ``p_watch_max_rel``) against the shoe's
    margins. An MPD mode's window is its own (:func:`~.spec.window_bar`: the MPD well's lighter
-   mud, the choke's setpoint on top). Left out: the casing's
-   own annulus (the model's hole is ``well.A_w`` to the surface: the default 8 1/2 in hole and
-   a 9 5/8 in casing of ID 8.681 in differ by 4 % in area).
-4. *Schedule* (:func:`~.schedule.schedule_table`): per (mode, Hs, Tp, depth) the safe speed,
-   the calm-sea steady swab, the worst deviations at the safe speed, the stand time.
+   mud, the choke's setpoint on top).
+4. *Schedule* (:func:`~.schedule.schedule_table`): per (mode, Hs, Tp) and bin (from its depth
+   up to the next: :class:`~.depths.DepthBin`) the safe speed over the whole bin, the fastest
+   candidate safe with every slower one at both its ends (:func:`~.depths.bin_ends`: the
+   bins share their ends, so N bins cost N simulated depths; the last bin, above the
+   shallowest depth the string grid takes, at its depth alone). Between the ends the window
+   and the swab change about linearly with depth, so their worst is at an end: below the
+   shoe the shallower (the window shrinks by 1.96 bar per 200 m in the committed case, the
+   swab by about 0.9 bar), and the shoe, where the window stops shrinking, is always an end
+   (:func:`~.depths.with_shoe`). Also the end that governs, the least margin left, the
+   calm-sea steady swab, the worst deviations at the bin's speed, the stand time.
 5. *Trip time* (:func:`~.schedule.trip_time_table`): the sum over the bins of (stands in the
-   bin) x (stand time at that depth's safe speed); inf ("not operable") when a depth has none.
+   bin) x (stand time at that bin's safe speed); inf ("not operable") when a bin has none.
 6. *Downtime* (:func:`~.schedule.plan_downtime`): the scatter bins mapped onto the simulated
    sea states as in ``jaxtrip operability`` (smallest simulated Hs >= the bin's, nearest Tp;
    above the largest simulated Hs not operable); the fraction of time the whole trip is
    operable f, E[T | operable] and the expected downtime E[T | op] (1/f - 1).
 
-Outputs in DIR (default ``results/<config name>/``): ``schedule.csv`` (mode, Hs, Tp,
-bit_depth_m, v_safe_m_s, swab_steady_bar, p_min_rel_bar, p_max_rel_bar, window_depth_m, dp_below_bar,
-dp_above_bar, stand_time_s, bin_stands, n_realisations, k_exceed, mpd_gain_scale), ``trip_time.csv`` (mode,
+Outputs in DIR (default ``results/<config name>/``): ``schedule.csv`` (one row per bin: mode, Hs,
+Tp, bit_depth_m, bin_top_m, v_safe_m_s, v_safe_depth_m_s, governing_depth_m, spare_bar,
+swab_steady_bar, p_min_rel_bar, p_max_rel_bar, window_depth_m, dp_below_bar, dp_above_bar,
+stand_time_s, bin_stands, n_realisations, k_exceed, mpd_gain_scale), ``trip_time.csv`` (mode,
 Hs, Tp, trip_time_h, operable, v_safe_min_m_s, slowest_depth_m), ``counts.csv``,
 ``downtime.csv``, ``tables.md``, ``schedule.png``, ``trip_time.png``, ``config.resolved.toml``,
 ``manifest.json``, ``runs/`` (the resumable sweeps).
@@ -91,7 +108,7 @@ Modules: :mod:`.keys`, :mod:`.depths`, :mod:`.spec` (:func:`parse_plan`), :mod:`
 """
 from __future__ import annotations
 
-from .depths import DepthBin, depth_bins, depth_groups, depth_wells
+from .depths import DepthBin, bin_ends, depth_bins, depth_groups, depth_wells, with_shoe
 from .keys import PLAN_KEYS
 from .mpd_gains import depth_gains, gain_scales
 from .plan import describe_plan, plan_trip
@@ -99,7 +116,7 @@ from .run import TripPlanResult, replanned, run_trip_plan
 from .schedule import depth_counts, plan_downtime, schedule_table, trip_time_table
 from .spec import TABLE, PlanSpec, parse_plan, window_bar, window_depth
 
-__all__ = ["DepthBin", "PLAN_KEYS", "PlanSpec", "TABLE", "TripPlanResult", "depth_bins", "depth_counts",
+__all__ = ["DepthBin", "PLAN_KEYS", "PlanSpec", "TABLE", "TripPlanResult", "bin_ends", "depth_bins", "depth_counts",
            "depth_gains", "depth_groups", "depth_wells", "gain_scales",
            "describe_plan", "parse_plan", "plan_downtime", "plan_trip", "replanned", "run_trip_plan", "schedule_table",
-           "trip_time_table", "window_bar", "window_depth"]
+           "trip_time_table", "window_bar", "window_depth", "with_shoe"]

@@ -1,7 +1,8 @@
 """From the sweeps' summaries to the trip plan: exceedance counts against each depth's window
-(:func:`depth_counts`), the safe-speed schedule against bit depth (:func:`schedule_table`), the
-whole trip's time per mode and sea state (:func:`trip_time_table`) and its weather downtime
-from the scatter diagram (:func:`plan_downtime`). Pure functions of tables."""
+(:func:`depth_counts`), the safe-speed schedule per depth bin, safe at both its ends
+(:func:`schedule_table`), the whole trip's time per mode and sea state
+(:func:`trip_time_table`) and its weather downtime from the scatter diagram
+(:func:`plan_downtime`). Pure functions of tables."""
 from __future__ import annotations
 
 import math
@@ -148,7 +149,7 @@ def schedule_table(counts, calm, spec: PlanSpec, gain_scales=None):
 
 def trip_time_table(schedule, spec: PlanSpec):
     """Per (mode, Hs, Tp): ``trip_time_h``, the whole trip from the deepest bin to the surface,
-    sum over the bins of (stands in the bin) x (the stand time at that depth's safe speed, with
+    sum over the bins of (stands in the bin) x (the stand time at that bin's safe speed, with
     its connection), and ``operable`` (every bin has v_safe > 0; else the trip time is inf);
     also the slowest bin's speed ``v_safe_min_m_s`` and ``slowest_depth_m``, the depth that
     sets it (the deepest such bin's ``governing_depth_m``, else its deep end)."""

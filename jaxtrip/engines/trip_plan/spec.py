@@ -191,7 +191,8 @@ def _shoe(opt: dict, params, td: float) -> float:
                    "surface)")
     if w.casing and not math.isclose(shoe, float(w.shoe_depth), rel_tol=0.0, abs_tol=1e-6):
         raise _err("shoe_depth", opt["shoe_depth"], f"differs from the base config's casing shoe well.shoe_depth = "
-                   f"{float(w.shoe_depth):g} m: the window and the hydraulics take one shoe (leave plan.shoe_depth out)")
+                   f"{float(w.shoe_depth):g} m: the window and the hydraulics take one shoe (leave "
+                   "plan.shoe_depth out)")
     return shoe
 
 
