@@ -88,6 +88,11 @@ def test_a_speed_failing_at_the_shallow_end_fails_the_bin():
     tt = TP.trip_time_table(sch.reset_index(), spec)
     assert tt["trip_time_h"].iloc[0] == pytest.approx(1600.0 / 30.0 * 100.0 / 3600.0)
     assert tt["slowest_depth_m"].iloc[0] == 1400.0
+    # tables.md names the bin and the shallow end that set its speed
+    from jaxtrip.engines.trip_plan.report import tables_markdown
+
+    md = tables_markdown(spec, sch.reset_index(), tt, TP.plan_downtime(tt, spec)[1], title="t")
+    assert "| 1600-1400 | 0.5 (1400) |" in md and "| 1400-0 | 0.5 |" in md
 
 
 def test_both_ends_pass_the_bin_passes():

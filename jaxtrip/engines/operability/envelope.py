@@ -16,11 +16,17 @@ def count_exceedances(summary, dp_below_bar: float, dp_above_bar: float, confide
     p_min_rel_bar, p_max_rel_bar, trip_time_s; optional p_slips_min_rel_bar /
     p_slips_max_rel_bar): k exceedances of the window in n realisations, the estimate k/n, the
     Clopper-Pearson upper bound, ``passes`` (with ``epsilon``), the exceedances below / above /
-    in slips / diverged, the worst pressures and the mean trip time."""
+    in slips / diverged (``n_diverged``: diverged, window incomplete, liquid tension) / not done
+    as asked (``n_limited``: speed not reached, drive limited, MPD at a limit; every status but
+    ``ok`` is an exceedance, :mod:`jaxtrip.report.flags`), the worst pressures and the mean
+    (achieved) trip time."""
     import pandas as pd
 
     df = summary
-    ok = (df["status"] == "ok").to_numpy()
+    status = df["status"].to_numpy(dtype=object)
+    ok = status == "ok"
+    # ran but did not do what was asked (jaxtrip.report.flags): an exceedance, counted apart
+    limited = np.isin(status, ("speed_not_reached", "drive_limited", "mpd_limit"))
     pmin = df["p_min_rel_bar"].to_numpy(float)
     pmax = df["p_max_rel_bar"].to_numpy(float)
     with np.errstate(invalid="ignore"):
@@ -36,7 +42,8 @@ def count_exceedances(summary, dp_below_bar: float, dp_above_bar: float, confide
             slips = ok & ((smin < -dp_below_bar) | (smax > dp_above_bar))
     work = pd.DataFrame({"mode": df["mode"].to_numpy(), "Hs": df["Hs"].to_numpy(float),
                          "Tp": df["Tp"].to_numpy(float), "v_peak": df["v_peak"].to_numpy(float),
-                         "exceed": exceed, "below": below, "above": above, "slips": slips, "diverged": ~ok,
+                         "exceed": exceed, "below": below, "above": above, "slips": slips,
+                         "diverged": ~ok & ~limited, "limited": limited,
                          "pmin": np.where(ok, pmin, np.nan), "pmax": np.where(ok, pmax, np.nan),
                          "trip": np.where(ok, df["trip_time_s"].to_numpy(float), np.nan)})
     recs = []
@@ -51,6 +58,7 @@ def count_exceedances(summary, dp_below_bar: float, dp_above_bar: float, confide
             r["passes"] = bool((ub if criterion == "upper_bound" else est) <= epsilon)
         r.update(k_below=int(sub["below"].sum()), k_above=int(sub["above"].sum()),
                  k_slips=int(sub["slips"].sum()) if has_slips else pd.NA, n_diverged=int(sub["diverged"].sum()),
+                 n_limited=int(sub["limited"].sum()),
                  p_min_rel_bar_worst=float(np.nanmin(sub["pmin"])) if np.isfinite(sub["pmin"]).any() else math.nan,
                  p_max_rel_bar_worst=float(np.nanmax(sub["pmax"])) if np.isfinite(sub["pmax"]).any() else math.nan,
                  trip_time_s_mean=float(np.nanmean(sub["trip"])) if np.isfinite(sub["trip"]).any() else math.nan)

@@ -8,6 +8,19 @@ from ...config import TableOptions
 
 CRITERIA = ("upper_bound", "estimate")
 
+#: The hindcast keys of ``[operability]`` and ``[plan]``: name -> (default, meaning); read with
+#: the table's own keys (:func:`table_hindcast`).
+HINDCAST_KEYS: dict[str, tuple[Any, str]] = {
+    "hindcast": ("none", ('"none" (memoryless downtime only), "synthetic" (a series generated from the scatter '
+                          'diagram, translated Gaussian AR(1)), "default" (jaxtrip/data/hindcast_synthetic.csv) or '
+                          "a CSV path (time or time_h, Hs_m, Tp_s at a constant step): adds the waiting on weather "
+                          "with persistence")),
+    "persistence_h": (None, 'hindcast = "synthetic": decorrelation time [h] of the latent AR(1), >= 0 (default 18)'),
+    "hindcast_hours": (None, 'hindcast = "synthetic": length of the series [h] (default 43830, 5 years)'),
+    "hindcast_dt_h": (None, 'hindcast = "synthetic": time step [h], > 0 (default 3)'),
+    "hindcast_seed": (None, 'hindcast = "synthetic": seed of the series, an integer >= 0 (default 0)'),
+}
+
 #: [operability] keys: name -> (default, meaning). ``None``: see the meaning.
 OPERABILITY_KEYS: dict[str, tuple[Any, str]] = {
     "modes": (["active", "constant"], "hoisting modes compared: active, constant, constant_cmc, active_cmc"),
@@ -32,6 +45,7 @@ OPERABILITY_KEYS: dict[str, tuple[Any, str]] = {
     "lanes": (None, "scenarios vectorised per device ([sweep] lanes; default as in jaxtrip.engines.sweep)"),
     "chunk_size": (None, "scenarios per checkpointed chunk file ([sweep] chunk_size; default 256)"),
     "duration_margin": (None, "s simulated after the trip's end ([sweep] duration_margin; default 5)"),
+    **HINDCAST_KEYS,
 }
 
 _OPT = TableOptions("operability")

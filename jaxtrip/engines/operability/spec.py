@@ -12,23 +12,11 @@ from typing import Any
 from ...config import EngineTable, find_file
 from ..sweep.spec import TABLE as SWEEP_TABLE
 from .bounds import clopper_pearson_upper, n_needed
-from .keys import _OPT, CRITERIA, OPERABILITY_KEYS, _err, _int, _num, _num_list
+from .keys import _OPT, CRITERIA, HINDCAST_KEYS, OPERABILITY_KEYS, _err, _int, _num, _num_list
 from .scatter import DEFAULT_SCATTER, Scatter, load_scatter
 from .weather import SHIPPED_HINDCAST, read_hindcast, synthetic_hindcast
 from .window import pressure_window
 
-#: The hindcast keys of ``[operability]`` and ``[plan]``: name -> (default, meaning); read with
-#: the table's own keys (:func:`table_hindcast`).
-HINDCAST_KEYS: dict[str, tuple[Any, str]] = {
-    "hindcast": ("none", ('"none" (memoryless downtime only), "synthetic" (a series generated from the scatter '
-                          'diagram, translated Gaussian AR(1)), "default" (jaxtrip/data/hindcast_synthetic.csv) or '
-                          "a CSV path (time or time_h, Hs_m, Tp_s at a constant step): adds the waiting on weather "
-                          "with persistence")),
-    "persistence_h": (None, 'hindcast = "synthetic": decorrelation time [h] of the latent AR(1), >= 0 (default 18)'),
-    "hindcast_hours": (None, 'hindcast = "synthetic": length of the series [h] (default 43830, 5 years)'),
-    "hindcast_dt_h": (None, 'hindcast = "synthetic": time step [h], > 0 (default 3)'),
-    "hindcast_seed": (None, 'hindcast = "synthetic": seed of the series, an integer >= 0 (default 0)'),
-}
 _SYNTHETIC_DEFAULTS = {"persistence_h": 18.0, "hindcast_hours": 5 * 365.25 * 24, "hindcast_dt_h": 3.0,
                        "hindcast_seed": 0}
 
@@ -239,7 +227,7 @@ def parse_operability(cfg) -> OperabilitySpec:
         raise ConfigError(SWEEP_TABLE.name, cfg.table(SWEEP_TABLE.name), "an operability config takes its axes from [operability]; "
                           "remove the [sweep] table")
     _OPT.need_trip(cfg, "jaxtrip operability", reference_use="simulate and sweep")
-    opt = _OPT.read(cfg, {**OPERABILITY_KEYS, **HINDCAST_KEYS})
+    opt = _OPT.read(cfg, OPERABILITY_KEYS)
     p = cfg.params
 
     modes_in = opt["modes"] if isinstance(opt["modes"], (list, tuple)) else [opt["modes"]]

@@ -40,8 +40,10 @@ def tables_markdown(spec: OperabilitySpec, counts, envelope, downtime, *, title:
         parts.append(f"  Given as pore EMW {w['pore_emw_sg']:g} sg and fracture EMW {w['frac_emw_sg']:g} sg: "
                      "dp_below = (p_static - p_atm) - rho_pore g TVD, dp_above = rho_frac g TVD - (p_static - p_atm).")
     parts += [
-        ("* A realisation exceeds the window when it diverged or its minimum / maximum bottom-hole pressure over the "
-        "whole recorded run (every stand, acceleration, connection in slips, and the time before and after) leaves it."),
+        ("* A realisation exceeds the window when it diverged, did not do what was asked (a stand short of its plan, "
+        "the drive limited, the MPD topside at a limit: any status but ok) or its minimum / maximum bottom-hole "
+        "pressure over the whole recorded run (every stand, acceleration, connection in slips, and the time before "
+        "and after) leaves it."),
         f"* Allowed probability of leaving the window in one trip: epsilon = {spec.epsilon:g}; criterion: {stat} "
         f"<= epsilon" + (f" at {spec.confidence:g} confidence (one-sided)." if spec.criterion == "upper_bound" else "."),
         f"* Realisations per (mode, Hs, Tp, speed): N = {spec.n} (seeds {_seed_text(spec.seeds)}, common to every "
@@ -57,7 +59,9 @@ def tables_markdown(spec: OperabilitySpec, counts, envelope, downtime, *, title:
         + f"; trip time = {spec.trip_stands} stands"
         + (" (the string length in stands, ceil(well.L_d / trip.stand_length))" if spec.trip_stands_default else "")
         + " x the mean simulated time per stand at the safe speed.",
-        f"* {len(counts) * spec.n} trips simulated, {n_diverged} diverged (counted as exceedances).", ""]
+        f"* {len(counts) * spec.n} trips simulated, {n_diverged} not ok (counted as exceedances)"
+        + (f": {int(counts['n_limited'].sum())} of them did not do what was asked (speed not reached, drive "
+           "limited or MPD at a limit)." if "n_limited" in counts.columns else "."), ""]
 
     exceed = "p_exceed_upper" if spec.criterion == "upper_bound" else "p_exceed_estimate"
     for m in spec.modes:
@@ -77,10 +81,11 @@ def tables_markdown(spec: OperabilitySpec, counts, envelope, downtime, *, title:
               ("k exceedances in n realisations per speed; estimate k/n; one-sided Clopper-Pearson upper bound; "
               "below / above: realisations leaving the window below / above (both may happen in one); slips: "
               "realisations leaving it while in slips at a connection (the string locked to the heaving rig "
-              "floor, the same for every mode; - when the trip has no connections); diverged: counted as "
-              "exceedances."), ""]
+              "floor, the same for every mode; - when the trip has no connections); diverged: diverged, window "
+              "incomplete or liquid tension; not done: speed not reached, drive limited or MPD at a limit; both "
+              "counted as exceedances."), ""]
     head = ["mode", "Hs [m]", "Tp [s]", "v_peak [m/s]", "k", "n", "estimate", "upper bound", "passes",
-            "below", "above", "slips", "diverged", "min p - p_s [bar]", "max p - p_s [bar]"]
+            "below", "above", "slips", "diverged", "not done", "min p - p_s [bar]", "max p - p_s [bar]"]
     rows = []
     for _, r in counts.iterrows():
         ks = r.get("k_slips")
@@ -88,6 +93,7 @@ def tables_markdown(spec: OperabilitySpec, counts, envelope, downtime, *, title:
                      str(int(r["n"])), _fmt(r["estimate"], digits=3), _fmt(r["upper_bound"], digits=3),
                      "yes" if r.get("passes", False) else "no", str(int(r["k_below"])), str(int(r["k_above"])),
                      "-" if pd.isna(ks) else str(int(ks)), str(int(r["n_diverged"])),
+                     str(int(r.get("n_limited", 0))),
                      _fmt(r["p_min_rel_bar_worst"], digits=4),
                      _fmt(r["p_max_rel_bar_worst"], digits=4)])
     parts += [markdown_table(head, rows), ""]

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from ...config import TableOptions
+from ..operability.keys import HINDCAST_KEYS
 
 #: [plan] keys: name -> (default, meaning). ``None``: see the meaning.
 PLAN_KEYS: dict[str, tuple[Any, str]] = {
@@ -45,6 +46,7 @@ PLAN_KEYS: dict[str, tuple[Any, str]] = {
     "lanes": (None, "scenarios vectorised per device ([sweep] lanes)"),
     "chunk_size": (None, "scenarios per checkpointed chunk file ([sweep] chunk_size; default 256)"),
     "duration_margin": (None, "s simulated after the trip's end ([sweep] duration_margin; default 5)"),
+    **HINDCAST_KEYS,   # waiting on weather with persistence, as in [operability]
 }
 
 _OPT = TableOptions("plan")

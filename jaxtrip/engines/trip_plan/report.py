@@ -163,9 +163,10 @@ def tables_markdown(spec: PlanSpec, schedule, trip_time, downtime, *, title: str
              + (f" at {spec.confidence:g} confidence" if spec.criterion == "upper_bound" else "")
              + f"; N = {spec.n} realisations per cell (0 exceedances give a Clopper-Pearson bound of "
              f"{clopper_pearson_upper(0, spec.n, spec.confidence):.3g}; the bound needs N >= {spec.n_needed}).",
-             f"* Trip time: sum over the bins of stands x the stand time (with its connection) at that depth's safe "
-             f"speed; a sea state with a depth of v_safe = 0 is not operable. Scatter diagram: {spec.scatter.path}.",
-             f"* Diverged realisations: {n_diverged}.", ""]
+             f"* Trip time: sum over the bins of stands x the stand time (with its connection) at that bin's safe "
+             f"speed; a sea state with a bin of v_safe = 0 is not operable. Scatter diagram: {spec.scatter.path}.",
+             f"* Realisations not ok (diverged, or not done as asked: a stand short of its plan, the drive limited, "
+             f"the MPD topside at a limit; each counted as an exceedance): {n_diverged}.", ""]
     per_mode = schedule.drop_duplicates(["mode", "bit_depth_m"])
     scale = schedule.dropna(subset=["mpd_gain_scale"]).drop_duplicates("bit_depth_m")
     scale = dict(zip(scale["bit_depth_m"], scale["mpd_gain_scale"]))

@@ -12,7 +12,7 @@ from ...config import EngineTable
 from ..operability.bounds import n_needed
 from ..operability.keys import CRITERIA
 from ..operability.scatter import Scatter
-from ..operability.spec import (HINDCAST_KEYS, baseline_mode, candidate_speeds, grid_axis, passed_sweep_options,
+from ..operability.spec import (baseline_mode, candidate_speeds, grid_axis, passed_sweep_options,
                                seeds_warnings, table_hindcast, table_scatter)
 from ..operability.window import BAR, RHO_WATER
 from ..sweep.spec import TABLE as SWEEP_TABLE
@@ -251,7 +251,7 @@ def parse_plan(cfg) -> PlanSpec:
         if cfg.table(other) is not None:
             raise ConfigError(other, cfg.table(other), f"a trip-plan config takes its axes from [plan]; remove [{other}]")
     _OPT.need_trip(cfg, "jaxtrip plan", reference_use="simulate and sweep")
-    opt = _OPT.read(cfg, {**PLAN_KEYS, **HINDCAST_KEYS})
+    opt = _OPT.read(cfg, PLAN_KEYS)
     p = cfg.params
     modes = _modes(opt["modes"], p)
     Hs, Tp = grid_axis(_OPT, "Hs", opt["Hs"], "waves.Hs"), grid_axis(_OPT, "Tp", opt["Tp"], "waves.Tp")
