@@ -325,6 +325,7 @@ def test_estimate_from_the_benchmark_reproduces_it():
     assert big["compute_s"] == pytest.approx(10 * est["compute_s"]) and big["table_MB"] == pytest.approx(10 * est["table_MB"])
     twin = S.estimate(S.plan_sweep(config_from_dict(tomllib.loads(REF), name="ref", overrides=["sweep.twin=true"])))
     assert twin["compute_s"] == pytest.approx(2 * est["compute_s"])
+    assert twin["compile_s"] == pytest.approx(S.COMPILE_S * 2.2)    # the twin program compiles longer
     text = S.describe_estimate(est, 1)
     assert "estimate: 27 s (6 s computing + 21 s compiling 1 group(s))" in text and "--probe measures" in text
 
@@ -344,6 +345,23 @@ def test_estimate_uses_the_rate_of_the_earlier_run(tmp_path):
     assert est["compile_s"] == 30.0 and est["process_MB"] == 2500.0 and str(out) in est["source"]
     (out / "manifest.json").write_text("{}")            # a manifest without a measurement: the default
     assert S.estimate(plan, out)["source"] == S.BENCH_SOURCE
+
+
+def test_estimate_of_several_sweeps_adds_compute_and_compiles_once_where_shared():
+    """An engine of several sweeps (operability: one per speed; a trip plan: one program per
+    depth group for every sweep): compute, table and chunk files add up, the process is the
+    largest, compile adds up or (compile_once) is the largest sweep's."""
+    a = S.plan_sweep(config_from_dict(tomllib.loads(REF), name="ref"))
+    b = S.plan_sweep(config_from_dict(tomllib.loads(REF), name="ref", overrides=["sweep.seeds=2048"]))
+    ea, eb = S.estimate(a), S.estimate(b)
+    both = S.estimate_runs([(a, None), (b, None)])
+    assert both["compute_s"] == pytest.approx(ea["compute_s"] + eb["compute_s"])
+    assert both["table_MB"] == pytest.approx(ea["table_MB"] + eb["table_MB"])
+    assert both["compile_s"] == pytest.approx(ea["compile_s"] + eb["compile_s"])
+    assert S.estimate_runs([(a, None), (b, None)], compile_once=True)["compile_s"] == pytest.approx(eb["compile_s"])
+    assert both["process_MB"] == max(ea["process_MB"], eb["process_MB"])
+    with pytest.raises(ValueError):
+        S.estimate_runs([])
 
 
 def test_chunk_files_estimate_is_their_size(tmp_path):

@@ -291,7 +291,9 @@ scatter = "{sc}"
 
 
 def test_hindcast_keys(tmp_path):
-    assert _spec(tmp_path, "").hindcast is None
+    assert _spec(tmp_path, 'hindcast = "none"').hindcast is None
+    s = _spec(tmp_path, "")            # the default: a synthetic series from the scatter diagram
+    assert s.hindcast is not None and s.hindcast_info["persistence_h"] == 18.0
     s = _spec(tmp_path, 'hindcast = "synthetic"\npersistence_h = 12.0\nhindcast_hours = 300.0\nhindcast_seed = 4')
     assert len(s.hindcast) == 100 and s.hindcast_info["persistence_h"] == 12.0
     assert set(s.hindcast["Hs_m"]) <= {1.5, 3.0, 5.0}
@@ -307,7 +309,7 @@ def test_hindcast_keys(tmp_path):
     ('hindcast = "synthetic"\nhindcast_dt_h = 0.0', "operability.hindcast_dt_h", "(0, 24]"),
     ('hindcast = "synthetic"\nhindcast_hours = 1.0', "operability.hindcast_hours", "steps"),
     ('hindcast = "synthetic"\nhindcast_seed = -2', "operability.hindcast_seed", ">= 0"),
-    ("persistence_h = 12.0", "operability.persistence_h", "only to hindcast"),
+    ('hindcast = "none"\npersistence_h = 12.0', "operability.persistence_h", "only to hindcast"),
     ('hindcast = "/no/such/hindcast.csv"', "operability.hindcast", "cannot read"),
     ("hindcast = 3", "operability.hindcast", "synthetic"),
 ])

@@ -69,7 +69,8 @@ def _cmd_operability(args: argparse.Namespace) -> int:
     with ``--resume`` the chunks done per speed) or run it."""
     from ..engines.operability import describe_plan, parse_operability, plan_operability, run_operability, speed_tag
     from ..report.tables import _fmt
-    from ..engines.sweep import check_resumable, done_chunks, read_run_doc, resume_cli_flags
+    from ..engines.sweep import (check_resumable, describe_estimate, done_chunks, estimate_runs, read_run_doc,
+                                 resume_cli_flags)
 
     with config_stage():
         out_dir = None
@@ -92,6 +93,8 @@ def _cmd_operability(args: argparse.Namespace) -> int:
         for w in spec.warnings:
             print(f"operability: warning: {w}", file=sys.stderr)
         print(describe_plan(plans, spec))
+        est = estimate_runs([(plan, out / "runs" / f"v_{speed_tag(v)}") for v, _, plan in plans])
+        print(describe_estimate(est, sum(len(plan.groups) for _, _, plan in plans)))
         if args.resume:
             for v, _, plan in plans:
                 run_dir = out / "runs" / f"v_{speed_tag(v)}"

@@ -58,7 +58,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     (``--dry-run``) or run it."""
     from ..engines.trip_plan import describe_plan, parse_plan, plan_trip, replanned, run_trip_plan
     from ..report.tables import _fmt
-    from ..engines.sweep import check_resumable, done_chunks, read_run_doc, resume_cli_flags
+    from ..engines.sweep import (check_resumable, describe_estimate, done_chunks, estimate_runs, read_run_doc,
+                                 resume_cli_flags)
 
     with config_stage():
         out_dir = None
@@ -77,6 +78,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         for w in spec.warnings:
             print(f"plan: warning: {w}", file=sys.stderr)
         print(describe_plan(plans, spec))
+        est = estimate_runs([(plan, out / "runs" / tag) for tag, _, _, plan in plans], compile_once=True)
+        print(describe_estimate(est, len(plans[0][3].groups)).replace("group(s))", "depth group(s), once for "
+                                                                         "every sweep)"))
         for b, w in zip(spec.bins, spec.wells):
             print(f"  bit at {b.depth:g} m (bin up to {b.top:g} m, {b.stands:.2f} stands): well.L_bb = "
                   f"{w['well.L_bb']:g} m, sim.n_cells = {w['sim.n_cells']}, sim.n_bb_cells = {w['sim.n_bb_cells']}"

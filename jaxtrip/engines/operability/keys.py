@@ -11,7 +11,7 @@ CRITERIA = ("upper_bound", "estimate")
 #: The hindcast keys of ``[operability]`` and ``[plan]``: name -> (default, meaning); read with
 #: the table's own keys (:func:`table_hindcast`).
 HINDCAST_KEYS: dict[str, tuple[Any, str]] = {
-    "hindcast": ("none", ('"none" (memoryless downtime only), "synthetic" (a series generated from the scatter '
+    "hindcast": ("synthetic", ('"none" (memoryless downtime only), "synthetic" (the default: a series generated from the scatter '
                           'diagram, translated Gaussian AR(1)), "default" (jaxtrip/data/hindcast_synthetic.csv) or '
                           "a CSV path (time or time_h, Hs_m, Tp_s at a constant step): adds the waiting on weather "
                           "with persistence")),

@@ -41,6 +41,9 @@ FLOAT64_COST = 10_387 / 6_069
 #: (results/benchmarks.md, measured when each device compiled its own copy); the upper end,
 #: kept as a bound since one compile serves every device (the main job's: 16-20 s).
 COMPILE_S = 21.0
+#: A twin program (the no-wave twin in lock-step, rms persistence) compiles 2.2 times as long:
+#: 45.6 s against 21 s for the main job's (results/table_8_2/manifest.json, 2026-12-17).
+COMPILE_TWIN = 2.2
 #: Process memory of a sweep without a measurement: peak RSS 1.9 GB after the first
 #: operability sweep (one compiled group, 2 devices x 128 lanes, 32 cells, its chunks and
 #: summary of 7,200 scenarios), about 0.13 GB more per further compiled group (2.4 GB after
@@ -145,7 +148,7 @@ def estimate(plan: SweepPlan, out: str | os.PathLike | None = None, probed: dict
     if src is None:
         src = {"steps_per_s": BENCH_STEPS_PER_S, "compile_s": None, "peak_rss_MB": None, "source": BENCH_SOURCE}
     work = sum(_work(g.params, g.n, plan.twin) for g in plan.groups)
-    compile_s = (src.get("compile_s") or COMPILE_S) * len(plan.groups)
+    compile_s = (src.get("compile_s") or COMPILE_S * (COMPILE_TWIN if plan.twin else 1.0)) * len(plan.groups)
     names = _output_names(plan.chi_gammas, plan.mpd)
     n = plan.n_scenarios
     n_grid = len(plan.index.columns)
@@ -195,3 +198,25 @@ def describe_estimate(est: Mapping[str, Any], n_groups: int) -> str:
         f"  memory: results table ~{_size_text(est['table_MB'])} of host memory at the end, chunk files "
         f"~{_size_text(est['chunk_files_MB'])} on disk ({est['n_chunk_files']} files), process with the compiled "
         f"program(s) and their lanes ~{_size_text(est['process_MB'])} ({est['process_source']})"])
+
+
+def estimate_runs(items: Sequence[tuple[SweepPlan, str | os.PathLike | None]], *, compile_once: bool = False) -> dict:
+    """The cost of an engine that runs several sweeps (``items``: ``(plan, run folder)`` each,
+    estimated by :func:`estimate` from that folder's earlier run where there is one):
+    compute and chunk files add up; the results table adds up (the engine concatenates the
+    summaries); the process is the largest one (the sweeps run one after another in it);
+    compile time adds up, or with ``compile_once`` (a trip plan: one program per depth group
+    serves every sweep, read from the program store after the first) is the largest sweep's."""
+    ests = [estimate(plan, out) for plan, out in items]
+    if not ests:
+        raise ValueError("estimate_runs: no sweep to estimate")
+    compute = sum(e["compute_s"] for e in ests)
+    comp = [e["compile_s"] for e in ests]
+    srcs = sorted({e["source"].split(" (")[0] for e in ests})
+    return {"compute_s": compute, "compile_s": max(comp) if compile_once else sum(comp),
+            "steps_per_s": sum(e["steps_per_s"] * e["compute_s"] for e in ests) / compute if compute > 0 else
+            ests[0]["steps_per_s"],
+            "source": "; ".join(srcs) if len(srcs) <= 2 else f"{len(items)} sweeps' earlier runs or the benchmark",
+            "table_MB": sum(e["table_MB"] for e in ests), "chunk_files_MB": sum(e["chunk_files_MB"] for e in ests),
+            "n_chunk_files": sum(e["n_chunk_files"] for e in ests), "process_MB": max(e["process_MB"] for e in ests),
+            "process_source": ests[int(np.argmax([e["process_MB"] for e in ests]))]["process_source"]}
