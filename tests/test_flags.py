@@ -50,8 +50,8 @@ def test_status_precedence_and_flags():
         saturated_frac=[0.0, 0.0, 0.5, 0.0, np.nan, 2.0 * SATURATED_FRAC],
         implausible=[False, False, False, False, False, True])
     assert list(st) == ["ok", "tension", "tension", "window_incomplete", "diverged", "ok"]
-    assert list(fl) == ["", "tension", "tension;negative_pressure;saturated", "window_incomplete", "diverged",
-                        "saturated;implausible_input"]
+    assert list(fl) == ["", "tension", "tension;negative_pressure;drive_limited;saturated", "window_incomplete",
+                        "diverged", "saturated;implausible_input"]
 
 
 TINY = """\
@@ -95,9 +95,11 @@ def test_summary_rows_carry_status_and_flags(tmp_path, capsys):
     vals[2, col["dp_bh"]] = np.nan
     vals[3, col["diverged"]] = 1.0
     df = S._summary_frame(plan, vals, names)
-    assert list(df["status"]) == ["tension", "ok", "window_incomplete", "diverged"]
+    # the drive limited in 30 % of the steps: not what was asked (jaxtrip.report.flags.DRIVE_LIMITED_FRAC)
+    assert list(df["status"]) == ["tension", "drive_limited", "window_incomplete", "diverged"]
     hs20 = df["Hs"].to_numpy() == 20.0
-    for i, want in enumerate([{"tension", "negative_pressure"}, {"saturated"}, {"window_incomplete"}, {"diverged"}]):
+    for i, want in enumerate([{"tension", "negative_pressure"}, {"drive_limited", "saturated"}, {"window_incomplete"},
+                              {"diverged"}]):
         got = set(filter(None, df["flags"].iloc[i].split(";")))
         assert got == want | ({"implausible_input"} if hs20[i] else set()), (i, got)
     assert np.isnan(df["dp_bh_bar"].iloc[2]) and np.isfinite(df["p_min_rel_bar"].iloc[2])

@@ -41,7 +41,8 @@ def runs():
     out = {}
     for name, active in (("active", 1.0), ("constant", 0.0)):
         m, tr = _run(_params(active), jax.random.key(3))
-        out[name] = ({k: float(v) for k, v in m.items()}, {k: np.asarray(v) for k, v in tr.items()})
+        out[name] = ({k: float(v) if np.ndim(v) == 0 else np.asarray(v) for k, v in m.items()},
+                     {k: np.asarray(v) for k, v in tr.items()})
     return out
 
 
@@ -109,6 +110,12 @@ def test_trip_repeats_the_stand_and_covers_the_distance(runs):
     ma, tra = runs["active"]
     ref = make_reference(_params(1.0).trip)
     assert ma["trip_time"] == pytest.approx(K * (float(ref.t3 - ref.t0) + T_CONN), rel=1e-6)
+    assert ma["trip_time_plan"] == pytest.approx(ma["trip_time"], rel=1e-6)
+    # each stand hoisted its stand length (the reference integrates to it, 6.14), and each is reported
+    for name in ("active", "constant"):
+        m = runs[name][0]
+        assert m["stand_travel"].shape == (K,) and m["stand_travel"] == pytest.approx([L] * K, rel=0.01), name
+        assert m["travel_frac_min"] == pytest.approx(1.0, abs=0.01)
     # the bit travels K stands relative to the seabed, plus the rig's heave at the end (in slips)
     assert ma["bit_travel"] == pytest.approx(K * L + tra["z_rig_m"][-1], abs=0.03 * L)
     # the reference restarts after each connection: two separate moving phases

@@ -226,7 +226,7 @@ def test_integrator_does_not_wind_up_while_saturated(saturated_trips, mode):
     m, tr = saturated_trips[mode]
     assert not m["diverged"]
     t = tr["t_s"]
-    t3 = Params().trip.t_start + float(m["trip_time"])                # end of the reference
+    t3 = Params().trip.t_start + float(m["trip_time_plan"])           # end of the reference
     assert 40.0 < t3 < 50.0                                             # 30 m at <= 1 m/s: ~46 s
     sat = _at_limit(tr)
     err = tr["v_ref_m_s"] - tr["v_trip_est_m_s"]                        # the controller's error
@@ -241,6 +241,11 @@ def test_integrator_does_not_wind_up_while_saturated(saturated_trips, mode):
     assert np.max(np.abs(err[after])) < 0.02, np.max(np.abs(err[after]))   # measured 1-3 mm/s
     # the block stopped: the lost distance is not made up afterwards (travel well short of 30 m)
     assert 2.0 < m["bit_travel"] < 15.0, m["bit_travel"]
+    # and the run says so: the hoisted distance is the block's (the bit's within the stretch), the
+    # achieved trip time the stand at the speed the drive made good (jaxtrip.model.trip_metrics)
+    L = Params().trip.stand_length
+    assert float(m["travel_frac_min"]) * L == pytest.approx(float(m["bit_travel"]), abs=0.5)
+    assert float(m["trip_time"]) == pytest.approx(float(m["trip_time_plan"]) / float(m["travel_frac_min"]), rel=1e-5)
 
 
 # --------------------------------------------------------------------------- noise, seeds

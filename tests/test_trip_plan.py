@@ -376,10 +376,12 @@ def test_sweeps_share_one_duration_and_mpd_gains_follow_the_swab():
     cfg = _cfg(text)
     spec = TP.parse_plan(cfg)
     assert spec.mpd_retune and spec.gains_depth == 1000.0
-    # the MPD well: mud lightened to the conventional static pressure at TD, 5 bar on the choke
+    # the MPD well (jaxtrip.engines.trip_plan.mpd_design): by default the base mud, the setpoint
+    # that centres its static pressure in the window (the margins are smallest at the window depth)
     conv = TP.window_bar(spec, 400.0, cfg.params)
-    off = 5.0 * (1.0 - 400.0 / 1040.0)
-    assert TP.window_bar(spec, 400.0, cfg.params, mpd=True) == pytest.approx((conv[0] + off, conv[1] - off))
+    p_sp = max(0.5 * (conv[1] - conv[0]), 0.0)
+    assert spec.mpd[1].p_sp / 1e5 == pytest.approx(p_sp, abs=1e-9)
+    assert TP.window_bar(spec, 400.0, cfg.params, mpd=True) == pytest.approx((conv[0] + p_sp, conv[1] - p_sp))
     plans = TP.plan_trip(cfg, spec, swab={1000.0: 4.0, 400.0: 1.0})
     assert [t for t, *_ in plans] == ["calm", "v_0.5", "v_1", "calm_mpd"]
     durations = {t: {g.duration for g in plan.groups} for t, _, _, plan in plans}

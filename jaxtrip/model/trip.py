@@ -467,7 +467,7 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
                              complete=ctx.t2 <= jnp.minimum(t_end, t_record) + 0.5 * dt, rms_persist=rms_persist,
                              diverged_twin=diverged_twin, soft_tau=soft_tau)
     metrics.update(stand_progress(final.acc, ref=ref, active=params.control.active, n_lines=params.hoist.n_lines,
-                                  t_connection=t_conn))
+                                  t_connection=t_conn, t_end=jnp.minimum(t_end, t_record) + 0.5 * dt))
     if use_mpd:
         metrics.update(mpd.finish(final.mpd.acc, params.mpd, params.well.p_atm))
     if chi_gammas:

@@ -100,7 +100,7 @@ def track_stands(acc, *, k, tau, ref, dt, spooled, v_rig_hat, live):
                 st_s3=jnp.where(end, spooled, acc["st_s3"]), st_z3=jnp.where(end, z_hat, acc["st_z3"]))
 
 
-def stand_progress(acc, *, ref, active, n_lines, t_connection):
+def stand_progress(acc, *, ref, active, n_lines, t_connection, t_end):
     """Achieved motion against the plan, per stand (SI).
 
     The hoisted distance of stand k is the drive's travel in the frame its reference is
@@ -119,17 +119,23 @@ def stand_progress(acc, *, ref, active, n_lines, t_connection):
     finished at the speed the drive made good; fraction floored at MIN_TRAVEL_FRAC), and
     ``trip_time`` (achieved: stand times plus ``t_connection`` each) beside ``trip_time_plan``
     (:func:`jaxtrip.model.reference.trip_duration`). A reference that does not move (a
-    position hold) reaches its plan by definition (fraction 1)."""
+    position hold) reaches its plan by definition (fraction 1). A stand whose planned end lies
+    after the recorded run's end ``t_end`` was not covered: its travel and fraction are NaN (no
+    number, never a partial stand's), its time the planned one, and ``travel_frac_min`` is over
+    the covered stands (NaN if none; a sweep sizes its runs to cover every stand)."""
     n = acc["st_s0"].shape[0]
     travel = ref.direction * (2.0 / n_lines * (acc["st_s3"] - acc["st_s0"]) + active * (acc["st_z3"] - acc["st_z0"]))
     moving = (ref.t3 > ref.t0) & (ref.stand_length > 0)
-    frac = jnp.where(moving, travel / jnp.where(moving, ref.stand_length, 1.0), 1.0)
     t_move = ref.t3 - ref.t0
-    reached = frac >= 1.0 - TRAVEL_TOL
+    covered = ref.t3 + jnp.arange(n) * (t_move + t_connection) <= t_end
+    frac = jnp.where(moving, travel / jnp.where(moving, ref.stand_length, 1.0), 1.0)
+    reached = ~covered | (frac >= 1.0 - TRAVEL_TOL)
     stand_time = jnp.where(reached, t_move, t_move / jnp.maximum(frac, MIN_TRAVEL_FRAC))
-    return {"stand_travel": jnp.where(moving, travel, 0.0), "travel_frac": frac, "stand_time": stand_time,
-            "travel_frac_min": jnp.min(frac), "trip_time": jnp.sum(stand_time) + n * t_connection,
-            "trip_time_plan": n * (t_move + t_connection)}
+    frac = jnp.where(covered, frac, jnp.nan)
+    return {"stand_travel": jnp.where(covered, jnp.where(moving, travel, 0.0), jnp.nan), "travel_frac": frac,
+            "stand_time": stand_time,
+            "travel_frac_min": jnp.where(jnp.any(covered), jnp.min(jnp.where(covered, frac, jnp.inf)), jnp.nan),
+            "trip_time": jnp.sum(stand_time) + n * t_connection, "trip_time_plan": n * (t_move + t_connection)}
 
 
 def finish_metrics(acc, *, p_static, t1, t2, trip_time, complete, rms_persist, diverged_twin,

@@ -78,7 +78,7 @@ def _summary_frame(plan: SweepPlan, values: np.ndarray, names: list[str]):
     # sweep plan sizes every group to cover it, so this holds unless a group was cut short
     complete = hold | ~(v["t2"] > duration + 1e-6)
     window_cols = ["dp_bh_bar", "rms_persist_bar"] + (["p_win_mean_rel_bar"] if plan.window_mean else [])
-    must = [c for c in metrics.columns if c not in window_cols + ["p_slips_min_rel_bar", "p_slips_max_rel_bar",
+    must = [c for c in metrics.columns if c not in window_cols + ["travel_frac_min", "p_slips_min_rel_bar", "p_slips_max_rel_bar",
                                                                   "p_watch_min_rel_bar", "p_watch_max_rel_bar"]
             + list(MPD_COLUMNS)]
     finite = np.isfinite(metrics[must].to_numpy()).all(axis=1)
@@ -211,8 +211,12 @@ def mpd_table(df):
     mean in-slips swing with its 95 % t-interval half-width, its ratio to the partner mode
     without MPD (:data:`MPD_PARTNER`, the same seeds), the mean in-slips extremes, the mean
     moving-window dp, and the topside's extremes over the seeds: the highest and lowest choke
-    pressure, the highest pump rate, the mean saturated fraction of the controller ticks."""
+    pressure, the highest pump rate, the mean saturated fraction of the controller ticks, the
+    realisations with each MPD flag (``n_relief_valve``, ``n_rcd_rating``, ``n_choke_range``,
+    ``n_manifold_below_atm``) and those not ``ok`` (``n_not_ok``)."""
     import pandas as pd
+
+    from ...report.flags import MPD_FLAGS
 
     d = with_slips_swing(df)
     by = [c for c in ("mode", "Hs") if c in d.columns]
@@ -230,6 +234,10 @@ def mpd_table(df):
                      choke_p_min_bar=_extreme(sub["choke_p_min_bar"], np.nanmin),
                      bpp_q_max_m3_s=_extreme(sub["bpp_q_max_m3_s"], np.nanmax),
                      mpd_saturated_frac=cell_stats(sub["mpd_saturated_frac"])["mean"])
+            # the topside's failures (jaxtrip.report.flags): realisations with each MPD flag
+            flags = sub["flags"].fillna("").astype(str).str.split(";")
+            r.update({f"n_{f}": int(flags.map(lambda fs, f=f: f in fs).sum()) for f in MPD_FLAGS})
+        r["n_not_ok"] = int((sub["status"] != "ok").sum())
         recs.append(r)
     t = pd.DataFrame(recs)
     if len(t) and "mode" in t:   # each MPD mode's swing over its partner's in the same cell

@@ -8,6 +8,7 @@ from typing import Any
 
 from ...io import markdown_table
 from ...report.tables import _col_label, _fmt, _frame_md, _pivot_md
+from ...report.flags import CHOKE_LIMIT_S
 from .spec import HOLD_GAMMAS
 
 
@@ -66,7 +67,11 @@ def tables_markdown(tables: Mapping[str, Any], df=None, title: str | None = None
                   "without MPD (active_mpd / active, constant_mpd / constant; the same seeds). p_slips_*: "
                   "mean in-slips extremes relative to the mode's static pressure; dp_bh: mean over the "
                   "constant-speed window while moving. Choke and pump: the extremes over every seed "
-                  "(gauge choke pressure; the RCD rating is mpd.p_rcd_max).", "",
+                  "(gauge choke pressure; the RCD rating is mpd.p_rcd_max). n_relief_valve, n_rcd_rating, "
+                  "n_choke_range, n_manifold_below_atm: realisations with that MPD flag (the relief valve lifted; "
+                  "the choke pressure above the RCD rating; the choke's range exhausted for more than "
+                  f"{CHOKE_LIMIT_S:g} s; the manifold below atmospheric); n_not_ok: realisations whose status is "
+                  "not ok (operability and the trip plan count them as exceedances).", "",
                   _frame_md(tables["mpd"]), ""]
     cells = tables.get("cells")
     if cells is not None and len(cells):

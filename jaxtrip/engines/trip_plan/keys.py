@@ -40,6 +40,12 @@ PLAN_KEYS: dict[str, tuple[Any, str]] = {
     "mpd_retune": (True, "MPD modes: scale the swab model's gains mpd.k_st, k_sw, k_sg (given for the base well, "
                          "the bit at well.L_d) at each depth by the calm-sea steady swab there over that at well.L_d "
                          "(the back-pressure scheduled for the present string); false keeps them"),
+    "mpd_mud_sg": (None, "MPD modes: the MPD well's design mud weight [sg] (default: the base mud, well.rho_a); "
+                         "lighter than the pore gradient makes the back-pressure the only overbalance "
+                         "(jaxtrip.engines.trip_plan.mpd_design)"),
+    "mpd_setpoint": ("schedule", '"schedule": the surface back-pressure mpd.p_sp follows the bit depth, centring the '
+                                 "static pressure in the window at the window depth and at TD; \"fixed\": mpd.p_sp "
+                                 "at every depth"),
     "scatter": ("default", '"default" (jaxtrip/data/scatter_north_atlantic.csv) or a CSV path, as [operability]'),
     "tz_gamma": (3.3, "JONSWAP gamma for converting a Tz scatter to Tp (DNV-RP-C205 3.5.5), in [1, 7]"),
     "baseline": (None, 'mode the downtime saving is measured against (default "constant" if listed, else the first)'),

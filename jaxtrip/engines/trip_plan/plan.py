@@ -36,6 +36,9 @@ def _sweep_table(spec: PlanSpec, gains, *, modes, Hs, Tp, seeds, **extra) -> dic
     axes = list(CASED_AXES if spec.shoe_depth > 0 else DEPTH_AXES)
     for k in tuple(axes):
         table[k] = [w[k] for w in spec.wells]
+    if spec.mpd:      # the MPD modes' back-pressure setpoint per depth (mpd_design; no effect with mpd.on = 0)
+        axes.append("mpd.p_sp")
+        table["mpd.p_sp"] = [d.p_sp for d in spec.mpd]
     if gains is not None:
         axes += list(GAINS)
         for k in GAINS:
@@ -124,6 +127,11 @@ def describe_plan(plans, spec: PlanSpec) -> str:
         lines.append(f"  {tag} (v_peak = {v:g} m/s): {plan.n_scenarios} scenarios in {len(plan.groups)} compiled "
                      f"group(s), {', '.join(f'{d:g}' for d in durs)} s simulated (recorded to "
                      f"{float(plan.cfg.params.sim.t_record):g} s), {len(plan.chunks)} chunk(s)")
+    if spec.mpd:
+        lines.append(f"  MPD well: mud {spec.mpd_mud_sg:g} sg; back-pressure setpoint [bar] per bit depth (window "
+                     "drop / rise [bar]; pore margin without the back-pressure [bar]): "
+                     + ", ".join(f"{d.depth_m:g} m {d.p_sp / 1e5:.3g} ({d.dp_below_bar:.3g} / {d.dp_above_bar:.3g}; "
+                                 f"{d.margin_no_bp_bar:.3g})" for d in spec.mpd))
     if spec.mpd_retune:
         lines.append(f"  MPD gains {', '.join(GAINS)} per depth: scaled from {spec.gains_depth:g} m by the calm "
                      "sweep's steady swab (known once it has run)")

@@ -147,10 +147,12 @@ def tables_markdown(spec: PlanSpec, schedule, trip_time, downtime, *, title: str
                                   "up to the shoe and then stays." if spec.shoe_depth > 0 else
                                   "Open hole from the surface: the window is taken at the bit and narrows as the bit "
                                   "comes up.")
-             + (" An MPD mode's deviations are from its own static pressure (the choke's mpd.p_sp on top), read as "
-                "an MPD well whose lighter mud matches the conventional static pressure at TD: above TD its static "
-                "pressure is higher by p_sp (1 - TVD/TVD_TD), which widens its allowed drop and narrows its allowed "
-                "rise (the MPD columns)." if any(mode_mpd(m) for m in spec.modes) else ""),
+             + (f" MPD modes: the MPD well's mud of {spec.mpd_mud_sg:g} sg under a surface back-pressure that "
+                "follows the bit depth (columns MPD setpoint: the choke's mpd.p_sp, centring the static pressure in "
+                "the window at the window depth and at TD; jaxtrip.engines.trip_plan.mpd_design); their deviations "
+                "are from their own static pressure, their window that design's (the MPD columns); MPD margin without "
+                "BP: the pore margin if the back-pressure were lost (negative: the well would flow)."
+                if spec.mpd else ""),
              *([f"* MPD modes: the swab model's gains (mpd.k_st, k_sw, k_sg, given for the bit at "
                 f"{spec.gains_depth:g} m) scaled at each depth by the calm-sea steady swab there over the one at "
                 f"{spec.gains_depth:g} m (column MPD gain scale): the back-pressure scheduled for the present "
@@ -176,7 +178,8 @@ def tables_markdown(spec: PlanSpec, schedule, trip_time, downtime, *, title: str
     windows = [(lab, m) for lab, m in (("", plain_m), ("MPD ", mpd_m)) if m is not None]
     head = (["bit depth [m]", "window at [m]"]
             + [f"{lab}allowed {k} [bar]" for lab, _ in windows for k in ("drop", "rise")]
-            + [f"steady swab {m} [bar]" for m in spec.modes] + (["MPD gain scale"] if scale else []))
+            + [f"steady swab {m} [bar]" for m in spec.modes] + (["MPD gain scale"] if scale else [])
+            + (["MPD setpoint [bar]", "MPD margin without BP [bar]"] if spec.mpd else []))
 
     def at(m, d, col):
         return float(per_mode[(per_mode["mode"] == m) & (per_mode["bit_depth_m"] == d)][col].iloc[0])
@@ -188,7 +191,9 @@ def tables_markdown(spec: PlanSpec, schedule, trip_time, downtime, *, title: str
         rows.append([f"{d:g}", f"{at(m0, d, 'window_depth_m'):g}"]
                     + [_fmt(at(m, d, k), digits=4) for _, m in windows for k in ("dp_below_bar", "dp_above_bar")]
                     + [_fmt(at(m, d, "swab_steady_bar"), digits=3) for m in spec.modes]
-                    + ([_fmt(scale.get(d, math.nan), digits=3)] if scale else []))
+                    + ([_fmt(scale.get(d, math.nan), digits=3)] if scale else [])
+                    + ([_fmt(at(mpd_m, d, k), digits=3) for k in ("mpd_setpoint_bar", "mpd_margin_no_bp_bar")]
+                       if spec.mpd else []))
     parts += [f"## Window and calm-sea steady swab at {spec.v_swab:g} m/s per bit depth", "",
               markdown_table(head, rows), ""]
     for m in spec.modes:

@@ -85,6 +85,17 @@ def _at(c, mode, hs, tp, depth, v):
     return r.iloc[0] if len(r) else None
 
 
+def _mpd_columns(spec: PlanSpec, depth: float, mpd: bool) -> dict:
+    """An MPD mode's design at ``depth`` (:mod:`.mpd_design`): the scheduled back-pressure
+    ``mpd_setpoint_bar`` and the pore margin without it ``mpd_margin_no_bp_bar`` (negative: the
+    well flows if the back-pressure is lost); NaN for the other modes and without MPD."""
+    if not spec.mpd:
+        return {}
+    des = next((d for d in spec.mpd if math.isclose(d.depth_m, depth, abs_tol=1e-6)), None) if mpd else None
+    return {"mpd_setpoint_bar": des.p_sp / 1e5 if des else math.nan,
+            "mpd_margin_no_bp_bar": des.margin_no_bp_bar if des else math.nan}
+
+
 def schedule_table(counts, calm, spec: PlanSpec, gain_scales=None):
     """One row per (mode, Hs, Tp) and bin, ``bit_depth_m`` its deep end and ``bin_top_m`` its top.
 
@@ -106,7 +117,8 @@ def schedule_table(counts, calm, spec: PlanSpec, gain_scales=None):
     ``stand_time_s`` at v_safe (the slower end's mean, with its connection; inf at 0),
     ``bin_stands``, ``n_realisations`` and ``k_exceed`` (the governing end's at v_safe, at the
     slowest candidate when v_safe = 0) and ``mpd_gain_scale`` (MPD modes: the factor on the MPD
-    gains at the deep end, ``gain_scales`` ``{depth: s}``, 1 when not retuned; NaN otherwise)."""
+    gains at the deep end, ``gain_scales`` ``{depth: s}``, 1 when not retuned; NaN otherwise),
+    with MPD modes ``mpd_setpoint_bar`` and ``mpd_margin_no_bp_bar`` (:func:`_mpd_columns`)."""
     from ...model.params import mode_mpd
 
     import pandas as pd
@@ -138,7 +150,8 @@ def schedule_table(counts, calm, spec: PlanSpec, gain_scales=None):
                          **{k: float(deep[k]) for k in ("window_depth_m", "dp_below_bar", "dp_above_bar")},
                          "stand_time_s": st, "bin_stands": b.stands, "n_realisations": int(g["n"]),
                          "k_exceed": int(g["k"]),
-                         "mpd_gain_scale": ((gain_scales or {}).get(b.depth, 1.0) if mode_mpd(mode) else math.nan)})
+                         "mpd_gain_scale": ((gain_scales or {}).get(b.depth, 1.0) if mode_mpd(mode) else math.nan),
+                         **_mpd_columns(spec, b.depth, mode_mpd(mode))})
     order = {m: i for i, m in enumerate(spec.modes)}
     df = pd.DataFrame(rows)
     df = (df.assign(_m=df["mode"].map(order)).sort_values(["_m", "Hs", "Tp", "bit_depth_m"],

@@ -4,7 +4,6 @@ read here)."""
 from __future__ import annotations
 
 import dataclasses
-import itertools
 import math
 from typing import Any
 
@@ -55,6 +54,8 @@ class PlanSpec:
     sweep_options: dict
     n_needed: int
     warnings: tuple[str, ...]
+    mpd: tuple = ()                # per bin: the MPD design (mpd_design.MPDDesign) with MPD modes, else ()
+    mpd_mud_sg: float = 0.0        # the MPD design mud weight [sg] (0 without MPD modes)
     hindcast: Any = None           # the sea-state series for waiting on weather (plan.hindcast), or None
     hindcast_info: dict | None = None
 
@@ -104,27 +105,49 @@ def window_bar(spec_or_emw, depth: float, params, shoe_depth: float = 0.0, *, mp
     gauge pressure there ``p_choke + rho_a g TVD`` (``spec_or_emw``: a :class:`PlanSpec`, whose
     ``shoe_depth`` and ``td`` then apply, or a (pore, frac) pair in sg).
 
-    ``mpd``: an MPD mode, whose deviations are measured from its own static pressure, with the
-    choke holding ``mpd.p_sp`` on top. It is read as the MPD well's design: a mud lighter by
-    ``p_sp / (g TVD_TD)``, so that the static pressure at TD is the conventional one (as
-    ``jaxtrip operability`` does, at TD). Above TD that well's static pressure exceeds the
-    conventional one by ``p_sp (1 - TVD / TVD_TD)``, which widens the allowed drop and
-    narrows the allowed rise by as much (6.6 bar at a 1000 m shoe of a 1640 m well, 17 bar
-    setpoint)."""
+    ``mpd``: an MPD mode's window, that of the MPD well's design at this depth (its mud, the
+    scheduled back-pressure, the window at the window depth and at TD:
+    :mod:`.mpd_design`); it needs a :class:`PlanSpec` with MPD modes."""
+    if mpd:
+        if not isinstance(spec_or_emw, PlanSpec) or not spec_or_emw.mpd:
+            raise ValueError("window_bar: an MPD mode's window needs the plan's MPD design (a PlanSpec with MPD modes)")
+        des = next(m for m in spec_or_emw.mpd if math.isclose(m.depth_m, float(depth), abs_tol=1e-6))
+        return des.dp_below_bar, des.dp_above_bar
     if isinstance(spec_or_emw, PlanSpec):
         pore, frac, shoe_depth = spec_or_emw.pore_emw_sg, spec_or_emw.frac_emw_sg, spec_or_emw.shoe_depth
-        td = spec_or_emw.td if td is None else td
     else:
         pore, frac = spec_or_emw
     w = params.well
     c = math.cos(float(w.theta_d))
     g, tvd = float(w.g), window_depth(depth, shoe_depth) * c
     gauge = float(w.p_choke) + float(w.rho_a) * g * tvd
-    if mpd:
-        if td is None:
-            raise ValueError("window_bar: an MPD mode's window needs the total depth td")
-        gauge += float(params.mpd.p_sp) * (1.0 - tvd / (float(td) * c))
     return (gauge - pore * RHO_WATER * g * tvd) / BAR, (frac * RHO_WATER * g * tvd - gauge) / BAR
+
+
+def _mpd_designs(opt: dict, params, depths, shoe: float, td: float, pore: float, frac: float):
+    """``(designs per depth, mud sg)`` of the MPD modes (:mod:`.mpd_design`); each bad value
+    raises the one-line error of its key."""
+    from .mpd_design import check_mud, mpd_design
+
+    w, mp = params.well, params.mpd
+    mud = float(w.rho_a) / RHO_WATER if opt["mpd_mud_sg"] is None else opt["mpd_mud_sg"]
+    try:
+        mud = check_mud(mud)
+    except (TypeError, ValueError) as e:
+        raise _err("mpd_mud_sg", opt["mpd_mud_sg"], str(e) if isinstance(e, ValueError) else "must be a number [sg]")
+    how = _OPT.choice("mpd_setpoint", opt["mpd_setpoint"], ("schedule", "fixed"))
+    c = math.cos(float(w.theta_d))
+    cap = float(mp.sp_cap) * float(mp.p_rcd_max)
+    out = []
+    for d in depths:
+        try:
+            out.append(mpd_design(pore_sg=pore, frac_sg=frac, mud_sg=mud, depth=d, z_window=window_depth(d, shoe) * c,
+                                  z_td=td * c, p_choke=float(w.p_choke), g=float(w.g), p_cap=cap,
+                                  p_fixed=float(mp.p_sp) if how == "fixed" else None))
+        except ValueError as e:
+            key = "mpd_setpoint" if how == "fixed" and "outside" in str(e) else "mpd_mud_sg"
+            raise _err(key, opt[key] if opt[key] is not None else mud, str(e)) from None
+    return tuple(out), mud
 
 
 def _modes(v: Any, params) -> tuple[str, ...]:
@@ -208,12 +231,10 @@ def _window(opt: dict, params, depths, shoe: float, td: float, modes) -> tuple[f
                    f"= {pore:g} sg (lower bound above the upper)")
     from ...model.params import mode_mpd
 
-    for d, mpd in itertools.product(depths, sorted({bool(mode_mpd(m)) for m in modes})):
-        lo, hi = window_bar((pore, frac), d, params, shoe, mpd=mpd, td=td)
-        if mpd and not hi > 0:
-            raise _err("frac_emw_sg", frac, f"the MPD modes' static pressure (the choke's mpd.p_sp = "
-                       f"{float(params.mpd.p_sp) / BAR:g} bar over a mud lightened to match TD) exceeds the fracture "
-                       f"pressure at {window_depth(d, shoe):g} m: lower mpd.p_sp or check the window")
+    if not any(not mode_mpd(m) for m in modes):
+        return pore, frac        # MPD modes alone: their own design's window (_mpd_designs)
+    for d in depths:
+        lo, hi = window_bar((pore, frac), d, params, shoe)
         if not lo > 0:
             raise _err("pore_emw_sg", pore, f"must be below the mud's static equivalent density at the bit "
                        f"depth {d:g} m (well.rho_a = {float(params.well.rho_a):g} kg/m^3): the static well "
@@ -277,6 +298,10 @@ def parse_plan(cfg) -> PlanSpec:
     # the shoe a bin end: the smallest margin of the bin holding it (depths.with_shoe)
     depths = with_shoe(_depths(opt, p, td, cell_length), shoe, shallowest_depth(float(p.well.L_bha), cell_length))
     pore, frac = _window(opt, p, depths, shoe, td, modes)
+    from ...model.params import mode_mpd
+
+    has_mpd = any(mode_mpd(m) for m in modes)
+    designs, mud_mpd = _mpd_designs(opt, p, depths, shoe, td, pore, frac) if has_mpd else ((), 0.0)
     # the below-bit cells' CFL length at sim.dt (check_cfl's Courant limit 0.9)
     min_bb_cell = math.sqrt(float(p.well.beta_bb) / float(p.well.rho_bb)) * float(p.sim.dt) / 0.9
     wells = depth_wells(depths, td, float(p.well.L_bha), int(p.sim.n_bha_cells), cell_length, min_bb_cell,
@@ -289,8 +314,6 @@ def parse_plan(cfg) -> PlanSpec:
         raise _err("v_swab", opt["v_swab"], "must be > 0 m/s")
     _speeds([v_swab], p)   # fits the stand
     scatter = table_scatter(opt, cfg, _OPT)[1]
-    from ...model.params import mode_mpd
-
     retune = _OPT.flag("mpd_retune", opt["mpd_retune"]) and any(mode_mpd(m) for m in modes)
     gains_depth = float(p.well.L_d)
     if retune and not any(math.isclose(d, gains_depth, abs_tol=1e-6) for d in depths):
@@ -300,6 +323,12 @@ def parse_plan(cfg) -> PlanSpec:
     sweep_options = passed_sweep_options(opt, _OPT)
     nn = n_needed(epsilon, confidence)
     warns = seeds_warnings(_OPT, len(seeds), criterion, epsilon, confidence)
+    if not has_mpd and (opt["mpd_mud_sg"] is not None or opt["mpd_setpoint"] != "schedule"):
+        warns.append("plan.mpd_mud_sg / plan.mpd_setpoint apply to MPD modes only: no MPD mode is listed")
+    under = [d.depth_m for d in designs if not d.overbalanced_without_bp]
+    if under:
+        warns.append(f"the MPD mud ({mud_mpd:g} sg) is underbalanced without its back-pressure at the bit depths "
+                     + ", ".join(f"{d:g}" for d in under) + " m: the well would flow if the back-pressure were lost")
     if not p.trip.remove_stands and int(p.trip.n_stands) > 1:
         warns.append("trip.remove_stands = false: the stands pulled in a realisation stay on the hook")
     return PlanSpec(modes=modes, Hs=Hs, Tp=Tp, speeds=speeds, seeds=seeds, epsilon=epsilon, confidence=confidence,
@@ -309,5 +338,5 @@ def parse_plan(cfg) -> PlanSpec:
                     bins=depth_bins(depths, float(p.trip.stand_length)), wells=wells, v_swab=v_swab,
                     cell_length=cell_length, n_stands=int(p.trip.n_stands),
                     stand_length=float(p.trip.stand_length), scatter=scatter, baseline=baseline,
-                    sweep_options=sweep_options, n_needed=nn, warnings=tuple(warns),
+                    sweep_options=sweep_options, n_needed=nn, warnings=tuple(warns), mpd=designs, mpd_mud_sg=mud_mpd,
                     **dict(zip(("hindcast", "hindcast_info"), table_hindcast(opt, cfg, _OPT, scatter))))

@@ -1,0 +1,99 @@
+"""The MPD well's design at each bit depth of a trip plan: its mud, the surface back-pressure
+setpoint that follows the bit depth, the window it leaves and whether the well stays
+overbalanced if the back-pressure is lost (issue 28, "MPD as practised").
+
+An MPD trip holds the bottom-hole pressure with a lighter mud (``plan.mpd_mud_sg``, the MPD
+design mud weight) and a surface back-pressure ``p_sp`` that the choke keeps on the sealed
+annulus (``mpd.p_sp``). The static gauge pressure at TVD z is ``p_choke + p_sp + rho_mud g z``.
+The open hole lies from the shoe (or the surface) to TD, so the window is checked at the two
+ends of what the bit's pressure reaches:
+
+* the window point ``z_w`` (:func:`~.spec.window_depth`: the bit below the shoe, the shoe while
+  the bit is in the casing), where the fracture margin is smallest for any mud lighter than
+  the fracture gradient (the margin ``(frac - mud) g z - p_sp`` grows with z);
+* the well bottom ``z_td``, where the pore margin ``p_sp + (mud - pore) g z`` is smallest when
+  the mud is lighter than the pore gradient (the MPD-only overbalance).
+
+Between the two the margins are linear in z, so these ends bound them. With a conventional
+mud (between the pore and fracture gradients) both margins are smallest at ``z_w`` and the
+window is the conventional one.
+
+Setpoint schedule (``plan.mpd_setpoint = "schedule"``, the default): at each bit depth the
+``p_sp`` that centres the static pressure in that window, i.e. makes the allowed drop equal
+the allowed rise (the largest symmetric window), ``p_sp = (R0 - D0) / 2`` with ``D0 = p_choke +
+min_z (mud - pore) g z`` and ``R0 = min_z (frac - mud) g z - p_choke``, clipped to [0, ``mpd.sp_cap
+mpd.p_rcd_max``] (the controller's own cap). ``"fixed"``: ``mpd.p_sp`` at every depth.
+
+Lost back-pressure: without ``p_sp`` the pore margin is ``p_choke + min_z (mud - pore) g z``;
+a negative one means the well would flow if the RCD or the choke failed (reported per depth,
+``mpd_margin_no_bp_bar``; a warning, not an error: MPD wells are designed so on purpose).
+
+The simulated MPD trips hold the scheduled setpoint on the base config's mud column; their
+deviations are measured from their own static pressure, so the design mud enters through the
+window only. Where ``plan.mpd_mud_sg`` differs from the base mud the column's inertia, wave
+speed and friction are the base mud's (off by the density ratio, a few per cent).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from ..operability.window import BAR, RHO_WATER
+
+__all__ = ["MPDDesign", "mpd_design"]
+
+
+@dataclasses.dataclass(frozen=True)
+class MPDDesign:
+    """The MPD well at one bit depth: setpoint [Pa, gauge], the window it leaves [bar] (allowed
+    drop and rise of the bottom-hole pressure from its static value) and the pore margin
+    without the back-pressure [bar] (negative: underbalanced if the back-pressure is lost)."""
+
+    depth_m: float
+    p_sp: float
+    dp_below_bar: float
+    dp_above_bar: float
+    margin_no_bp_bar: float
+
+    @property
+    def overbalanced_without_bp(self) -> bool:
+        return self.margin_no_bp_bar > 0.0
+
+
+def mpd_design(*, pore_sg: float, frac_sg: float, mud_sg: float, depth: float, z_window: float, z_td: float,
+               p_choke: float, g: float, p_cap: float, p_fixed: float | None = None) -> MPDDesign:
+    """The MPD design at bit depth ``depth`` (module docstring): TVDs ``z_window`` (the window
+    point) and ``z_td`` (the well bottom) [m], ``p_choke`` the base well's top gauge pressure
+    [Pa], ``p_cap`` the setpoint's cap [Pa]; ``p_fixed`` a fixed setpoint [Pa] instead of the
+    schedule. Raises ValueError (the caller names its key) when the setpoint lies outside
+    [0, p_cap] or leaves no window."""
+    zs = (float(z_window), float(z_td))
+    rho = RHO_WATER * g
+    d0 = p_choke + min((mud_sg - pore_sg) * rho * z for z in zs)
+    r0 = min((frac_sg - mud_sg) * rho * z for z in zs) - p_choke
+    if p_fixed is None:
+        p_sp = max(0.5 * (r0 - d0), 0.0)
+        if p_sp > p_cap:
+            raise ValueError(f"the setpoint schedule at the bit depth {depth:g} m asks for {p_sp / BAR:.3g} bar, outside "
+                             f"[0, mpd.sp_cap mpd.p_rcd_max = {p_cap / BAR:g} bar]: use a heavier MPD mud")
+    else:
+        p_sp = float(p_fixed)
+        if not 0.0 <= p_sp <= p_cap:
+            raise ValueError(f"the setpoint {p_sp / BAR:g} bar lies outside [0, mpd.sp_cap mpd.p_rcd_max = "
+                             f"{p_cap / BAR:g} bar]")
+    drop, rise = (d0 + p_sp) / BAR, (r0 - p_sp) / BAR
+    if not (drop > 0 and rise > 0):
+        side = "pore" if not drop > 0 else "fracture"
+        raise ValueError(f"at the bit depth {depth:g} m the MPD well's static pressure (mud {mud_sg:g} sg, setpoint "
+                         f"{p_sp / BAR:.3g} bar, capped at {p_cap / BAR:g} bar) is past the {side} pressure: no "
+                         "window is left")
+    return MPDDesign(depth_m=float(depth), p_sp=p_sp, dp_below_bar=drop, dp_above_bar=rise,
+                     margin_no_bp_bar=d0 / BAR)
+
+
+def check_mud(mud_sg: float) -> float:
+    """``plan.mpd_mud_sg`` as a float (ValueError when not a positive finite number)."""
+    v = float(mud_sg)
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError("must be a positive mud weight [sg]")
+    return v

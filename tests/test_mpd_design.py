@@ -1,0 +1,122 @@
+"""The MPD well's design per bit depth of a trip plan (issue 28, "MPD as practised"): the
+back-pressure setpoint that follows the bit depth, the window it leaves at the window depth
+and at TD, and the pore margin if the back-pressure is lost, against hand hydrostatics; the
+plan's MPD sweeps carry that setpoint per depth; bad input gives one line naming the key."""
+from __future__ import annotations
+
+import math
+import tomllib
+
+import pytest
+
+from jaxtrip.config import ConfigError
+from jaxtrip.engines import trip_plan as TP
+from jaxtrip.engines.trip_plan.mpd_design import mpd_design
+from engine_configs import config_from_dict
+
+G, BAR = 9.81, 1e5
+PLAN = """\
+"trip.n_stands" = 2
+"trip.t_connection" = 60.0
+"trip.remove_stands" = true
+"mpd.rcd" = true
+a_peak = 0.25
+[run]
+seed = 0
+[well]
+L_d = 1600.0
+L_bb = 40.0
+[plan]
+modes = ["active", "active_mpd"]
+Hs = [4.0]
+Tp = [11.0]
+speeds = [0.5, 1.0]
+seeds = 3
+criterion = "estimate"
+epsilon = 0.01
+pore_emw_sg = 0.96
+frac_emw_sg = 1.16
+shoe_depth = 1000.0
+depths = [1600.0, 1000.0, 800.0]
+mpd_mud_sg = 1.00
+"""
+
+
+def _spec(overrides=()):
+    return TP.parse_plan(config_from_dict(tomllib.loads(PLAN), name="mpdplan", overrides=list(overrides)))
+
+
+def _hand(mud, window_tvd, td_tvd, pore=0.96, frac=1.16):
+    """Hydrostatics by hand: static gauge p_sp + mud rho_w g z; the drop margin p_sp + (mud - pore)
+    rho_w g z is smallest at the deeper point for a mud lighter than the pore gradient, the rise
+    margin (frac - mud) rho_w g z - p_sp at the shallower; equal margins give p_sp."""
+    rg = 1000.0 * G
+    drop0 = min((mud - pore) * rg * z for z in (window_tvd, td_tvd))
+    rise0 = min((frac - mud) * rg * z for z in (window_tvd, td_tvd))
+    p_sp = max((rise0 - drop0) / 2.0, 0.0)
+    return p_sp, (drop0 + p_sp) / BAR, (rise0 - p_sp) / BAR, drop0 / BAR
+
+
+def test_setpoint_schedule_centres_the_window_by_hand():
+    spec = _spec()
+    assert spec.mpd_mud_sg == pytest.approx(1.00)
+    td = 1640.0
+    for des, d in zip(spec.mpd, (1600.0, 1000.0, 800.0)):
+        p_sp, drop, rise, no_bp = _hand(1.00, max(d, 1000.0), td)
+        assert des.depth_m == d
+        assert des.p_sp == pytest.approx(p_sp, rel=1e-9)
+        assert (des.dp_below_bar, des.dp_above_bar) == pytest.approx((drop, rise), rel=1e-9)
+        assert des.margin_no_bp_bar == pytest.approx(no_bp, rel=1e-9) and des.overbalanced_without_bp
+        # centred: the margins equal, and the conventional 1.06 sg mud's smallest margin kept
+        assert drop == pytest.approx(rise, rel=1e-9)
+        assert drop == pytest.approx((1.16 - 1.06) * 1000 * G * max(d, 1000.0) / BAR, rel=1e-9)
+    # 5.89 bar at the shoe: (0.16 - 0.04) / 2 x 1000 kg/m^3 x g x 1000 m
+    assert spec.mpd[1].p_sp / BAR == pytest.approx(0.06 * G * 1000 * 1000 / BAR, rel=1e-9)
+    # the MPD window is that design's; the conventional mode keeps its own
+    assert TP.window_bar(spec, 1000.0, None, mpd=True) == (spec.mpd[1].dp_below_bar, spec.mpd[1].dp_above_bar)
+    p = config_from_dict(tomllib.loads(PLAN), name="mpdplan").params
+    lo, hi = TP.window_bar(spec, 1000.0, p)
+    assert lo == pytest.approx(0.10 * 1000 * G * 1000 / BAR, rel=1e-3) and hi == pytest.approx(lo, rel=1e-3)
+
+
+def test_mud_below_the_pore_gradient_is_underbalanced_without_back_pressure():
+    """0.94 sg under a 0.96 sg pore gradient: the back-pressure is the only overbalance (a
+    warning names the depths), the drop margin is smallest at TD."""
+    spec = _spec(["plan.mpd_mud_sg=0.94"])
+    for des, d in zip(spec.mpd, (1600.0, 1000.0, 800.0)):
+        p_sp, drop, rise, no_bp = _hand(0.94, max(d, 1000.0), 1640.0)
+        assert des.p_sp == pytest.approx(p_sp, rel=1e-9) and des.margin_no_bp_bar == pytest.approx(no_bp, rel=1e-9)
+        assert no_bp < 0 and not des.overbalanced_without_bp
+    assert any("underbalanced without its back-pressure" in w for w in spec.warnings)
+
+
+def test_the_plan_sweeps_carry_the_setpoint_per_depth():
+    spec = _spec()
+    cfg = config_from_dict(tomllib.loads(PLAN), name="mpdplan")
+    plans = TP.plan_trip(cfg, spec)
+    for tag, _, sub, _ in plans:
+        table = sub.table("sweep")
+        assert table["mpd.p_sp"] == pytest.approx([d.p_sp for d in spec.mpd]), tag
+        assert "mpd.p_sp" in table["zip"][0]
+
+
+@pytest.mark.parametrize("over, key, words", [
+    (["plan.mpd_mud_sg=0.5"], "plan.mpd_mud_sg", "outside"),          # the schedule asks for more than the cap
+    (["plan.mpd_mud_sg=1.3"], "plan.mpd_mud_sg", "fracture"),         # heavier than the fracture gradient
+    (["plan.mpd_mud_sg=-1"], "plan.mpd_mud_sg", "positive"),
+    (["plan.mpd_setpoint=\"fixed\"", "mpd.p_sp=40e5"], "mpd.p_sp", "cap"),     # the config layer refuses it
+    (["plan.mpd_setpoint=\"fixed\"", "mpd.p_sp=20e5"], "plan.mpd_mud_sg", "fracture"),
+    (["plan.mpd_setpoint=\"sometimes\""], "plan.mpd_setpoint", "schedule"),
+])
+def test_bad_mpd_design_one_line_naming_the_key(over, key, words):
+    with pytest.raises(ConfigError) as e:
+        _spec(over)
+    assert e.value.key == key and words in str(e.value) and "\n" not in str(e.value), str(e.value)
+
+
+def test_design_function_edges():
+    # a mud heavy enough on its own: no back-pressure
+    d = mpd_design(pore_sg=0.96, frac_sg=1.16, mud_sg=1.10, depth=1000.0, z_window=1000.0, z_td=1640.0,
+                   p_choke=0.0, g=G, p_cap=31.5e5)
+    assert d.p_sp == 0.0 and d.dp_above_bar == pytest.approx(0.06 * 1000 * G * 1000 / BAR)
+    assert math.isclose(d.margin_no_bp_bar, 0.14 * 1000 * G * 1000 / BAR)
