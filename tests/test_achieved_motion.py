@@ -17,7 +17,7 @@ import jax
 import numpy as np
 import pytest
 
-from jaxtrip.model.drawworks import steady_hoisting, top_hoisting_speed
+from jaxtrip.model.drawworks import stand_top_speed, steady_hoisting, top_hoisting_speed
 from jaxtrip.model.params import Params
 from jaxtrip.report.flags import CHOKE_LIMIT_S, DRIVE_LIMITED_FRAC, status_and_flags
 
@@ -46,9 +46,15 @@ def test_top_speed_matches_lossless_closed_form():
     # friction only costs speed
     assert top_hoisting_speed(p.hoist, p.control, 1.2e6)["v_power"] < \
         top_hoisting_speed(hp, p.control, 1.2e6)["v_power"]
+    # over a stand out the drum spools n_lines / 2 x 30 m onto a larger radius: at a heavy load the
+    # armature's R_a i^2 (i ~ gamma) then costs speed, and the stand's top speed is its end's
+    spool_end = float(hp.spooled0) + 0.5 * float(hp.n_lines) * 30.0
+    assert stand_top_speed(hp, p.control, 1.2e6, 30.0)["v_power"] == pytest.approx(
+        top_hoisting_speed(hp, p.control, 1.2e6, spooled=spool_end)["v_power"], rel=1e-12)
+    assert stand_top_speed(hp, p.control, 1.2e6, 30.0)["v_power"] < top_hoisting_speed(hp, p.control, 1.2e6)["v_power"]
 
 
-def test_deep_string_above_top_speed_is_not_ok_through_sweep():
+def test_deep_string_above_top_speed_is_not_ok_through_sweep(tmp_path):
     """The review's case through ``jaxtrip.sweep``: 4190 m of string, default 2.6 MW drive. The
     drive's top speed there is about 1.02 m/s (``check --print``), so a 1.1 m/s plan cannot be
     made good and 0.8 m/s can."""
@@ -60,7 +66,10 @@ def test_deep_string_above_top_speed_is_not_ok_through_sweep():
            "sweep": {"v_peak": [0.8, 1.1], "seeds": 1}}
     top = derived_values(jaxtrip.config_from_dict(cfg).params)["v_hoist_top_m_s"]
     assert 0.8 < top < 1.1
-    df = jaxtrip.sweep(cfg).set_index("v_peak")
+    df = jaxtrip.sweep(cfg, tmp_path / "deep").set_index("v_peak")
+    text = (tmp_path / "deep" / "summary.csv").read_text()    # no number written as nan / inf (empty cells)
+    assert "nan" not in text.lower() and "inf" not in text.lower()
+    assert df["rms_persist_bar"].isna().all()                  # read back as NaN (no twin here)
     slow, fast = df.loc[0.8], df.loc[1.1]
     assert slow["status"] == "ok", slow["flags"]
     assert slow["travel_frac_min"] == pytest.approx(1.0, abs=0.005)

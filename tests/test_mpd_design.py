@@ -46,13 +46,15 @@ def _spec(overrides=()):
     return TP.parse_plan(config_from_dict(tomllib.loads(PLAN), name="mpdplan", overrides=list(overrides)))
 
 
-def _hand(mud, window_tvd, td_tvd, pore=0.96, frac=1.16):
-    """Hydrostatics by hand: static gauge p_sp + mud rho_w g z; the drop margin p_sp + (mud - pore)
-    rho_w g z is smallest at the deeper point for a mud lighter than the pore gradient, the rise
-    margin (frac - mud) rho_w g z - p_sp at the shallower; equal margins give p_sp."""
+def _hand(mud, window_tvd, td_tvd, pore=0.96, frac=1.16, shoe_tvd=1000.0):
+    """Hydrostatics by hand over the open hole [shoe, TD] (and the window point): static gauge
+    p_sp + mud rho_w g z; the drop margin p_sp + (mud - pore) rho_w g z is smallest at TD for a
+    mud lighter than the pore gradient, the rise margin (frac - mud) rho_w g z - p_sp at the
+    shoe; equal margins give p_sp."""
     rg = 1000.0 * G
-    drop0 = min((mud - pore) * rg * z for z in (window_tvd, td_tvd))
-    rise0 = min((frac - mud) * rg * z for z in (window_tvd, td_tvd))
+    zs = (shoe_tvd, window_tvd, td_tvd)
+    drop0 = min((mud - pore) * rg * z for z in zs)
+    rise0 = min((frac - mud) * rg * z for z in zs)
     p_sp = max((rise0 - drop0) / 2.0, 0.0)
     return p_sp, (drop0 + p_sp) / BAR, (rise0 - p_sp) / BAR, drop0 / BAR
 
@@ -67,11 +69,11 @@ def test_setpoint_schedule_centres_the_window_by_hand():
         assert des.p_sp == pytest.approx(p_sp, rel=1e-9)
         assert (des.dp_below_bar, des.dp_above_bar) == pytest.approx((drop, rise), rel=1e-9)
         assert des.margin_no_bp_bar == pytest.approx(no_bp, rel=1e-9) and des.overbalanced_without_bp
-        # centred: the margins equal, and the conventional 1.06 sg mud's smallest margin kept
+        # centred: the margins equal the conventional 1.06 sg mud's at the shoe, the open hole's top
         assert drop == pytest.approx(rise, rel=1e-9)
-        assert drop == pytest.approx((1.16 - 1.06) * 1000 * G * max(d, 1000.0) / BAR, rel=1e-9)
-    # 5.89 bar at the shoe: (0.16 - 0.04) / 2 x 1000 kg/m^3 x g x 1000 m
-    assert spec.mpd[1].p_sp / BAR == pytest.approx(0.06 * G * 1000 * 1000 / BAR, rel=1e-9)
+        assert drop == pytest.approx((1.16 - 1.06) * 1000 * G * 1000.0 / BAR, rel=1e-9)
+        # 5.89 bar: (0.16 - 0.04) / 2 x 1000 kg/m^3 x g x 1000 m, the shoe governing at every depth
+        assert des.p_sp / BAR == pytest.approx(0.06 * G * 1000 * 1000 / BAR, rel=1e-9)
     # the MPD window is that design's; the conventional mode keeps its own
     assert TP.window_bar(spec, 1000.0, None, mpd=True) == (spec.mpd[1].dp_below_bar, spec.mpd[1].dp_above_bar)
     p = config_from_dict(tomllib.loads(PLAN), name="mpdplan").params
@@ -120,3 +122,11 @@ def test_design_function_edges():
                    p_choke=0.0, g=G, p_cap=31.5e5)
     assert d.p_sp == 0.0 and d.dp_above_bar == pytest.approx(0.06 * 1000 * G * 1000 / BAR)
     assert math.isclose(d.margin_no_bp_bar, 0.14 * 1000 * G * 1000 / BAR)
+    # a surface pressure of the base well (well.p_choke) is lost with the back-pressure
+    d2 = mpd_design(pore_sg=0.96, frac_sg=1.16, mud_sg=1.10, depth=1000.0, z_window=1000.0, z_td=1640.0,
+                    p_choke=2e5, g=G, p_cap=31.5e5)
+    assert d2.margin_no_bp_bar == pytest.approx(d.margin_no_bp_bar)
+    # with the bit below the shoe, the shoe's fracture margin counts (the static pressure acts there)
+    deep = mpd_design(pore_sg=0.96, frac_sg=1.16, mud_sg=1.00, depth=1600.0, z_window=1600.0, z_td=1640.0,
+                      p_choke=0.0, g=G, p_cap=31.5e5, z_shoe=1000.0)
+    assert deep.dp_above_bar == pytest.approx(0.16 * 1000 * G * 1000 / BAR - deep.p_sp / BAR)

@@ -35,8 +35,9 @@ Formulas (the model's own, :mod:`jaxtrip.model.downhole`; x along the hole, c = 
   uses (steel over the string cell, mud over the smaller hydraulic cell; it refuses > 0.9)
   and the below-bit volume's ``omega_bb dt`` (it refuses > 1.8);
 * the drawworks' top hoisting speed at the static hook load, from the drive's power and
-  voltage limits (:func:`jaxtrip.model.drawworks.top_hoisting_speed`): a trip planned faster
-  saturates the drive and ends ``speed_not_reached``;
+  voltage limits, the smaller at the stand's two ends (the drum's radius grows as it spools:
+  :func:`jaxtrip.model.drawworks.stand_top_speed`): a trip planned faster saturates the
+  drive and ends ``speed_not_reached``;
 * annulus quarter-wave period ``4 L / c_a`` with L = L_d + L_bb, the mud column from the
   open top to the closed well bottom (an estimate: the below-bit volume is lumped in the
   model and the BHA narrows the annulus).
@@ -49,7 +50,7 @@ from typing import Any
 import numpy as np
 
 from . import downhole
-from .drawworks import top_hoisting_speed
+from .drawworks import stand_top_speed
 from .params import Params
 
 __all__ = ["derived_values", "format_derived", "static_hook_load", "courant_numbers", "DERIVED", "CASING_ROWS",
@@ -75,7 +76,7 @@ DERIVED: dict[str, tuple[str, str]] = {
     "weight_in_air_kN": ("string weight in air (pipe + BHA)", "kN"),
     "hook_load_static_kN": ("static hook load (buoyed weight)", "kN"),
     "buoyancy_factor": ("buoyed weight / weight in air", "-"),
-    "v_hoist_top_m_s": ("drawworks' top hoisting speed at the static hook load", "m/s"),
+    "v_hoist_top_m_s": ("drawworks' top hoisting speed over a stand at the static hook load", "m/s"),
     "v_hoist_power_m_s": ("  its power limit u i = P_max", "m/s"),
     "v_hoist_voltage_m_s": ("  its voltage limit u = u_max", "m/s"),
     "c_steel_m_s": ("axial steel wave speed sqrt(E/rho_p)", "m/s"),
@@ -207,7 +208,8 @@ def derived_values(params: Params) -> dict[str, float]:
     if cased:
         out.update(D_casing_inner_m=diam(v["A_c"]), A_annulus_cased_m2=v["A_c"] - A_o, L_cased_m=v["shoe_depth"],
                    L_open_pipe_m=v["L_d"] - v["L_bha"] - v["shoe_depth"])
-    top = top_hoisting_speed(params.hoist, params.control, hook, g=v["g"])
+    top = stand_top_speed(params.hoist, params.control, hook, _scalar(params.trip.stand_length, "trip.stand_length"),
+                          _scalar(params.trip.direction, "trip.direction"), g=v["g"])
     out.update(v_hoist_top_m_s=top["v_top"], v_hoist_power_m_s=top["v_power"], v_hoist_voltage_m_s=top["v_voltage"])
     out.update(courant_numbers(params))
     out["T_quarter_annulus_s"] = 4.0 * (v["L_d"] + v["L_bb"]) / speeds["annulus"]

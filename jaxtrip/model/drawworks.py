@@ -11,11 +11,21 @@ rest) puts the motor rows of the hoist model (2.5), (2.8), (2.52) in balance:
 * power: ``P = u i``.
 
 Both ``u`` and ``P`` grow with ``w``, so each limit (``control.u_max``, ``control.P_max``)
-gives one top speed, found by bisection; the drive's top speed is the smaller one. The
-exact w^2 terms of the Lagrangian (drum inertia changing with the layer) are left out: they
-vanish on a layer and are below 1e-3 of the torque within one. ``jaxtrip check --print`` shows
-these speeds at the static hook load; a trip planned faster saturates the drive and ends
-``speed_not_reached`` (:mod:`jaxtrip.report.flags`).
+gives one top speed, found by bisection; the drive's top speed is the smaller one. The limit
+is electrical, |u i_a| (the drive limiter, :func:`jaxtrip.model.controller.power_limited_voltage`),
+so the armature's R_a i^2 counts: at 4190 m of the thesis's pipe about half the 2.6 MW.
+
+The drum's radius grows with the line spooled on it, and with it gamma and the current for
+the same hook load (R_a i^2 grows as gamma^2), so the top speed falls along a stand: tripping
+out of the thesis's rig spools ``n_lines / 2`` x 30 m = 180 m of line from
+``hoist.spooled0`` = 410 m, onto the next layer. :func:`stand_top_speed` takes the smaller of
+the speeds at the stand's two ends (the radius is monotone in the spooled length). The
+Lagrangian's w^2 terms (the drum inertia changing with the radius, 1/2 J_theta w^2) are left
+out: 7e-4 of the torque at the 4190 m case's top speed, which they lower by 0.16 %.
+``jaxtrip check --print`` shows the stand's top speeds at the static hook load; a trip
+planned faster saturates the drive and ends ``speed_not_reached`` (:mod:`jaxtrip.report.flags`).
+Rig at rest: heave compensation (|gamma w| up to the trip speed plus the rig's) and the mud's
+drag while moving ask for more.
 """
 from __future__ import annotations
 
@@ -26,13 +36,15 @@ import numpy as np
 from . import hoist
 from .params import ControlParams, HoistParams
 
-__all__ = ["steady_hoisting", "top_hoisting_speed"]
+__all__ = ["steady_hoisting", "top_hoisting_speed", "stand_top_speed"]
 
 
-def steady_hoisting(hp: HoistParams, F_hl: float, v: float, g: float = 9.81) -> dict[str, float]:
+def steady_hoisting(hp: HoistParams, F_hl: float, v: float, g: float = 9.81,
+                    spooled: float | None = None) -> dict[str, float]:
     """Armature current [A], voltage [V] and electrical power [W] of steady hoisting at block
-    speed ``v`` [m/s] with hook load ``F_hl`` [N] (module docstring), at ``hoist.spooled0``."""
-    r_d = float(hoist.drum_geometry(hp, hp.spooled0)["r_d"])
+    speed ``v`` [m/s] with hook load ``F_hl`` [N] (module docstring), with ``spooled`` m of line
+    on the drum (default ``hoist.spooled0``)."""
+    r_d = float(hoist.drum_geometry(hp, hp.spooled0 if spooled is None else spooled)["r_d"])
     gam = float(hoist.gamma_of(hp, r_d))
     w = v / gam
     tau_f = float(np.asarray(hoist.friction_torque(hp, w, F_hl, r_d, g)))
@@ -54,13 +66,26 @@ def _bisect(f, hi: float, n: int = 60) -> float:
     return lo
 
 
-def top_hoisting_speed(hp: HoistParams, cp: ControlParams, F_hl: float, g: float = 9.81) -> dict[str, float]:
-    """Top steady hoisting speeds [m/s] at hook load ``F_hl`` [N]: ``v_power`` (``u i =
-    control.P_max``), ``v_voltage`` (``u = control.u_max``) and ``v_top``, the smaller."""
+def top_hoisting_speed(hp: HoistParams, cp: ControlParams, F_hl: float, g: float = 9.81,
+                       spooled: float | None = None) -> dict[str, float]:
+    """Top steady hoisting speeds [m/s] at hook load ``F_hl`` [N] with ``spooled`` m of line on
+    the drum (default ``hoist.spooled0``): ``v_power`` (``u i = control.P_max``), ``v_voltage``
+    (``u = control.u_max``) and ``v_top``, the smaller."""
     P_max, u_max = float(cp.P_max), float(cp.u_max)
-    v_free = float(hoist.gamma_of(hp, hoist.drum_geometry(hp, hp.spooled0)["r_d"])) * u_max / float(hp.K_v)
+    sp = hp.spooled0 if spooled is None else spooled
+    v_free = float(hoist.gamma_of(hp, hoist.drum_geometry(hp, sp)["r_d"])) * u_max / float(hp.K_v)
     # at v = P_max / (F_hl + m_t g) the lifting work alone takes P_max: a bracket for the power
-    v_p = _bisect(lambda v: steady_hoisting(hp, F_hl, v, g)["power"] - P_max,
+    v_p = _bisect(lambda v: steady_hoisting(hp, F_hl, v, g, sp)["power"] - P_max,
                   P_max / (F_hl + float(hp.m_t) * g) + v_free)
-    v_u = _bisect(lambda v: steady_hoisting(hp, F_hl, v, g)["u"] - u_max, v_free)
+    v_u = _bisect(lambda v: steady_hoisting(hp, F_hl, v, g, sp)["u"] - u_max, v_free)
     return {"v_power": v_p, "v_voltage": v_u, "v_top": min(v_p, v_u) if math.isfinite(v_p) else v_u}
+
+
+def stand_top_speed(hp: HoistParams, cp: ControlParams, F_hl: float, stand_length: float, direction: float = 1.0,
+                    g: float = 9.81) -> dict[str, float]:
+    """:func:`top_hoisting_speed` over a stand of ``stand_length`` [m] from ``hoist.spooled0``
+    (``direction`` +1 out: the drum spools ``n_lines / 2`` x the stand on; -1 in: off): each
+    speed the smaller of the stand's two ends."""
+    ends = (float(hp.spooled0), float(hp.spooled0) + direction * 0.5 * float(hp.n_lines) * float(stand_length))
+    tops = [top_hoisting_speed(hp, cp, F_hl, g, max(sp, 0.0)) for sp in ends]
+    return {k: min(t[k] for t in tops) for k in ("v_power", "v_voltage", "v_top")}

@@ -18,7 +18,7 @@ def _write_outputs(plan: SweepPlan, df, out: Path, extra: dict) -> None:
     from .summary import quadratic_fits, summarise
     from .tables import tables_markdown
 
-    atomic_write_text(out / "summary.csv", df.to_csv(index=False, na_rep="nan"))
+    atomic_write_text(out / "summary.csv", df.to_csv(index=False, na_rep=""))
     try:
         import pyarrow  # noqa: F401
 

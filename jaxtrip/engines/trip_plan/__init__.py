@@ -75,8 +75,13 @@ Method
    its closed bottom: about 1.2x at the shoe for an 11 s period from the bit at 200 m,
    lossless), so the plan counts the extremes of the column cell holding the shoe
    (``sim.x_watch``, metrics ``p_watch_min_rel`` / ``p_watch_max_rel``) against the shoe's
-   margins. An MPD mode's window is its own (:func:`~.spec.window_bar`: the MPD well's lighter
-   mud, the choke's setpoint on top).
+   margins. A realisation that did not do what was asked (a stand short of its plan, the
+   drive limited, the MPD topside at a limit: any status but ``ok``) is an exceedance too. An
+   MPD mode's window is its own (:mod:`.mpd_design`): the MPD well's design mud
+   (``plan.mpd_mud_sg``) under a surface back-pressure that follows the bit depth, set to
+   centre the static pressure in the window over the open hole (the shoe, the window depth,
+   TD; ``mpd.p_sp`` a depth axis of the sweeps), with the pore margin if the back-pressure
+   were lost.
 4. *Schedule* (:func:`~.schedule.schedule_table`): per (mode, Hs, Tp) and bin (from its depth
    up to the next: :class:`~.depths.DepthBin`) the safe speed over the whole bin, the fastest
    candidate safe with every slower one at both its ends (:func:`~.depths.bin_ends`: the
@@ -92,12 +97,16 @@ Method
 6. *Downtime* (:func:`~.schedule.plan_downtime`): the scatter bins mapped onto the simulated
    sea states as in ``jaxtrip operability`` (smallest simulated Hs >= the bin's, nearest Tp;
    above the largest simulated Hs not operable); the fraction of time the whole trip is
-   operable f, E[T | operable] and the expected downtime E[T | op] (1/f - 1).
+   operable f, E[T | operable] and the expected downtime E[T | op] (1/f - 1), memoryless;
+   with ``plan.hindcast`` (default ``"synthetic"``: a persistent series from the scatter
+   diagram, :mod:`jaxtrip.engines.operability.weather`) also the waiting on weather with
+   persistence: the mean time until a window of the trip's length opens.
 
 Outputs in DIR (default ``results/<config name>/``): ``schedule.csv`` (one row per bin: mode, Hs,
 Tp, bit_depth_m, bin_top_m, v_safe_m_s, v_safe_depth_m_s, governing_depth_m, spare_bar,
 swab_steady_bar, p_min_rel_bar, p_max_rel_bar, window_depth_m, dp_below_bar, dp_above_bar,
-stand_time_s, bin_stands, n_realisations, k_exceed, mpd_gain_scale), ``trip_time.csv`` (mode,
+stand_time_s, bin_stands, n_realisations, k_exceed, mpd_gain_scale; with MPD modes
+mpd_setpoint_bar, mpd_margin_no_bp_bar), ``trip_time.csv`` (mode,
 Hs, Tp, trip_time_h, operable, v_safe_min_m_s, slowest_depth_m), ``counts.csv``,
 ``downtime.csv``, ``tables.md``, ``schedule.png``, ``trip_time.png``, ``config.resolved.toml``,
 ``manifest.json``, ``runs/`` (the resumable sweeps).

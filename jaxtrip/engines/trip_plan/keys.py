@@ -44,8 +44,8 @@ PLAN_KEYS: dict[str, tuple[Any, str]] = {
                          "lighter than the pore gradient makes the back-pressure the only overbalance "
                          "(jaxtrip.engines.trip_plan.mpd_design)"),
     "mpd_setpoint": ("schedule", '"schedule": the surface back-pressure mpd.p_sp follows the bit depth, centring the '
-                                 "static pressure in the window at the window depth and at TD; \"fixed\": mpd.p_sp "
-                                 "at every depth"),
+                                 "static pressure in the window over the open hole (shoe, window depth, TD); "
+                                 '"fixed": mpd.p_sp at every depth'),
     "scatter": ("default", '"default" (jaxtrip/data/scatter_north_atlantic.csv) or a CSV path, as [operability]'),
     "tz_gamma": (3.3, "JONSWAP gamma for converting a Tz scatter to Tp (DNV-RP-C205 3.5.5), in [1, 7]"),
     "baseline": (None, 'mode the downtime saving is measured against (default "constant" if listed, else the first)'),

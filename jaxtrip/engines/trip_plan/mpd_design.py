@@ -8,15 +8,18 @@ annulus (``mpd.p_sp``). The static gauge pressure at TVD z is ``p_choke + p_sp +
 The open hole lies from the shoe (or the surface) to TD, so the window is checked at the two
 ends of what the bit's pressure reaches:
 
-* the window point ``z_w`` (:func:`~.spec.window_depth`: the bit below the shoe, the shoe while
-  the bit is in the casing), where the fracture margin is smallest for any mud lighter than
-  the fracture gradient (the margin ``(frac - mud) g z - p_sp`` grows with z);
+* the top of the open hole, the casing shoe (or the window point ``z_w`` of
+  :func:`~.spec.window_depth` without a casing), where the fracture margin ``(frac - mud) g z
+  - p_sp`` is smallest for any mud lighter than the fracture gradient. The static pressure
+  acts on the whole open hole, so the shoe counts while the bit is below it too: there the
+  back-pressure eats into the fracture margin that the conventional well, judged at the bit,
+  keeps (the bit's deviation reaches the shoe reduced by the annulus friction below it, so
+  judging it against the shoe's static margin is conservative);
 * the well bottom ``z_td``, where the pore margin ``p_sp + (mud - pore) g z`` is smallest when
-  the mud is lighter than the pore gradient (the MPD-only overbalance).
+  the mud is lighter than the pore gradient (the MPD-only overbalance); and the window point
+  ``z_w`` itself.
 
-Between the two the margins are linear in z, so these ends bound them. With a conventional
-mud (between the pore and fracture gradients) both margins are smallest at ``z_w`` and the
-window is the conventional one.
+The margins are affine in z, so these points bound them over the open hole.
 
 Setpoint schedule (``plan.mpd_setpoint = "schedule"``, the default): at each bit depth the
 ``p_sp`` that centres the static pressure in that window, i.e. makes the allowed drop equal
@@ -24,7 +27,8 @@ the allowed rise (the largest symmetric window), ``p_sp = (R0 - D0) / 2`` with `
 min_z (mud - pore) g z`` and ``R0 = min_z (frac - mud) g z - p_choke``, clipped to [0, ``mpd.sp_cap
 mpd.p_rcd_max``] (the controller's own cap). ``"fixed"``: ``mpd.p_sp`` at every depth.
 
-Lost back-pressure: without ``p_sp`` the pore margin is ``p_choke + min_z (mud - pore) g z``;
+Lost back-pressure: without any surface pressure (the RCD or the choke failed: ``p_sp`` and
+``well.p_choke`` gone) the pore margin is ``min_z (mud - pore) g z``;
 a negative one means the well would flow if the RCD or the choke failed (reported per depth,
 ``mpd_margin_no_bp_bar``; a warning, not an error: MPD wells are designed so on purpose).
 
@@ -61,15 +65,18 @@ class MPDDesign:
 
 
 def mpd_design(*, pore_sg: float, frac_sg: float, mud_sg: float, depth: float, z_window: float, z_td: float,
-               p_choke: float, g: float, p_cap: float, p_fixed: float | None = None) -> MPDDesign:
+               p_choke: float, g: float, p_cap: float, p_fixed: float | None = None,
+               z_shoe: float = 0.0) -> MPDDesign:
     """The MPD design at bit depth ``depth`` (module docstring): TVDs ``z_window`` (the window
-    point) and ``z_td`` (the well bottom) [m], ``p_choke`` the base well's top gauge pressure
+    point), ``z_td`` (the well bottom) and ``z_shoe`` (the casing shoe, the top of the open
+    hole; 0 without a casing) [m], ``p_choke`` the base well's top gauge pressure
     [Pa], ``p_cap`` the setpoint's cap [Pa]; ``p_fixed`` a fixed setpoint [Pa] instead of the
     schedule. Raises ValueError (the caller names its key) when the setpoint lies outside
     [0, p_cap] or leaves no window."""
-    zs = (float(z_window), float(z_td))
+    zs = (float(z_window), float(z_td)) + ((float(z_shoe),) if z_shoe > 0 else ())
     rho = RHO_WATER * g
-    d0 = p_choke + min((mud_sg - pore_sg) * rho * z for z in zs)
+    d_open = min((mud_sg - pore_sg) * rho * z for z in zs)      # the mud's own overbalance
+    d0 = p_choke + d_open
     r0 = min((frac_sg - mud_sg) * rho * z for z in zs) - p_choke
     if p_fixed is None:
         p_sp = max(0.5 * (r0 - d0), 0.0)
@@ -88,7 +95,7 @@ def mpd_design(*, pore_sg: float, frac_sg: float, mud_sg: float, depth: float, z
                          f"{p_sp / BAR:.3g} bar, capped at {p_cap / BAR:g} bar) is past the {side} pressure: no "
                          "window is left")
     return MPDDesign(depth_m=float(depth), p_sp=p_sp, dp_below_bar=drop, dp_above_bar=rise,
-                     margin_no_bp_bar=d0 / BAR)
+                     margin_no_bp_bar=d_open / BAR)
 
 
 def check_mud(mud_sg: float) -> float:

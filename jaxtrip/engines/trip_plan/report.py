@@ -149,7 +149,8 @@ def tables_markdown(spec: PlanSpec, schedule, trip_time, downtime, *, title: str
                                   "comes up.")
              + (f" MPD modes: the MPD well's mud of {spec.mpd_mud_sg:g} sg under a surface back-pressure that "
                 "follows the bit depth (columns MPD setpoint: the choke's mpd.p_sp, centring the static pressure in "
-                "the window at the window depth and at TD; jaxtrip.engines.trip_plan.mpd_design); their deviations "
+                "the window over the open hole: the shoe, the window depth and TD; "
+                "jaxtrip.engines.trip_plan.mpd_design); their deviations "
                 "are from their own static pressure, their window that design's (the MPD columns); MPD margin without "
                 "BP: the pore margin if the back-pressure were lost (negative: the well would flow)."
                 if spec.mpd else ""),

@@ -151,9 +151,10 @@ def _write_results(cfg, spec: PlanSpec, out: Path, *, counts, schedule, trip_tim
 
     csv_kw = {"index": False, "na_rep": "nan", "float_format": "%.6g"}
     atomic_write_text(out / "config.resolved.toml", resolved_toml(cfg))
-    atomic_write_text(out / "schedule.csv", schedule.to_csv(**csv_kw))
-    atomic_write_text(out / "trip_time.csv", trip_time.to_csv(**csv_kw))
-    atomic_write_text(out / "counts.csv", counts.to_csv(**csv_kw))
+    # no inf or NaN as numbers (issue 28): such cells are empty, v_safe_m_s = 0 and operable say why
+    atomic_write_text(out / "schedule.csv", finite_csv(schedule, csv_kw["float_format"]))
+    atomic_write_text(out / "trip_time.csv", finite_csv(trip_time, csv_kw["float_format"]))
+    atomic_write_text(out / "counts.csv", finite_csv(counts, csv_kw["float_format"]))
     # no inf / NaN as numbers: empty cells, explained by its never_operable and reason columns
     atomic_write_text(out / "downtime.csv", finite_csv(downtime, csv_kw["float_format"]))
     title = cfg.title or "Trip plan: safe speed against bit depth"

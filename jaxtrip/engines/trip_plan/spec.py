@@ -106,7 +106,7 @@ def window_bar(spec_or_emw, depth: float, params, shoe_depth: float = 0.0, *, mp
     ``shoe_depth`` and ``td`` then apply, or a (pore, frac) pair in sg).
 
     ``mpd``: an MPD mode's window, that of the MPD well's design at this depth (its mud, the
-    scheduled back-pressure, the window at the window depth and at TD:
+    scheduled back-pressure, the window over the open hole (shoe, window depth, TD):
     :mod:`.mpd_design`); it needs a :class:`PlanSpec` with MPD modes."""
     if mpd:
         if not isinstance(spec_or_emw, PlanSpec) or not spec_or_emw.mpd:
@@ -142,7 +142,7 @@ def _mpd_designs(opt: dict, params, depths, shoe: float, td: float, pore: float,
     for d in depths:
         try:
             out.append(mpd_design(pore_sg=pore, frac_sg=frac, mud_sg=mud, depth=d, z_window=window_depth(d, shoe) * c,
-                                  z_td=td * c, p_choke=float(w.p_choke), g=float(w.g), p_cap=cap,
+                                  z_td=td * c, z_shoe=shoe * c, p_choke=float(w.p_choke), g=float(w.g), p_cap=cap,
                                   p_fixed=float(mp.p_sp) if how == "fixed" else None))
         except ValueError as e:
             key = "mpd_setpoint" if how == "fixed" and "outside" in str(e) else "mpd_mud_sg"
