@@ -109,10 +109,10 @@ def stand_progress(acc, *, ref, active, n_lines, t_connection, t_end):
     hoist compensates (``control.active`` = 1: the reference is relative to the seabed;
     constant hoisting: relative to the drill floor), the heave the controller estimated over
     the stand. That is the integral of the loop's own velocity, v_t_hat = gamma w + v_rig_hat
-    (5.8, 6.x), so what it measures is what the drive made good against the command: the
-    drive's power and voltage limits and the loop's lag. The heave filter's drift (a position
-    error of the estimate, there in a position hold too), the crown compensator's stroke and
-    the string's stretch do not enter it. Returns ``stand_travel`` (n_stands,) [m, along the
+    (ch. 5, with the heave estimate of ch. 6), so it measures what the drive made good against
+    the command: the drive's power and voltage limits and the loop's lag. The heave filter's
+    drift (a position error of the estimate, there in a position hold too), the crown
+    compensator's stroke and the string's stretch do not enter it. Returns ``stand_travel`` (n_stands,) [m, along the
     trip direction], ``travel_frac`` = stand_travel / stand_length, ``stand_time`` (n_stands,)
     [s]: the planned ``t3 - t0`` where the stand reached ``1 - TRAVEL_TOL`` of the plan, else
     that time at the stand's achieved mean speed, ``(t3 - t0) / travel_frac`` (the stand
