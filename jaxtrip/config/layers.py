@@ -20,6 +20,7 @@ from ..model.params import MODES, mode_mpd
 from .errors import ConfigError, UnknownKeyError, format_value
 from .registry import ALIASES, _FIELDS, _GROUPS, _kind, _suggest, check_param
 from .runconfig import RUN_KEYS, _check_run_option
+from .schematic import SCHEMATIC_KEYS, check_schematic_value
 from .tables import EngineTable, not_accepted, table_names
 from .values import _type_name
 
@@ -35,6 +36,7 @@ class _Layer:
         self.tables: list[tuple[list[str], Any]] = []  # (path, value), path[0] an engine table accepted
         self.geometry: dict[str, tuple[str, Any, Any]] = {}  # drilling-terms keys (jaxtrip.config.geometry), SI
         self.mud: dict[str, tuple[str, Any, Any]] = {}  # mud-report keys, K_hb as a viscosity (.mud_report), SI
+        self.schematic: dict[str, tuple[str, Any, Any]] = {}  # the well schematic's keys (.schematic)
 
     @staticmethod
     def _put(store: dict, canon: str, written: str, value: Any, shown: Any = None) -> None:
@@ -164,6 +166,9 @@ def _add_to_layer(layer: _Layer, path: list[str], value: Any, specs: tuple[Engin
         return value
     if len(path) == 2 and key in MUD_KEYS:
         layer._put(layer.mud, key, key, check_mud(key, value), value)
+        return value
+    if len(path) == 2 and key in SCHEMATIC_KEYS:
+        layer._put(layer.schematic, key, key, check_schematic_value(key, value), value)
         return value
     if len(path) == 2 and (key in GEOMETRY_KEYS or key in REFUSED_KEYS):
         try:

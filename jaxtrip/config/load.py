@@ -80,6 +80,7 @@ from .checks import validate
 from .errors import ConfigError
 from .layers import _Layer, _add_to_layer, _layer_from_dict, _override_shortcut, _split_key, parse_override
 from .mud_report import derive_mud
+from .schematic import derive_schematic
 from .registry import _FIELDS, set_params
 from .units import FIELD_UNITS, bare_number_note
 from .runconfig import DEFAULT_KIND, RunConfig, _mode_of
@@ -177,6 +178,7 @@ def config_from_dict(d: Mapping, name: str = "config", overrides: Iterable[str] 
     run: dict[str, Any] = {"name": name, "kind": DEFAULT_KIND, "seed": 0, "title": None, "description": None}
     found: dict[str, Any] = {}
     mud: dict[str, tuple[Any, Any]] = {}
+    schem: dict[str, Any] = {}
     for i, layer in enumerate(layers):
         param_values.update({k: v for k, (_, _, v) in layer.params.items()})
         for k in layer.params:              # a plain K_hb replaces an earlier "30 cP", and back
@@ -185,6 +187,7 @@ def config_from_dict(d: Mapping, name: str = "config", overrides: Iterable[str] 
             mud[k] = (shown, v)
             param_values.pop(k, None)
         geo.update({k: (shown, v) for k, (_, shown, v) in layer.geometry.items()})
+        schem.update({k: v for k, (_, _, v) in layer.schematic.items()})
         run.update({k: v for k, (_, _, v) in layer.run.items()})
         for path_, value in layer.tables:
             if len(path_) == 1 and i == 0:  # the file's [name] table (merged with quoted "name.x" keys)
@@ -192,7 +195,9 @@ def config_from_dict(d: Mapping, name: str = "config", overrides: Iterable[str] 
             else:  # an override (or a quoted dotted key) replaces what it names
                 _deep_set(found, path_, _deep_copy(value))
 
-    if geo or any(k in param_values for k in ("well.casing", "well.A_c", "well.shoe_depth")):   # casing rules
+    if schem:                       # a well schematic: riser, casings, string sections
+        param_values.update(_derive_schematic(schem, geo, param_values))
+    elif geo or any(k in param_values for k in ("well.casing", "well.A_c", "well.shoe_depth")):   # casing rules
         param_values.update(_derive_geometry(geo, param_values).values)
     if mud:
         param_values.update(derive_mud(mud, param_values).values)
@@ -254,6 +259,27 @@ def _derive_geometry(geo: Mapping[str, tuple[Any, float]], param_values: Mapping
         for w in d.warnings:
             warnings.warn(w, GeometryWarning, stacklevel=3)
     return d
+
+
+def _derive_schematic(schem: Mapping[str, Any], geo: Mapping[str, tuple[Any, float]],
+                      param_values: Mapping[str, Any]) -> dict[str, Any]:
+    """:func:`jaxtrip.config.schematic.derive_schematic` (a single-hole drilling-terms key with it
+    is refused; its warnings issued as :class:`GeometryWarning`)."""
+    for k, (shown, _) in geo.items():
+        if k != "well.mud_density":
+            raise ConfigError(k, shown, "a single-hole key together with a well schematic (well.casings, "
+                              "well.string, ...): the schematic gives the hole and the string")
+    if "well.schematic" in param_values:
+        raise ConfigError("well.schematic", param_values["well.schematic"],
+                          "given together with the schematic's tables: give one")
+    defaults = Params().well
+    values, notes = derive_schematic(schem, param_values, float(param_values.get("well.rho_p", defaults.rho_p)),
+                                     float(defaults.L_bb))
+    for w in notes:
+        warnings.warn(w, GeometryWarning, stacklevel=3)
+    if "well.mud_density" in geo:
+        values.update(_derive_geometry(geo, param_values).values)
+    return values
 
 
 #: The first line of a resolved config (:func:`jaxtrip.config.resolved.resolved_toml`).

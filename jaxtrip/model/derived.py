@@ -50,6 +50,7 @@ from typing import Any
 import numpy as np
 
 from . import downhole
+from .derived_grid import annulus_mode_period, section_values, sections_of
 from .drawworks import stand_top_speed
 from .params import Params
 
@@ -90,6 +91,7 @@ DERIVED: dict[str, tuple[str, str]] = {
     "courant_max": ("largest Courant number (limit 0.9)", "-"),
     "below_bit_omega_dt": ("below-bit (bit) cell omega dt (limit 1.8)", "-"),
     "T_quarter_annulus_s": ("annulus quarter-wave period 4 (L_d + L_bb)/c_a", "s"),
+    "T_annulus_mode_s": ("annulus first mode, the model's own (open top, closed at the bit)", "s"),
 }
 
 #: The rows of :data:`DERIVED` shown only for a well with a casing (``well.casing``).
@@ -139,7 +141,16 @@ def static_hook_load(p: Params) -> float:
         cavity = max((v["p_vap"] - v["p_atm"]) - dev0, 0.0) / head
         p_cap = v["p_vap"] if cavity > 0 else max(v["p_atm"] + dev0, v["p_vap"])
         cap = (p_cap - v["p_atm"]) * v["A_d"]
+    if p.well.schematic:   # the sections' exact statics (jaxtrip.model.derived_grid), the same bore rules
+        return section_values(p)["hook_load_full_bore"] + dev0 * v["A_d"] - cap
     return weight - f_bit - cap
+
+
+def _bit_area(p: Params, v: dict[str, float]) -> float:
+    """The BHA's outer area at the bit (a schematic's lowest section)."""
+    if p.well.schematic:
+        return sections_of(p.well).string[0][1]
+    return v["A_d"] + v["m_bha"] / (v["rho_p"] * v["L_bha"])
 
 
 def courant_numbers(p: Params) -> dict[str, float]:
@@ -164,7 +175,7 @@ def courant_numbers(p: Params) -> dict[str, float]:
     if m > 1:
         out["courant_below_bit"] = float(c["below_bit"]) * dt / dx_bb
         out["courant_max"] = max(out.values())
-    A_bit = v["A_d"] + v["m_bha"] / (v["rho_p"] * v["L_bha"])
+    A_bit = _bit_area(p, v)
     V_bb = v["A_w"] * dx_bb
     k_bb = v["beta_bb"] / V_bb * ((v["A_w"] - A_bit) / (v["rho_a"] * 0.5 * dx_b) + v["A_d"] / (v["rho_d"] * 0.5 * dx_b)
                                   + (v["A_w"] / (v["rho_bb"] * dx_bb) if m > 1 else 0.0))
@@ -181,7 +192,7 @@ def derived_values(params: Params) -> dict[str, float]:
     c_theta = math.cos(v["theta_d"])
     gc = v["g"] * c_theta
     A_o = v["A_d"] + v["lambda_d"] / v["rho_p"]
-    A_bit = v["A_d"] + v["m_bha"] / (v["rho_p"] * v["L_bha"])
+    A_bit = _bit_area(params, v)
     A_ap, A_ab = v["A_w"] - A_o, v["A_w"] - A_bit
     diam = lambda a: math.sqrt(4.0 * a / math.pi)  # noqa: E731
     tvd = (v["L_d"] + v["L_bb"]) * c_theta
@@ -205,6 +216,10 @@ def derived_values(params: Params) -> dict[str, float]:
         "c_steel_m_s": speeds["steel"], "c_bore_m_s": speeds["bore"], "c_annulus_m_s": speeds["annulus"],
         "c_below_bit_m_s": speeds["below_bit"],
     }
+    if params.well.schematic:   # the sections' exact volumes and weight (jaxtrip.model.derived_grid)
+        sv = section_values(params)
+        out.update(V_annulus_m3=sv["V_annulus_m3"], V_bore_m3=sv["V_bore_m3"], weight_in_air_kN=sv["weight_in_air"] / 1e3,
+                   buoyancy_factor=hook / sv["weight_in_air"])
     if cased:
         out.update(D_casing_inner_m=diam(v["A_c"]), A_annulus_cased_m2=v["A_c"] - A_o, L_cased_m=v["shoe_depth"],
                    L_open_pipe_m=v["L_d"] - v["L_bha"] - v["shoe_depth"])
@@ -213,6 +228,7 @@ def derived_values(params: Params) -> dict[str, float]:
     out.update(v_hoist_top_m_s=top["v_top"], v_hoist_power_m_s=top["v_power"], v_hoist_voltage_m_s=top["v_voltage"])
     out.update(courant_numbers(params))
     out["T_quarter_annulus_s"] = 4.0 * (v["L_d"] + v["L_bb"]) / speeds["annulus"]
+    out["T_annulus_mode_s"] = annulus_mode_period(params)
     return {k: out[k] for k in DERIVED if k in out and (cased or k not in CASING_ROWS)}
 
 

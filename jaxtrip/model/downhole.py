@@ -59,6 +59,8 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from .pytree import pytree_dataclass
+from .mud_statics import (_bb_static_at_bit, _bore_top_area, _cavitates, _floored, _p_static_annulus,  # noqa: F401
+                          _p_static_bb, _p_static_bore, _shoulder_forces)
 from .rheology import V_SECANT, implicit_friction_update
 from .well_grid import DownholeGrid, check_cfl, grid_sizes, make_grid, wave_speeds, zone_lengths  # noqa: F401
 
@@ -106,33 +108,6 @@ def _set_last(x, value):
     return jnp.concatenate([x[:-1], jnp.asarray(value, x.dtype)[None]])
 
 
-# ---------------------------------------------------------------- static profiles
-def _p_static_annulus(grid, x):
-    """Static absolute pressure in the annulus at depth x."""
-    return grid.p_top + grid.rho_a * grid.g_axial * x
-
-
-def _p_static_bb(grid, x):
-    """Static absolute pressure in the below-bit region at depth x."""
-    return grid.p_bb_static_bit0 + grid.rho_bb * grid.g_axial * (x - grid.x_bit0)
-
-
-def _p_static_bore(grid, x):
-    """Reference profile of the bore at well depth x: full pipe, p_atm at the t = 0 top."""
-    return grid.p_atm + grid.rho_i * grid.g_axial * x
-
-
-def _cavitates(grid) -> bool:
-    return grid.bore_top != "closed_linear"
-
-
-def _floored(grid, p_dev, p_static_abs):
-    """The pressure a (possibly cavitated) cell exerts: never below the vapour pressure."""
-    if not _cavitates(grid):
-        return p_dev
-    return jnp.maximum(p_dev, grid.p_vap - p_static_abs)
-
-
 def _bore_floored(grid, state):
     """Exerted bore pressures: cells whose centre lies above the bore level hold no mud (the
     free surface is lumped at the top face; their deviation is the virtual hydrostatic
@@ -160,10 +135,6 @@ def _exerted(grid, state):
     return p_a, p_i, p_bb, p_col, p_abs_min
 
 
-def _bb_static_at_bit(grid, bit_rise):
-    return _p_static_bb(grid, grid.x_bit0 - bit_rise)
-
-
 def _bha_pressure_force(grid, p_bb, p_i_bottom, p_a_shoulder, bit_rise):
     """Upward pressure force on the BHA (N), all pressures gauge (the string top is in air):
     below-bit pressure on the full bit face, minus the bore pressure on the bore area, minus
@@ -173,6 +144,8 @@ def _bha_pressure_force(grid, p_bb, p_i_bottom, p_a_shoulder, bit_rise):
     p_face = _p_static_bb(grid, x_bit) + p_bb
     p_bore = _p_static_bore(grid, x_bit) + p_i_bottom
     p_sh = _p_static_annulus(grid, x_sh) + p_a_shoulder
+    if grid.sections is not None:   # a schematic: the shoulders act on their own (_shoulder_forces)
+        return (p_face - grid.p_atm) * grid.A_bit - (p_bore - grid.p_atm) * grid.sections.A_i_bit
     return ((p_face - grid.p_atm) * grid.A_bit - (p_bore - grid.p_atm) * grid.A_i
             - (p_sh - grid.p_atm) * (grid.A_bit - grid.A_o))
 
@@ -181,7 +154,7 @@ def _surface_deviation(grid, cavity, top_rise):
     """Deviation of the bore's free-surface pressure: the surface pressure (p_atm open, p_vap
     closed) at the level cavity/A_d below the risen pipe top, against the reference profile."""
     p_surf = grid.p_atm if grid.bore_top == "open" else grid.p_vap
-    return p_surf - _p_static_bore(grid, cavity / grid.A_i - top_rise)
+    return p_surf - _p_static_bore(grid, cavity / _bore_top_area(grid) - top_rise)
 
 
 def bore_top_pressure(state: DownholeState, grid: DownholeGrid):
@@ -197,14 +170,14 @@ def bore_top_pressure(state: DownholeState, grid: DownholeGrid):
 
 def bore_level(state: DownholeState, grid: DownholeGrid):
     """Depth of the mud level in the bore below the pipe top (m)."""
-    return state.cavity / grid.A_i
+    return state.cavity / _bore_top_area(grid)
 
 
 def _cap_force(grid, state):
     """Upward force of the bore pressure on a closed pipe top (N); zero if the top is open."""
     if grid.bore_top == "open":
         return jnp.zeros_like(state.p_bb)
-    return (bore_top_pressure(state, grid) - grid.p_atm) * grid.A_i
+    return (bore_top_pressure(state, grid) - grid.p_atm) * _bore_top_area(grid)
 
 
 def static_state(grid: DownholeGrid) -> DownholeState:
@@ -219,7 +192,7 @@ def static_state(grid: DownholeGrid) -> DownholeState:
     z = jnp.zeros((), dtype)
     mismatch = _p_static_bb(grid, grid.x_bit0) - _p_static_bore(grid, grid.x_bit0)
     dev0 = jnp.minimum(mismatch, 0.0) if grid.bore_top != "closed_linear" else z
-    head = grid.rho_i * grid.g_axial / grid.A_i
+    head = grid.rho_i * grid.g_axial / _bore_top_area(grid)
     if grid.bore_top == "closed_linear":
         cavity0 = z
     else:
@@ -227,7 +200,11 @@ def static_state(grid: DownholeGrid) -> DownholeState:
         cavity0 = jnp.maximum(p_surf_dev - dev0, 0.0) / head
     f_bit = _bha_pressure_force(grid, z, dev0, z, z)
     # node balance T_{j-1} = T_j + W_j, with the BHA: T_{n_p-1} = W_bha - f_bit
-    below = _set_last(grid.node_weight[1:], grid.node_weight[-1] - f_bit)
+    if grid.sections is None:
+        below = _set_last(grid.node_weight[1:], grid.node_weight[-1] - f_bit)
+    else:
+        net = grid.node_weight - _shoulder_forces(grid, jnp.zeros(n, dtype), jnp.full(n, dev0, dtype), z)
+        below = _set_last(net[1:], net[-1] - f_bit)
     tension = jnp.cumsum(below[::-1])[::-1]
     return DownholeState(tension=tension, v=jnp.zeros(n_p + 1, dtype), top_rise=z, bit_rise=z,
                          p_a=jnp.zeros(n, dtype), q_a=jnp.zeros(n + 1, dtype),
@@ -317,6 +294,8 @@ def downhole_step(state: DownholeState, v_top, grid: DownholeGrid, dt: float, p_
     force = (jnp.concatenate([zero1, state.tension]) - jnp.concatenate([state.tension, zero1])
              - grid.node_weight)
     force = _set_last(force, force[-1] + f_bha)
+    if grid.sections is not None:
+        force = force + _shoulder_forces(grid, p_a, p_i, state.bit_rise)
     v_star = _set_first(v_old + dt * force / m, v_top)
     vp_star = _faces_from_nodes(v_star, n_faces)
     vp_old = _faces_from_nodes(v_old, n_faces)
@@ -382,7 +361,7 @@ def downhole_step(state: DownholeState, v_top, grid: DownholeGrid, dt: float, p_
     # top face: a closed top passes upward flow only to refill its cavity
     w0 = w_new[0]
     if grid.bore_top == "closed":
-        w0 = jnp.minimum(w0, state.cavity / (dt * grid.A_i))
+        w0 = jnp.minimum(w0, state.cavity / (dt * _bore_top_area(grid)))
     elif grid.bore_top == "closed_linear":
         w0 = jnp.zeros_like(w0)
     w_new = _set_first(w_new, w0)
@@ -392,9 +371,15 @@ def downhole_step(state: DownholeState, v_top, grid: DownholeGrid, dt: float, p_
     # 5) tensions and pressures from the new velocities and flows
     tension = state.tension + dt * grid.stiffness * (v_new[:-1] - v_new[1:])
     # the BHA shoulder moving up displaces (A_bit - A_o) v of the shoulder cell
-    sweep = jnp.zeros_like(state.p_a).at[n_p].set((grid.A_bit - grid.A_o) * v_new[-1])
+    if grid.sections is None:
+        sweep = jnp.zeros_like(state.p_a).at[n_p].set((grid.A_bit - grid.A_o) * v_new[-1])
+        V_i_cell = grid.A_i * grid.cell_len
+    else:   # every outer step of the schematic's string displaces its own annulus cell
+        sec = grid.sections
+        sweep = jnp.zeros_like(state.p_a).at[sec.sh_cell].add(sec.sh_dA_o * (sec.sh_node_w @ v_new))
+        V_i_cell = sec.V_i_cell
     p_a_new = state.p_a + dt * grid.beta_a / grid.V_a_cell * (q_a[1:] - q_a[:-1] + sweep)
-    p_i_new = state.p_i + dt * (grid.beta_i / (grid.A_i * grid.cell_len) * (q_i[1:] - q_i[:-1])
+    p_i_new = state.p_i + dt * (grid.beta_i / V_i_cell * (q_i[1:] - q_i[:-1])
                                 + grid.rho_i * grid.g_axial * 0.5 * (vp_new[1:] + vp_new[:-1]))
     v_bit = v_new[-1]
     bit_rise = state.bit_rise + dt * v_bit

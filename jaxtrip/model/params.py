@@ -115,6 +115,10 @@ class WellParams:
     shoe_depth: float = param(1000.0, plausible=(10.0, 12000.0), symbol="x_shoe", unit="m", positive=True,
                               doc="depth of the casing shoe below the annulus top, along the string (used with "
                                   "well.casing = true; at most the BHA top, well.L_d - well.L_bha)")
+    schematic: str = static_field("", doc="a well schematic (riser, casings, liners, open hole; BHA, heavy-weight and "
+                                          "drill pipe sections) as canonical SI JSON, written from the drilling-terms "
+                                          "tables (well.casings, well.open_hole, well.string, ...); \"\" = the "
+                                          "thesis's one pipe and BHA in one hole")
     A_tfa: float = param(9.4e-3, plausible=(5e-05, 0.05), symbol="A_TFA", unit="m^2", doc="total flow area of the bit nozzles", positive=True)
     C_d: float = param(0.98, plausible=(0.5, 1.0), symbol="C_d", unit="-", doc="discharge coefficient of the bit/float valve", bounds=(1e-3, 1.0))
     mu_w: float = param(0.2, plausible=(0.0, 0.6), symbol="mu_w", unit="-", doc="Coulomb friction coefficient string/wall", nonneg=True)

@@ -57,6 +57,7 @@ import jax.numpy as jnp
 from .params import SimParams, WellParams
 from .pytree import pytree_dataclass, static_field
 from .rheology import HBTable, concentric_factors, hb_table, select_faces
+from .well_schematic import SectionData, parse_schematic, schematic_grid
 
 __all__ = ["DownholeGrid", "make_grid", "check_cfl", "grid_sizes", "zone_lengths", "wave_speeds"]
 
@@ -191,6 +192,7 @@ class DownholeGrid:
     col_V: jnp.ndarray            # (m-1,) m^3
     perim_w: jnp.ndarray          # m, the hole wall
     tab_bb: HBTable | None        # pipe-flow law on the hole radius (None without a column)
+    sections: SectionData | None = None   # the schematic's shoulders and bore volumes (None without)
     bore_top: str = static_field("open")
 
 
@@ -280,7 +282,7 @@ def make_grid(well: WellParams, n_cells: int, dtype=jnp.float32,
     col_dx = L_bb / m_bb
     col_idx = jnp.arange(1, m_bb, dtype=dtype)
     tab_bb = (hb_table("pipe", r_w, tau_0, K, n_hb, rho=f(well.rho_bb), **law) if m_bb > 1 else None)
-    return DownholeGrid(
+    fields = dict(
         node_mass=node_mass, node_weight=node_weight, node_normal=node_normal,
         stiffness=f(well.E) * A_s / dx_s, face_len=face_len, face_mass=face_mass,
         cell_len=cell_len, x_cell=x_cell, V_a_cell=V_a_cell,
@@ -296,7 +298,19 @@ def make_grid(well: WellParams, n_cells: int, dtype=jnp.float32,
         p_bb_static_bit0=p_top + rho_a * g * cos_t * x_bit0, L_bb0=L_bb,
         mu_w=f(well.mu_w), p_vap=f(well.p_vap),
         col_dx=col_dx, col_x=x_bit0 + (col_idx + 0.5) * col_dx, col_V=A_w * col_dx * jnp.ones_like(col_idx),
-        perim_w=2.0 * jnp.pi * r_w, tab_bb=tab_bb, bore_top=str(well.bore_top))
+        perim_w=2.0 * jnp.pi * r_w, tab_bb=tab_bb)
+    sch = parse_schematic(well.schematic)
+    if sch is not None:   # static: a well schematic (jaxtrip.model.well_schematic); never with well.casing
+        if well.casing:
+            raise ValueError("well.casing = true together with well.schematic: the schematic holds the casings")
+        base = dict(x_sh=x_sh, dx_p=dx_p, dx_b=dx_b, col_dx=col_dx, m_bb=m_bb)
+        sec = schematic_grid(sch, well, base, n=n, n_p=n_p, dtype=dtype, law=law)
+        node_steel = sec.pop("node_steel")
+        sec["node_weight"] = sec["node_mass"] * g * cos_t
+        sec["node_normal"] = jnp.maximum(sec["node_mass"] - rho_a * node_steel, 0.0) * g * sin_t
+        sec["orifice_k"] = 0.5 * rho_i * (sec["sections"].A_i_bit / (f(well.C_d) * f(well.A_tfa))) ** 2
+        fields.update(sec)
+    return DownholeGrid(**fields, bore_top=str(well.bore_top))
 
 
 # ---------------------------------------------------------------- node <-> face maps

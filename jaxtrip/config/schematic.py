@@ -1,0 +1,275 @@
+"""A floater's well schematic in drilling terms (issue #29), turned into ``well.schematic``.
+
+Keys of ``[well]`` (lengths and diameters bare SI or with a unit, e.g. ``"19.5 in"``,
+``"4000 ft"``; depths measured down from the rig floor, where the annulus top is)::
+
+    air_gap = "25 m"             # rig floor to sea level
+    water_depth = "1200 m"       # sea level to the seabed, where the subsea BOP sits
+    riser_id = "19.5 in"         # the marine riser, rig floor to the BOP
+    casings = [                  # the casing and liner program, outermost first
+      { id = "12.415 in", shoe = "3000 m" },                   # a casing: from the wellhead (the BOP)
+      { id = "8.535 in", shoe = "3900 m", top = "2850 m" },    # a liner: from its hanger
+    ]
+    open_hole = [ { diameter = "8.5 in", bottom = "4200 m" } ] # below the last shoe, down to TD
+    string = [                   # from the bit up; the last (no length) takes the rest to the floor
+      { name = "collars", od = "6.75 in", id = "2.8125 in", length = "180 m", bha = true },
+      { name = "HWDP", od = "5 in", id = "3 in", length = "140 m", weight = "49.3 lb/ft" },
+      { name = "DP", od = "5 in", id = "4.276 in", weight = "19.5 lb/ft" },
+    ]
+
+The annulus' outer wall at each depth is the innermost tubular there: the riser to the BOP,
+each casing from its top (the BOP for a casing, the hanger for a liner) down to where the next
+string's top is, the last one to its shoe, then the open hole. The string's sections are plain
+tubes of their OD and ID (steel mass rho_p pi/4 (OD^2 - ID^2) per metre; a nominal ``weight``,
+which includes tool joints, is only compared: a warning beyond 15 %, as ``well.pipe_weight``).
+The ``bha = true`` sections (the first ones from the bit; the first section if none is marked)
+are the model's rigid BHA (``well.L_bha``, ``well.m_bha``); the last section is the drill pipe
+(``well.A_d``, ``well.lambda_d``). The bit is at ``well.L_d`` if given, else ``well.L_bb`` (40 m
+by default) above TD; ``well.L_bb`` follows as TD - L_d.
+
+Sets ``well.schematic`` (canonical SI JSON, :mod:`jaxtrip.model.well_schematic`), ``well.L_d``,
+``well.L_bb``, ``well.L_bha``, ``well.m_bha``, ``well.A_d``, ``well.lambda_d`` and ``well.A_w`` (the
+wall just below the bit). Refused with one line naming the key and value, before any compute:
+overlapping or gapped sections (a liner whose top is not inside the string above it, a casing
+no deeper than the one before, open hole that does not start at the last shoe or whose bottoms
+do not increase), a liner top below its shoe, an ID not smaller than the one outside it, a
+string section whose OD does not pass the narrowest ID above its bottom, string lengths that
+do not fit in the bit depth, a BOP not above the first shoe, a bit below TD, and any of the
+single-hole keys (``hole_diameter``, ``casing_id``, ``pipe_od``, ...) or the parameters the
+schematic sets given with it.
+"""
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Mapping
+from typing import Any
+
+from .errors import ConfigError
+from .units import UnitError, parse_quantity, to_si
+from ..model.well_schematic import schematic_json
+
+__all__ = ["SCHEMATIC_KEYS", "SETS", "derive_schematic", "check_schematic_value"]
+
+#: The schematic's keys of ``[well]``: (kind, meaning).
+SCHEMATIC_KEYS: dict[str, tuple[str, str]] = {
+    "well.air_gap": ("m", "rig floor to sea level (with well.water_depth)"),
+    "well.water_depth": ("m", "sea level to the seabed and the subsea BOP; with well.riser_id"),
+    "well.riser_id": ("m", "marine riser inner diameter, rig floor to the BOP"),
+    "well.casings": ("list", "casing and liner program, outermost first: {id, shoe[, top]} (a top makes a liner)"),
+    "well.open_hole": ("list", "open-hole sections below the last shoe: {diameter, bottom}, the last bottom is TD"),
+    "well.string": ("list", "string sections from the bit up: {od, id, length[, weight, bha, name]}; "
+                            "the last, without a length, is the drill pipe to the rig floor"),
+}
+#: The parameters a schematic sets (given with it: refused, except L_d / L_bb as documented).
+SETS = ("well.schematic", "well.L_d", "well.L_bb", "well.L_bha", "well.m_bha", "well.A_d", "well.lambda_d", "well.A_w")
+_SINGLE_HOLE = ("well.casing", "well.A_c", "well.shoe_depth")
+_TOLERANCE = 0.15
+
+
+def _length(key: str, value: Any, *, diameter: bool = False) -> float:
+    """A bare SI number or a value with a unit, in m; > 0 and finite (a diameter at most 1.5 m)."""
+    if isinstance(value, str):
+        if parse_quantity(value) is None:
+            raise ConfigError(key, value, 'expected a length, e.g. "12.25 in" or "3000 m"')
+        try:
+            x = to_si(value, "m")
+        except UnitError as e:
+            raise ConfigError(key, value, str(e)) from None
+    elif isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ConfigError(key, value, f"expected a length in m or a value with a unit, got {type(value).__name__}")
+    else:
+        x = float(value)
+    if not math.isfinite(x) or x <= 0:
+        raise ConfigError(key, value, "must be a finite length > 0 m")
+    if diameter and x > 1.5:
+        raise ConfigError(key, value, f"{x:g} m is no drilling diameter; a bare number is in metres: write the unit, "
+                          'e.g. "12.25 in"')
+    return x
+
+
+def check_schematic_value(key: str, value: Any) -> Any:
+    """Shape check of one schematic key as written (the derivation checks the rest)."""
+    kind = SCHEMATIC_KEYS[key][0]
+    if kind == "m":
+        return _length(key, value, diameter=key == "well.riser_id")
+    if not isinstance(value, list) or not value or not all(isinstance(v, Mapping) for v in value):
+        raise ConfigError(key, value, "expected a non-empty list of tables, e.g. [{ id = \"12.415 in\", shoe = "
+                          "\"3000 m\" }]")
+    return value
+
+
+def _fields(key: str, i: int, item: Mapping, need: tuple[str, ...], allowed: tuple[str, ...]) -> dict:
+    where = f"{key}[{i}]"
+    for k in item:
+        if k not in need + allowed:
+            raise ConfigError(f"{where}.{k}", item[k], "unknown field; expected " + ", ".join(need + allowed))
+    for k in need:
+        if k not in item:
+            raise ConfigError(where, dict(item), f"needs '{k}'")
+    return {k: item[k] for k in item}
+
+
+def _walls(given: Mapping[str, Any]) -> tuple[list[tuple[float, float]], float]:
+    """The outer-wall sections ((x_bottom, diameter), ...) from the floor down, and TD."""
+    walls: list[tuple[float, float]] = []
+    top = 0.0
+    bop = None
+    if "well.water_depth" in given or "well.riser_id" in given:
+        for k in ("well.water_depth", "well.riser_id"):
+            if k not in given:
+                other = "well.riser_id" if k == "well.water_depth" else "well.water_depth"
+                raise ConfigError(other, given[other], f"needs '{k}' (a riser runs from the rig floor to the BOP)")
+        bop = given.get("well.air_gap", 0.0) + given["well.water_depth"]
+        walls.append((bop, given["well.riser_id"]))
+        top = bop
+    elif "well.air_gap" in given:
+        raise ConfigError("well.air_gap", given["well.air_gap"], "needs well.water_depth and well.riser_id")
+    outer_id = walls[-1][1] if walls else math.inf
+    prev_shoe = top
+    for i, raw in enumerate(given.get("well.casings", [])):
+        c = _fields("well.casings", i, raw, ("id", "shoe"), ("top", "name"))
+        where = f"well.casings[{i}]"
+        d = _length(f"{where}.id", c["id"], diameter=True)
+        shoe = _length(f"{where}.shoe", c["shoe"])
+        c_top = _length(f"{where}.top", c["top"]) if "top" in c else top
+        if bop is not None and i == 0 and shoe <= bop:
+            raise ConfigError("well.water_depth", given["well.water_depth"],
+                              f"puts the BOP at {bop:g} m, not above the first shoe ({shoe:g} m)")
+        if c_top >= shoe:
+            raise ConfigError(f"{where}.top", c["top"], f"a liner top ({c_top:g} m) must lie above its shoe ({shoe:g} m)")
+        if c_top > prev_shoe + 1e-9 or (i == 0 and c_top > top + 1e-9):
+            raise ConfigError(f"{where}.top", c.get("top", c_top),
+                              f"leaves a gap: the string above ends at {prev_shoe:g} m (a liner hangs inside it)")
+        if c_top < top - 1e-9:
+            raise ConfigError(f"{where}.top", c.get("top", c_top), f"lies above the wellhead / previous hanger ({top:g} m)")
+        if shoe <= prev_shoe and i > 0:
+            raise ConfigError(f"{where}.shoe", c["shoe"], f"overlaps: not deeper than the shoe above ({prev_shoe:g} m)")
+        if d >= outer_id:
+            raise ConfigError(f"{where}.id", c["id"], f"{d / 0.0254:.3f} in does not fit inside the string outside it "
+                              f"(ID {outer_id / 0.0254:.3f} in)")
+        walls = _truncate(walls, c_top)
+        walls.append((shoe, d))
+        top, prev_shoe, outer_id = c_top, shoe, d
+    holes = given.get("well.open_hole")
+    if not holes:
+        raise ConfigError("well.open_hole", None, "a schematic needs the open hole down to TD: "
+                          "[{ diameter = \"8.5 in\", bottom = \"4200 m\" }]")
+    for i, raw in enumerate(holes):
+        h = _fields("well.open_hole", i, raw, ("diameter", "bottom"), ("name",))
+        where = f"well.open_hole[{i}]"
+        d = _length(f"{where}.diameter", h["diameter"], diameter=True)
+        bottom = _length(f"{where}.bottom", h["bottom"])
+        if bottom <= prev_shoe:
+            raise ConfigError(f"{where}.bottom", h["bottom"], f"not below the section above ({prev_shoe:g} m)")
+        if d > outer_id:
+            raise ConfigError(f"{where}.diameter", h["diameter"], f"{d / 0.0254:.3f} in: the bit that drilled it does "
+                              f"not pass the ID above ({outer_id / 0.0254:.3f} in)")
+        walls.append((bottom, d))
+        prev_shoe = bottom
+    return walls, prev_shoe
+
+
+def _strings(given: Mapping[str, Any], rho_p: float, warnings: list[str]):
+    """((length, od, id, mass per m, name), ...) from the bit up (the last length None), and n_bha."""
+    raw = given.get("well.string")
+    if not raw:
+        raise ConfigError("well.string", None, "a schematic needs the string: [{ od, id, length, bha = true }, ..., "
+                          "{ od, id }] from the bit up")
+    out = []
+    n_bha = 0
+    for i, item in enumerate(raw):
+        last = i == len(raw) - 1
+        s = _fields("well.string", i, item, ("od", "id") if last else ("od", "id", "length"),
+                    ("weight", "bha", "name", "length"))
+        where = f"well.string[{i}]"
+        od, d_in = _length(f"{where}.od", s["od"], diameter=True), _length(f"{where}.id", s["id"], diameter=True)
+        if d_in >= od:
+            raise ConfigError(f"{where}.id", s["id"], f"not smaller than the OD ({od / 0.0254:.3f} in)")
+        if last and "length" in s:
+            raise ConfigError(f"{where}.length", s["length"], "the last section (the drill pipe) takes the rest of the "
+                              "bit depth: give well.L_d instead")
+        length = None if last else _length(f"{where}.length", s["length"])
+        bha = s.get("bha", False)
+        if not isinstance(bha, bool):
+            raise ConfigError(f"{where}.bha", bha, "expected true or false")
+        if bha:
+            if n_bha != i:
+                raise ConfigError(f"{where}.bha", bha, "the BHA sections are the first ones from the bit")
+            if last:
+                raise ConfigError(f"{where}.bha", bha, "the last section is the drill pipe, not BHA")
+            n_bha += 1
+        mass = rho_p * math.pi / 4.0 * (od * od - d_in * d_in)
+        if "weight" in s:
+            try:
+                wgt = to_si(s["weight"], "kg/m") if isinstance(s["weight"], str) else float(s["weight"])
+            except (UnitError, TypeError, ValueError) as e:
+                raise ConfigError(f"{where}.weight", s["weight"], str(e)) from None
+            if not (math.isfinite(wgt) and wgt > 0):
+                raise ConfigError(f"{where}.weight", s["weight"], "must be > 0 kg/m")
+            if abs(wgt - mass) > _TOLERANCE * mass:
+                warnings.append(f"{where}.weight = {s['weight']!r} differs from the plain tube's {mass:.1f} kg/m by "
+                                f"{100 * (wgt / mass - 1):+.0f} % (tool joints, upsets): the model keeps the tube")
+        out.append((length, od, d_in, mass, s.get("name", f"section {i}")))
+    return out, max(n_bha, 1)
+
+
+def derive_schematic(given: Mapping[str, Any], explicit: Mapping[str, Any], rho_p: float,
+                     default_L_bb: float) -> tuple[dict[str, Any], list[str]]:
+    """The parameter values a schematic sets (module docstring) and its warnings.
+
+    ``given``: the schematic keys in SI (lists as written); ``explicit``: the other parameter
+    values of the config (``well.L_d``, ``well.L_bb`` used, the rest refused when set)."""
+    for k in _SINGLE_HOLE + SETS[3:]:
+        if k in explicit and not (k == "well.casing" and explicit[k] is False):
+            raise ConfigError(k, explicit[k], "is set by the well schematic (well.casings, well.string, ...): give one")
+    warnings: list[str] = []
+    walls, td = _walls(given)
+    strings, n_bha = _strings(given, rho_p, warnings)
+    lower = sum(s[0] for s in strings[:-1])
+    if "well.L_d" in explicit:
+        L_d = float(explicit["well.L_d"])
+        if "well.L_bb" in explicit and abs(L_d + float(explicit["well.L_bb"]) - td) > 1e-6 * td:
+            raise ConfigError("well.L_bb", explicit["well.L_bb"], f"with well.L_d = {L_d:g} m does not reach TD "
+                              f"({td:g} m, the last open_hole bottom); give one of them")
+    else:
+        L_d = td - float(explicit.get("well.L_bb", default_L_bb))
+    if not 0.0 < L_d < td:
+        raise ConfigError("well.L_d", L_d, f"puts the bit outside the hole (TD {td:g} m)")
+    if lower >= L_d:
+        raise ConfigError("well.string", given["well.string"][-1], f"the sections below the drill pipe ({lower:g} m) "
+                          f"do not fit in the bit depth ({L_d:g} m)")
+    # every section passes the narrowest wall above its bottom
+    tops = [0.0] + [x for x, _ in walls[:-1]]
+    bottom = L_d
+    for i, (length, od, _, _, name) in enumerate(strings):
+        narrow = min(d for (_, d), t in zip(walls, tops) if t < bottom)
+        if od >= narrow:
+            raise ConfigError(f"well.string[{i}].od", given["well.string"][i]["od"],
+                              f"{od / 0.0254:.3f} in ({name}) does not pass the narrowest ID above its bottom "
+                              f"({narrow / 0.0254:.3f} in)")
+        bottom -= length if length is not None else 0.0
+    area = lambda d: math.pi / 4.0 * d * d  # noqa: E731
+    wall_si = [(x, area(d)) for x, d in walls]
+    lower_si = [(s[0], area(s[1]), area(s[2]), s[3]) for s in strings[:-1]]
+    dp = strings[-1]
+    A_w = next(a for x, a in wall_si if x > L_d)
+    values = {
+        "well.schematic": schematic_json(wall_si, lower_si, n_bha),
+        "well.L_d": L_d, "well.L_bb": td - L_d,
+        "well.L_bha": sum(s[0] for s in strings[:n_bha]),
+        "well.m_bha": sum(s[0] * s[3] for s in strings[:n_bha]),
+        "well.A_d": area(dp[2]), "well.lambda_d": dp[3], "well.A_w": A_w,
+    }
+    return values, warnings
+
+
+def _truncate(walls: list[tuple[float, float]], at: float) -> list[tuple[float, float]]:
+    """The wall sections above depth ``at`` (a string hung there takes over below it)."""
+    out, prev = [], 0.0
+    for x, d in walls:
+        x = min(x, at)
+        if x > prev + 1e-9:
+            out.append((x, d))
+            prev = x
+    return out
