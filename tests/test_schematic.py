@@ -285,3 +285,42 @@ def test_the_resolved_config_reloads_to_the_same_well(cfg, tmp_path):
     path.write_text(resolved_toml(cfg))
     again = load_config(path)
     assert again.params.well == cfg.params.well
+
+
+# ------------------------------------------------------------------------------ the trip plan
+def _plan_cfg(**plan):
+    from jaxtrip.engines.specs import TABLES
+    table = {"modes": ["constant"], "Hs": [2.0], "Tp": [10.0], "speeds": [0.5], "seeds": 12, "criterion": "estimate",
+             "epsilon": 0.5, "pore_emw_sg": 0.95, "frac_emw_sg": 1.2, "depth_step": 400.0, "v_swab": 0.5, **plan}
+    d = {"well": dict(WELL), "plan": table, "trip": {"n_stands": 1, "t_connection": 10.0}}
+    return config_from_dict(d, name="fplan", tables=TABLES)
+
+
+def test_the_plan_takes_the_schematic_at_every_depth():
+    import jaxtrip.engines.trip_plan as TP
+    spec = TP.parse_plan(_plan_cfg())
+    assert spec.schematic and spec.shoe_depth == 1400.0                    # the liner's shoe: open hole below
+    assert spec.casing_id_m == pytest.approx(8.535 * IN)
+    assert spec.fixed_params == {}                                          # no single-hole casing on top of it
+    assert 1400.0 in spec.depths and spec.depths[0] == BIT
+    for d, w in zip(spec.depths, spec.wells):
+        assert w["well.L_d"] + w["well.L_bb"] == pytest.approx(1700.0) and "well.shoe_depth" not in w
+        assert d >= 210.0                                                   # BHA and HWDP stay in the hole
+    with pytest.raises(ConfigError, match="differs from the well schematic's last shoe"):
+        TP.parse_plan(_plan_cfg(shoe_depth=1000.0))
+
+
+def test_a_bit_high_in_the_casing_sees_the_wells_below_it(cfg):
+    """The bit at 600 m (in the 13 3/8 in casing, below the riser), the column below it crossing the
+    liner and the hole in 10 cells: exact volumes, a hydrostatic column and the buoyed hook load of
+    the string left in the hole, still (a simulated run of the user's traced path)."""
+    p = dataclasses.replace(cfg.params, well=dataclasses.replace(cfg.params.well, L_d=600.0, L_bb=1100.0),
+                            sim=dataclasses.replace(cfg.params.sim, n_cells=15, n_bb_cells=10, duration=3.0),
+                            trip=dataclasses.replace(cfg.params.trip, stand_length=0.0, v_peak=0.0))
+    grid = jax.jit(lambda wl: dh.make_grid(wl, 15, n_bha_cells=p.sim.n_bha_cells, n_bb_cells=10))(p.well)
+    V_below = float(grid.V_bb0) + float(np.sum(np.asarray(grid.col_V, float)))
+    assert V_below == pytest.approx(se.below_bit_volume(WALL, 600.0), rel=2e-6)
+    assert np.asarray(grid.A_w).shape == (9,)                     # one wall per column face
+    rec = jax.tree_util.tree_map(np.asarray, jax.jit(simulate_string_well)(p))
+    assert np.max(np.abs(rec["p_bh_rel_bar"])) < 1e-3
+    assert rec["hook_load_kN"][-1] * 1e3 == pytest.approx(se.hook_load_buoyed(STRING, 600.0, p.well.rho_a), rel=1e-5)

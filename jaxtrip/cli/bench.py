@@ -18,7 +18,8 @@ def setup(sub: Any) -> None:
                      "over a batch of B; --cost prints XLA's cost analysis of one plant step."),
         epilog=example("jaxtrip bench --batch 1 64 1024 --json",
                        "jaxtrip bench --batch 64 --dtype float32 float64 --grad 64 --cost",
-                       "jaxtrip bench --batch 8 --sim-seconds 2 --json"))
+                       "jaxtrip bench --batch 8 --sim-seconds 2 --json",
+                       "jaxtrip bench --batch 64 --well sweeps/floater_well.toml"))
     p.add_argument("--batch", type=int, nargs="+", default=[1, 64, 1024], help="batch sizes (default: 1 64 1024)")
     p.add_argument("--sim-seconds", type=float, default=50.0, help="recorded duration per scenario, s (default 50)")
     p.add_argument("--dtype", nargs="+", choices=("float32", "float64"), default=None,
@@ -33,11 +34,17 @@ def setup(sub: Any) -> None:
                         "default: one per core, unless XLA_FLAGS sets a count)")
     p.add_argument("--lanes", type=int, default=None, metavar="N",
                    help="scenarios per compiled call (default: batch / devices, at most 128, as the sweep engine)")
+    p.add_argument("--well", metavar="CONFIG", default=None,
+                   help="take the well (the [well] of a config, e.g. a schematic: sweeps/floater_well.toml) "
+                        "instead of the thesis's; the rest of the reference scenario stays")
     p.add_argument("--json", action="store_true", help="one JSON object per line")
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     from ..engines.bench import main_args
+    if args.well is not None:
+        from .common import load_cli_config
+        args.well = load_cli_config(argparse.Namespace(config=args.well)).params.well
     return main_args(args)
 
 

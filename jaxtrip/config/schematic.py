@@ -111,7 +111,8 @@ def _fields(key: str, i: int, item: Mapping, need: tuple[str, ...], allowed: tup
 
 
 def _walls(given: Mapping[str, Any]) -> tuple[list[tuple[float, float]], float]:
-    """The outer-wall sections ((x_bottom, diameter), ...) from the floor down, and TD."""
+    """The outer-wall sections ((x_bottom, diameter), ...) from the floor down, TD and the last
+    shoe (where the open hole starts: the riser's bottom without casings, 0 without either)."""
     walls: list[tuple[float, float]] = []
     top = 0.0
     bop = None
@@ -151,6 +152,7 @@ def _walls(given: Mapping[str, Any]) -> tuple[list[tuple[float, float]], float]:
         walls = _truncate(walls, c_top)
         walls.append((shoe, d))
         top, prev_shoe, outer_id = c_top, shoe, d
+    shoe = prev_shoe
     holes = given.get("well.open_hole")
     if not holes:
         raise ConfigError("well.open_hole", None, "a schematic needs the open hole down to TD: "
@@ -167,7 +169,7 @@ def _walls(given: Mapping[str, Any]) -> tuple[list[tuple[float, float]], float]:
                               f"not pass the ID above ({outer_id / 0.0254:.3f} in)")
         walls.append((bottom, d))
         prev_shoe = bottom
-    return walls, prev_shoe
+    return walls, prev_shoe, shoe
 
 
 def _strings(given: Mapping[str, Any], rho_p: float, warnings: list[str]):
@@ -224,7 +226,7 @@ def derive_schematic(given: Mapping[str, Any], explicit: Mapping[str, Any], rho_
         if k in explicit and not (k == "well.casing" and explicit[k] is False):
             raise ConfigError(k, explicit[k], "is set by the well schematic (well.casings, well.string, ...): give one")
     warnings: list[str] = []
-    walls, td = _walls(given)
+    walls, td, shoe = _walls(given)
     strings, n_bha = _strings(given, rho_p, warnings)
     lower = sum(s[0] for s in strings[:-1])
     if "well.L_d" in explicit:
@@ -255,7 +257,7 @@ def derive_schematic(given: Mapping[str, Any], explicit: Mapping[str, Any], rho_
     dp = strings[-1]
     A_w = next(a for x, a in wall_si if x > L_d)
     values = {
-        "well.schematic": schematic_json(wall_si, lower_si, n_bha),
+        "well.schematic": schematic_json(wall_si, lower_si, n_bha, shoe),
         "well.L_d": L_d, "well.L_bb": td - L_d,
         "well.L_bha": sum(s[0] for s in strings[:n_bha]),
         "well.m_bha": sum(s[0] * s[3] for s in strings[:n_bha]),

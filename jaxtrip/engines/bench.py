@@ -28,9 +28,9 @@ __all__ = ["measure", "step_cost", "main_args"]
 PRE_ROLL_S = 10.0
 
 
-def _params(sim_seconds: float, dtype: str, n_cells: int | None = None, dt: float | None = None):
+def _params(sim_seconds: float, dtype: str, n_cells: int | None = None, dt: float | None = None, well=None):
     from ..model.params import Params
-    p = Params()
+    p = Params() if well is None else dataclasses.replace(Params(), well=well)
     sim = dataclasses.replace(p.sim, duration=float(sim_seconds), dtype=dtype,
                               n_cells=n_cells or p.sim.n_cells, dt=dt or p.sim.dt)
     return dataclasses.replace(p, sim=sim)
@@ -53,11 +53,12 @@ DEFAULT_LANES = 128
 
 def measure(batch: int, sim_seconds: float = 50.0, dtype: str = "float32", grad: bool = False,
             repeat: int = 2, n_cells: int | None = None, dt: float | None = None,
-            lanes: int | None = None) -> dict:
+            lanes: int | None = None, well=None) -> dict:
     """One benchmark row (dict of the fields listed in the module docstring).
 
     Forward runs go as the sweep engine runs them: the batch is cut into calls of ``lanes``
-    scenarios (default: ``min(ceil(batch / devices), DEFAULT_LANES)``), each a vmapped, compiled
+    scenarios (default: ``min(ceil(batch / devices), DEFAULT_LANES)``; ``well``: a
+    :class:`~jaxtrip.model.params.WellParams` instead of the thesis's), each a vmapped, compiled
     executable, dealt round-robin to the local devices and dispatched asynchronously; the
     wall time is from the first dispatch to the last result.
     """
@@ -69,7 +70,7 @@ def measure(batch: int, sim_seconds: float = 50.0, dtype: str = "float32", grad:
 
     ctx = jax.enable_x64(True) if dtype == "float64" else _null()
     with ctx:
-        p = _params(sim_seconds, dtype, n_cells, dt)
+        p = _params(sim_seconds, dtype, n_cells, dt, well)
         from ..model.downhole import check_cfl
         check_cfl(p.well, p.sim.n_cells, float(p.sim.dt))
         keys = jax.random.split(jax.random.PRNGKey(0), batch)
@@ -119,7 +120,7 @@ def measure(batch: int, sim_seconds: float = 50.0, dtype: str = "float32", grad:
         wall = min(walls)
     sim_total = float(sim_seconds) + PRE_ROLL_S
     return {
-        "batch": batch, "n_cells": int(p.sim.n_cells), "dtype": dtype, "dt_s": float(p.sim.dt),
+        "well": "schematic" if p.well.schematic else "thesis", "batch": batch, "n_cells": int(p.sim.n_cells), "dtype": dtype, "dt_s": float(p.sim.dt),
         "sim_seconds": sim_total, "recorded_seconds": float(sim_seconds),
         "measurement": "grad" if grad else "forward", "lanes": n_lanes,
         "devices": len(used) if not grad else 1,
@@ -173,7 +174,7 @@ def main_args(args: argparse.Namespace) -> int:
     for dtype in dtypes:
         for b in args.batch:
             rows.append(measure(b, args.sim_seconds, dtype, repeat=args.repeat, n_cells=args.n_cells, dt=args.dt,
-                                lanes=args.lanes))
+                                lanes=args.lanes, well=getattr(args, "well", None)))
             _emit(rows[-1], args.json)
     if args.grad:
         rows.append(measure(args.grad, args.sim_seconds, dtypes[0], grad=True, repeat=1, n_cells=args.n_cells,

@@ -376,7 +376,7 @@ def downhole_step(state: DownholeState, v_top, grid: DownholeGrid, dt: float, p_
         V_i_cell = grid.A_i * grid.cell_len
     else:   # every outer step of the schematic's string displaces its own annulus cell
         sec = grid.sections
-        sweep = jnp.zeros_like(state.p_a).at[sec.sh_cell].add(sec.sh_dA_o * (sec.sh_node_w @ v_new))
+        sweep = (sec.sh_dA_o * (sec.sh_node_w @ v_new)) @ sec.sh_cell
         V_i_cell = sec.V_i_cell
     p_a_new = state.p_a + dt * grid.beta_a / grid.V_a_cell * (q_a[1:] - q_a[:-1] + sweep)
     p_i_new = state.p_i + dt * (grid.beta_i / V_i_cell * (q_i[1:] - q_i[:-1])

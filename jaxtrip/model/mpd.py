@@ -122,6 +122,7 @@ from typing import Any
 
 import jax.numpy as jnp
 
+from .well_schematic import parse_schematic
 from .params import MPDParams
 from .pytree import pytree_dataclass
 
@@ -340,7 +341,9 @@ def check_manifold(mp: MPDParams, well, n_cells: int, n_bha_cells: int, dt: floa
     hi = lambda x: float(np.max(np.asarray(x, float)))   # noqa: E731
     _, n_p, n_b = grid_sizes(n_cells, n_bha_cells)
     dx_p, _ = zone_lengths(lo(well.L_d), hi(well.L_bha), n_p, n_b)
-    A_top = (hi(well.A_c) if well.casing else hi(well.A_w)) - (lo(well.A_d) + lo(well.lambda_d) / hi(well.rho_p))
+    sch = parse_schematic(well.schematic)
+    A_wall = sch.wall[0][1] if sch is not None else (hi(well.A_c) if well.casing else hi(well.A_w))   # the riser
+    A_top = A_wall - (lo(well.A_d) + lo(well.lambda_d) / hi(well.rho_p))
     inert = lo(well.rho_a) * 0.5 * dx_p / A_top
     omega = 1.0 / math.sqrt(inert * lo(mp.V_m) / hi(mp.beta_m))
     if omega * dt > 1.8:

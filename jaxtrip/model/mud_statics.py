@@ -42,8 +42,8 @@ def _shoulder_forces(grid, p_a, p_i, bit_rise):
     deviations of the cell holding it on the static profile at its depth)."""
     sec = grid.sections
     x = sec.sh_depth - bit_rise
-    p_ann = _p_static_annulus(grid, x) + p_a[sec.sh_cell]
-    p_bore = _p_static_bore(grid, x) + p_i[sec.sh_cell]
+    p_ann = _p_static_annulus(grid, x) + sec.sh_cell @ p_a
+    p_bore = _p_static_bore(grid, x) + sec.sh_cell @ p_i
     force = -(p_ann - grid.p_atm) * sec.sh_dA_o - (p_bore - grid.p_atm) * sec.sh_dA_i
     return force @ sec.sh_node_w
 

@@ -7,7 +7,8 @@ The schematic is ``well.schematic``, a static JSON text in SI (written by
 
     {"wall": [[x_bottom, A_wall], ...],            # from the annulus top (rig floor) down
      "string": [[length, A_outer, A_bore, lambda], ...],   # from the bit up, below the top pipe
-     "n_bha": k}                                   # the first k sections are the rigid BHA
+     "n_bha": k,                                   # the first k sections are the rigid BHA
+     "shoe": x_shoe}                               # the last casing or liner shoe (0: none)
 
 The top pipe (the drill pipe at the rig floor) is the model's ``A_d``, ``lambda_d`` and takes
 the rest of ``L_d``; the BHA's length is ``L_bha`` (= the sum of its k components) and its mass
@@ -24,6 +25,8 @@ with its face positions, so the cell counts stay static and every length traced)
   (wall, string) pair found there;
 * cell volumes (annulus, bore, below the bit) are exact integrals of the piecewise-constant
   areas; node masses and the pipe's stiffness (series springs, E / int dy / A_steel) exact too;
+  the faces of the column below the bit (``sim.n_bb_cells`` > 1) take the wall they lie in
+  (area, wall, friction), so a bit high in the casing sees the liner and the hole below it;
 * every section boundary of the string is a *shoulder*: the annulus pressure acts on its
   outer step and the bore pressure on its inner step (true-wall-tension forces, the bit face
   as before), and an outer step moving up displaces dA_o v from the annulus cell holding it,
@@ -50,10 +53,16 @@ class Schematic:
     """A parsed ``well.schematic``: ``wall`` ((x_bottom, A_wall), ...) from the top, ``string``
     ((length, A_outer, A_bore, lambda), ...) from the bit up, ``n_bha``."""
 
-    def __init__(self, wall, string, n_bha):
+    def __init__(self, wall, string, n_bha, shoe=0.0):
         self.wall = tuple((float(x), float(a)) for x, a in wall)
         self.string = tuple(tuple(float(v) for v in s) for s in string)
         self.n_bha = int(n_bha)
+        self.shoe = float(shoe)
+
+    @property
+    def lower_length(self) -> float:
+        """Length of the sections below the top pipe (BHA, heavy-weight pipe), m."""
+        return sum(s[0] for s in self.string)
 
     @property
     def bha_length(self) -> float:
@@ -68,11 +77,12 @@ class Schematic:
         return self.wall[-1][0]
 
 
-def schematic_json(wall, string, n_bha: int) -> str:
-    """The canonical ``well.schematic`` text (SI; see the module docstring)."""
+def schematic_json(wall, string, n_bha: int, shoe: float = 0.0) -> str:
+    """The canonical ``well.schematic`` text (SI; see the module docstring; ``shoe``: the last
+    casing or liner shoe, where the open hole starts, 0 for none)."""
     return json.dumps({"wall": [[float(x), float(a)] for x, a in wall],
-                       "string": [[float(v) for v in s] for s in string], "n_bha": int(n_bha)},
-                      separators=(",", ":"))
+                       "string": [[float(v) for v in s] for s in string], "n_bha": int(n_bha),
+                       "shoe": float(shoe)}, separators=(",", ":"))
 
 
 def parse_schematic(text: str) -> Schematic | None:
@@ -82,7 +92,7 @@ def parse_schematic(text: str) -> Schematic | None:
         return None
     try:
         d = json.loads(text)
-        sch = Schematic(d["wall"], d["string"], d["n_bha"])
+        sch = Schematic(d["wall"], d["string"], d["n_bha"], d.get("shoe", 0.0))
     except (ValueError, KeyError, TypeError) as e:
         raise ValueError(f"well.schematic = {text[:60]!r}...: not a schematic ({e})") from None
     if not sch.wall or not 1 <= sch.n_bha <= len(sch.string):
@@ -129,7 +139,8 @@ class SectionData:
     A_i_top: jnp.ndarray          # bore area at the pipe top (the free surface), m^2
     A_i_bit: jnp.ndarray          # bore area at the bit (the float valve), m^2
     sh_depth: jnp.ndarray         # (J,) along-string depth of each shoulder at t = 0, m
-    sh_cell: jnp.ndarray          # (J,) int32: the annulus / bore cell holding it
+    sh_cell: jnp.ndarray          # (J, n) one-hot rows: the annulus / bore cell holding it (dense: no
+    #                               gather or scatter in the batched step)
     sh_dA_o: jnp.ndarray          # (J,) outer area below minus above, m^2
     sh_dA_i: jnp.ndarray          # (J,) bore area above minus below, m^2
     sh_node_w: jnp.ndarray        # (J, n_p+1) weights of the string nodes (force and displacement)
@@ -171,14 +182,21 @@ def schematic_grid(sch: Schematic, well, base: dict, *, n: int, n_p: int, dtype,
     A_o_face = _sample(A_o, bounds, x_face)
     A_wall_face = _sample(A_wall, w_bounds, x_mid)
     r_out, r_o = jnp.sqrt(A_wall_face / jnp.pi), jnp.sqrt(A_o_face / jnp.pi)
+    # one annulus law per (wall, outer diameter) pair: string sections of one OD share it (the
+    # top pipe's OD is traced, so it is its own); the concentric factors' bisection stops at
+    # 2^-20 of the bracket, its Newton step then converges to float64 (the thesis grid keeps 48)
+    ods = sorted({s[1] for s in sch.string})
+    od_of = [len(ods)] + [ods.index(s[1]) for s in reversed(sch.string)]     # per section, top to bit
+    A_od = [f(a) for a in ods] + [A_o[0]]
+    ju = jnp.asarray(od_of, jnp.int32)[js]
     tab_a, zone = None, {}
     for w in range(len(A_wall)):
         rw = jnp.sqrt(A_wall[w] / jnp.pi)
-        for j in range(len(A_o)):
-            ro = jnp.sqrt(A_o[j] / jnp.pi)
-            cf = concentric_factors(ro, rw, n_hb)
+        for j in range(len(A_od)):
+            ro = jnp.sqrt(A_od[j] / jnp.pi)
+            cf = concentric_factors(ro, rw, n_hb, n_bisect=20)
             tab = hb_table("annulus", rw - ro, tau_0, K, n_hb, psi=cf["psi"], rho=rho_a, **law)
-            mask = (iw == w) & (js == j)
+            mask = (iw == w) & (ju == j)
             tab_a = tab if tab_a is None else select_faces(mask, tab, tab_a)
             for key in ("share", "alpha", "couette_k"):
                 zone[key] = cf[key] if key not in zone else jnp.where(mask, cf[key], zone[key])
@@ -207,7 +225,8 @@ def schematic_grid(sch: Schematic, well, base: dict, *, n: int, n_p: int, dtype,
     sh_depth = jnp.stack(bounds)
     sh_dA_o = jnp.stack([A_o[j + 1] - A_o[j] for j in range(len(bounds))])
     sh_dA_i = jnp.stack([A_i[j] - A_i[j + 1] for j in range(len(bounds))])
-    sh_cell = jnp.sum((x_face[None, 1:-1] <= sh_depth[:, None]).astype(jnp.int32), axis=1)
+    cell = jnp.sum((x_face[None, 1:-1] <= sh_depth[:, None]).astype(jnp.int32), axis=1)
+    sh_cell = (jnp.arange(n)[None, :] == cell[:, None]).astype(dtype)
     hat = jnp.maximum(1.0 - jnp.abs(y[None, :] - sh_depth[:, None]) / dx_s, 0.0)
     in_bha = sh_depth[:, None] >= x_sh - 1e-6 * dx_s
     sh_node_w = jnp.where(in_bha, last[None, :].astype(dtype), hat)
@@ -217,18 +236,26 @@ def schematic_grid(sch: Schematic, well, base: dict, *, n: int, n_p: int, dtype,
     m_bb = base["m_bb"]
     edges = L_d + jnp.arange(m_bb + 1, dtype=dtype) * col_dx
     V_bb_cells = step_integral(A_wall[0], _steps(A_wall, w_bounds), edges[:-1], edges[1:])
+    # the column's faces (between its cells) take the wall they lie in: area, wall and friction
+    x_col = edges[1:-1]
+    A_col = _sample(A_wall, w_bounds, x_col)
+    tab_bb = None
+    if m_bb > 1:
+        iw_col = _index(w_bounds, x_col)
+        for w in range(len(A_wall)):
+            tab = hb_table("pipe", jnp.sqrt(A_wall[w] / jnp.pi), tau_0, K, n_hb, rho=f(well.rho_bb), **law)
+            tab_bb = tab if tab_bb is None else select_faces(iw_col == w, tab, tab_bb)
     face_mass = jnp.where(jnp.arange(n + 1) < n_p, 0.5 * node_mass[jnp.minimum(jnp.arange(n + 1), n_p)],
                           node_mass[n_p] / (2.0 * (n - n_p + 1)))
     face_mass = jnp.where(jnp.arange(n + 1) == 0, 1e30, face_mass)
     return dict(
         node_mass=node_mass, node_steel=node_steel, stiffness=f(well.E) / compliance, face_mass=face_mass,
-        V_a_cell=V_a_cell, A_a=A_wall_face - A_o_face, A_i=A_i_face, A_bit=A_o[-1], A_w=A_w_bit,
+        V_a_cell=V_a_cell, A_a=A_wall_face - A_o_face, A_i=A_i_face, A_bit=A_o[-1],
         perim_a=2.0 * jnp.pi * (r_out + r_o), perim_o=2.0 * jnp.pi * r_o,
         share_a=zone["share"], alpha_a=zone["alpha"], couette_k=K * zone["couette_k"],
         perim_i=2.0 * jnp.pi * jnp.sqrt(A_i_face / jnp.pi), tab_a=tab_a, tab_i=tab_i,
-        V_bb0=V_bb_cells[0], col_V=V_bb_cells[1:], perim_w=2.0 * jnp.pi * jnp.sqrt(A_w_bit / jnp.pi),
-        tab_bb=(hb_table("pipe", jnp.sqrt(A_w_bit / jnp.pi), tau_0, K, n_hb, rho=f(well.rho_bb), **law)
-                if m_bb > 1 else None),
+        V_bb0=V_bb_cells[0], col_V=V_bb_cells[1:], A_w=A_col if m_bb > 1 else A_w_bit,
+        perim_w=2.0 * jnp.pi * jnp.sqrt((A_col if m_bb > 1 else A_w_bit) / jnp.pi), tab_bb=tab_bb,
         sections=SectionData(V_i_cell=V_i_cell, A_i_top=A_i[0], A_i_bit=A_i[-1], sh_depth=sh_depth,
                              sh_cell=sh_cell, sh_dA_o=sh_dA_o, sh_dA_i=sh_dA_i, sh_node_w=sh_node_w))
 

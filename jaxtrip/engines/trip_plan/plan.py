@@ -33,7 +33,7 @@ def calm_modes(spec: PlanSpec) -> tuple[tuple[str, ...], tuple[str, ...]]:
 def _sweep_table(spec: PlanSpec, gains, *, modes, Hs, Tp, seeds, **extra) -> dict[str, Any]:
     table: dict[str, Any] = {"mode": list(modes), "Hs": list(Hs), "Tp": list(Tp), "seeds": list(seeds),
                              "tables": [], "figures": [], **spec.sweep_options, **extra}
-    axes = list(CASED_AXES if spec.shoe_depth > 0 else DEPTH_AXES)
+    axes = list(CASED_AXES if spec.shoe_depth > 0 and not spec.schematic else DEPTH_AXES)
     for k in tuple(axes):
         table[k] = [w[k] for w in spec.wells]
     if spec.mpd:      # the MPD modes' back-pressure setpoint per depth (mpd_design; no effect with mpd.on = 0)
@@ -120,7 +120,9 @@ def describe_plan(plans, spec: PlanSpec) -> str:
              f"TD {spec.td:g} m; bit depths " + ", ".join(f"{d:g}" for d in spec.depths) + " m",
              f"  bins: each from its depth up to the next, passing a speed only where both its ends do (the "
              f"last, above {spec.depths[-1]:g} m, at its depth alone); "
-             + (f"cased to the shoe at {spec.shoe_depth:g} m (well.A_c) at every depth, the window's shoe"
+             + (f"the well schematic at every depth (riser, casings; open hole below the shoe at {spec.shoe_depth:g} "
+                "m, the window's shoe)" if spec.schematic else
+                f"cased to the shoe at {spec.shoe_depth:g} m (well.A_c) at every depth, the window's shoe"
                 if spec.shoe_depth > 0 else "open hole from the surface")]
     for tag, v, _, plan in plans:
         durs = sorted({g.duration for g in plan.groups})

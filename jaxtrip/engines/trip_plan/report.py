@@ -138,9 +138,10 @@ def tables_markdown(spec: PlanSpec, schedule, trip_time, downtime, *, title: str
              f"{spec.pore_emw_sg:g} and {spec.frac_emw_sg:g} sg at the window depth's TVD, i.e. deviations "
              "dp_below = (p_static - p_atm) - rho_pore g TVD and dp_above = rho_frac g TVD - (p_static - p_atm) "
              "(table below). " + (f"The open hole starts at the casing shoe at {spec.shoe_depth:g} m (ID "
-                                  f"{spec.casing_id_m / 0.0254:.4g} in, in the hydraulics at every depth: the pipe's "
-                                  "annulus above the shoe is the casing's, the BHA's and the hole below the bit the "
-                                  "open hole's): the window is "
+                                  f"{spec.casing_id_m / 0.0254:.4g} in, in the hydraulics at every depth: "
+                                  + ("the well schematic's riser, casings and string sections" if spec.schematic else
+                                     "the pipe's annulus above the shoe is the casing's, the BHA's and the hole below "
+                                     "the bit the open hole's") + "): the window is "
                                   "taken at the bit while it is below the shoe and at the shoe while the bit is in the "
                                   "casing (the open hole below sees the bit's pressure change through the column below "
                                   "the bit: counted at the column cell holding the shoe), so it narrows as the bit comes "

@@ -14,6 +14,7 @@ from ..operability.scatter import Scatter
 from ..operability.spec import (baseline_mode, candidate_speeds, grid_axis, passed_sweep_options,
                                seeds_warnings, table_hindcast, table_scatter)
 from ..operability.window import BAR, RHO_WATER
+from ...model.well_schematic import parse_schematic
 from ..sweep.spec import TABLE as SWEEP_TABLE
 from .depths import DepthBin, bin_ends, depth_bins, depth_wells, shallowest_depth, stepped_depths, with_shoe
 from .keys import _OPT, PLAN_KEYS, _err, _num
@@ -38,6 +39,7 @@ class PlanSpec:
     pore_emw_sg: float
     frac_emw_sg: float
     shoe_depth: float              # m along the hole; 0 = open hole from the surface (else cased above it)
+    schematic: bool                # a well schematic (well.schematic): its own hydraulics, shoe = its last shoe
     casing_id_m: float             # m, the casing's inner diameter sqrt(4 well.A_c / pi) (0 without a casing)
     mpd_retune: bool               # MPD gains scaled per depth (any MPD mode listed and plan.mpd_retune)
     gains_depth: float             # m, the depth the base MPD gains are given for (well.L_d)
@@ -73,7 +75,7 @@ class PlanSpec:
         """The parameters every sweep of the plan sets besides its depth axes: with a casing
         (``shoe_depth`` > 0) ``well.casing = true`` and the deepest depth's ``well.shoe_depth``
         (each depth's own is an axis), the window's shoe in the hydraulics too; else none."""
-        if not self.shoe_depth > 0:
+        if not self.shoe_depth > 0 or self.schematic:
             return {}
         return {"well.casing": True, "well.shoe_depth": self.wells[0]["well.shoe_depth"]}
 
@@ -172,7 +174,7 @@ def _speeds(v: Any, params) -> tuple[float, ...]:
 
 def _depths(opt: dict, params, td: float, cell_length: float) -> tuple[float, ...]:
     w = params.well
-    l_bha = float(w.L_bha)
+    l_bha = _lower_length(params)
     low = shallowest_depth(l_bha, cell_length)
     if opt["depths"] is not None:
         ds = list(_OPT.nums("depths", opt["depths"]))
@@ -199,10 +201,27 @@ def _depths(opt: dict, params, td: float, cell_length: float) -> tuple[float, ..
     return stepped_depths(d0, step, low)
 
 
+def _lower_length(params) -> float:
+    """The string below the drill pipe, m: the BHA, with a schematic also the heavy-weight pipe
+    (the shallowest plan depth keeps all of it in the hole)."""
+    sch = parse_schematic(params.well.schematic)
+    return max(float(params.well.L_bha), sch.lower_length if sch is not None else 0.0)
+
+
 def _shoe(opt: dict, params, td: float) -> float:
-    """``plan.shoe_depth``: given, or the base config's casing shoe (0 without a casing); with a
-    base casing it must be that shoe (one geometry for the window and the hydraulics)."""
+    """``plan.shoe_depth``: given, or the base config's casing shoe (0 without a casing; a
+    schematic's last shoe); with a base casing or schematic it must be that shoe (one geometry
+    for the window and the hydraulics)."""
     w = params.well
+    sch = parse_schematic(w.schematic)
+    if sch is not None:
+        if opt["shoe_depth"] is not None and not math.isclose(_num("shoe_depth", opt["shoe_depth"]), sch.shoe,
+                                                             rel_tol=0.0, abs_tol=1e-6):
+            raise _err("shoe_depth", opt["shoe_depth"], f"differs from the well schematic's last shoe ({sch.shoe:g} m): "
+                       "the window and the hydraulics take one shoe (leave plan.shoe_depth out)")
+        if not sch.shoe < td:
+            raise _err("shoe_depth", sch.shoe, f"the schematic's last shoe must lie above plan.td = {td:g} m")
+        return sch.shoe
     if opt["shoe_depth"] is None:
         shoe = float(w.shoe_depth) if w.casing else 0.0
         if w.casing and not shoe < td:
@@ -217,6 +236,15 @@ def _shoe(opt: dict, params, td: float) -> float:
                    f"{float(w.shoe_depth):g} m: the window and the hydraulics take one shoe (leave "
                    "plan.shoe_depth out)")
     return shoe
+
+
+def _casing_id(params, schematic, shoe: float) -> float:
+    """The ID of the string the last shoe ends (0 without a shoe), m."""
+    if not shoe > 0:
+        return 0.0
+    if schematic is not None:
+        return math.sqrt(4.0 * next(a for x, a in schematic.wall if x >= shoe - 1e-6) / math.pi)
+    return math.sqrt(4.0 * float(params.well.A_c) / math.pi)
 
 
 def _window(opt: dict, params, depths, shoe: float, td: float, modes) -> tuple[float, float]:
@@ -296,7 +324,7 @@ def parse_plan(cfg) -> PlanSpec:
         raise _err("td", td, f"must be deeper than the base bit depth well.L_d = {float(p.well.L_d):g} m")
     shoe = _shoe(opt, p, td)
     # the shoe a bin end: the smallest margin of the bin holding it (depths.with_shoe)
-    depths = with_shoe(_depths(opt, p, td, cell_length), shoe, shallowest_depth(float(p.well.L_bha), cell_length))
+    depths = with_shoe(_depths(opt, p, td, cell_length), shoe, shallowest_depth(_lower_length(p), cell_length))
     pore, frac = _window(opt, p, depths, shoe, td, modes)
     from ...model.params import mode_mpd
 
@@ -304,8 +332,9 @@ def parse_plan(cfg) -> PlanSpec:
     designs, mud_mpd = _mpd_designs(opt, p, depths, shoe, td, pore, frac) if has_mpd else ((), 0.0)
     # the below-bit cells' CFL length at sim.dt (check_cfl's Courant limit 0.9)
     min_bb_cell = math.sqrt(float(p.well.beta_bb) / float(p.well.rho_bb)) * float(p.sim.dt) / 0.9
+    schematic = parse_schematic(p.well.schematic)
     wells = depth_wells(depths, td, float(p.well.L_bha), int(p.sim.n_bha_cells), cell_length, min_bb_cell,
-                        shoe_depth=shoe)
+                        shoe_depth=0.0 if schematic is not None else shoe)   # a schematic holds its own casings
     # the shoe watched in the hole below the bit while the bit is above it (else the bit cell)
     wells = tuple(dict(w, **{"sim.x_watch": shoe if shoe > d else 0.0}) for w, d in zip(wells, depths))
     _check_cells(p, wells, depths, cell_length)
@@ -333,7 +362,7 @@ def parse_plan(cfg) -> PlanSpec:
         warns.append("trip.remove_stands = false: the stands pulled in a realisation stay on the hook")
     return PlanSpec(modes=modes, Hs=Hs, Tp=Tp, speeds=speeds, seeds=seeds, epsilon=epsilon, confidence=confidence,
                     criterion=criterion, pore_emw_sg=pore, frac_emw_sg=frac, shoe_depth=shoe,
-                    casing_id_m=math.sqrt(4.0 * float(p.well.A_c) / math.pi) if shoe > 0 else 0.0,
+                    schematic=schematic is not None, casing_id_m=_casing_id(p, schematic, shoe),
                     mpd_retune=retune, gains_depth=gains_depth, td=td,
                     bins=depth_bins(depths, float(p.trip.stand_length)), wells=wells, v_swab=v_swab,
                     cell_length=cell_length, n_stands=int(p.trip.n_stands),
