@@ -213,7 +213,9 @@ def test_check_print_quotes_the_mode(tmp_path, capsys):
     for k, v in WELL.items():
         lines.append(f"{k} = {_toml(v)}")
     toml.write_text("\n".join(lines) + "\n")
-    assert cli.main(["check", str(toml), "--print"]) == 0
+    png = tmp_path / "well.png"
+    assert cli.main(["check", str(toml), "--print", "--figure", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
     out = capsys.readouterr().out
     assert "annulus first mode, the model's own" in out
     period = float(out.split("annulus first mode, the model's own (open top, closed at the bit)")[1].split()[0])
@@ -324,3 +326,49 @@ def test_a_bit_high_in_the_casing_sees_the_wells_below_it(cfg):
     rec = jax.tree_util.tree_map(np.asarray, jax.jit(simulate_string_well)(p))
     assert np.max(np.abs(rec["p_bh_rel_bar"])) < 1e-3
     assert rec["hook_load_kN"][-1] * 1e3 == pytest.approx(se.hook_load_buoyed(STRING, 600.0, p.well.rho_a), rel=1e-5)
+
+
+# ------------------------------------------------------------------------- the steady chart
+def test_the_steady_formula_is_the_simulated_steady_state(steady, cfg):
+    """jaxtrip.model.steady (no time stepping) against the simulated steady swab and surge of the
+    same grid (the vmapped simulate_string_well above) and against the exact solution."""
+    from jaxtrip.model.steady import steady_pressure_change
+    ps, rec = steady
+    w = ps[0].well
+    dp = np.asarray(steady_pressure_change(w, [1.0, -1.0], ps[0].sim.n_cells, ps[0].sim.n_bha_cells), float)
+    for i, v in enumerate((1.0, -1.0)):
+        t = rec["t_s"][i]
+        simulated = float(np.mean(rec["p_bh_rel_bar"][i][(t > 20.0) & (t < 29.0)])) * 1e5
+        assert dp[i] == pytest.approx(simulated, rel=0.03)
+        assert dp[i] == pytest.approx(se.steady_swab(WALL, STRING, BIT, v, w.tau_0, w.K_hb, w.n_hb), rel=0.03)
+
+
+def test_plan_steady_chart(tmp_path, capsys):
+    import pandas as pd
+    toml = tmp_path / "fplan.toml"
+    lines = ["[well]"] + [f"{k} = {_toml(v)}" for k, v in WELL.items()]
+    lines += ["[trip]", "n_stands = 1", "t_connection = 10.0", "[plan]", 'modes = ["active", "constant"]',
+              "Hs = [2.0]", "Tp = [10.0]", "speeds = [0.5]", "seeds = 12", 'criterion = "estimate"', "epsilon = 0.5",
+              "pore_emw_sg = 1.03", "frac_emw_sg = 1.09", "depth_step = 400.0", "v_swab = 0.5"]
+    toml.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "steady"
+    assert cli.main(["plan", str(toml), "--steady", "--out", str(out), "-q"]) == 0
+    df = pd.read_csv(out / "steady_speed.csv")
+    assert (out / "steady_speed.png").stat().st_size > 10_000
+    assert np.isfinite(df.select_dtypes("number").to_numpy()).all()
+    import jaxtrip.engines.trip_plan as TP
+    from jaxtrip.model.steady import steady_pressure_change
+    spec = TP.parse_plan(_plan_cfg())
+    p = _plan_cfg().params
+    limited = df[(df["mode"] == "active") & (df["limited_out"] == "window")]
+    assert len(limited) >= 2 and (df.loc[df["limited_out"] == "speed cap", "v_out_max_m_s"] == 3.0).all()
+    for _, r in limited.iterrows():
+        wd = next(w for d, w in zip(spec.depths, spec.wells) if d == r["bit_depth_m"])
+        well = dataclasses.replace(p.well, L_d=wd["well.L_d"], L_bb=wd["well.L_bb"])
+        v = r["v_out_max_m_s"]
+        assert 0.0 < v < 3.0
+        swab = -np.asarray(steady_pressure_change(well, [v, v + 0.01], wd["sim.n_cells"]), float) / 1e5
+        assert swab[0] <= r["window_drop_bar"] < swab[1]
+    # no heave: both hoisting modes give the same chart
+    a, c = df[df["mode"] == "active"], df[df["mode"] == "constant"]
+    assert (a["v_out_max_m_s"].to_numpy() == c["v_out_max_m_s"].to_numpy()).all()

@@ -14,6 +14,8 @@ def setup(sub: Any) -> None:
     p = add_command(sub, "check", _cmd_check, help=_HELP, description=_DESCRIPTION, examples=_EXAMPLES)
     add_config_arguments(p, out=False)
     add_switches(p, {"--print": "print the resolved config as TOML"})
+    p.add_argument("--figure", metavar="PNG", default=None,
+                   help="draw the well (riser, casings, hole, string sections, to scale in depth) to PNG")
 
 
 #: ``jaxtrip check --help``: its one line in the command list, its description and examples.
@@ -29,6 +31,7 @@ _DESCRIPTION = (
 _EXAMPLES = (
     "jaxtrip check sweeps/ch7_active.toml",
     "jaxtrip check sweeps/own_well.toml --print > resolved.toml",
+    "jaxtrip check sweeps/floater_well.toml --print --figure well.png",
 )
 
 
@@ -79,7 +82,11 @@ def _cmd_check(args: argparse.Namespace) -> int:
         with config_stage():
             d = derived_values(cfg.params)
         sys.stdout.write("\n" + format_derived(d, prefix="# "))
-    else:
+    if args.figure:
+        from ..report.well_figure import well_figure
+
+        well_figure(cfg.params, args.figure, title=cfg.title or "")
+    if not args.print:
         extra = "".join(f"; {n}" for n in notes)
         _say(args, f"{args.config}: ok (run '{cfg.name}', kind = {cfg.kind}, mode = {cfg.mode or '-'}{extra})")
     return EXIT_OK

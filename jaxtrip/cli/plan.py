@@ -21,6 +21,9 @@ def setup(sub: Any) -> None:
                     "the interrupted run's --set overrides are reused when none are given (others are refused)",
         "--dry-run": "validate and print the plan (the depths, cell counts and sweeps); compute nothing",
         "--no-progress": "no progress lines on stderr",
+        "--steady": "only the steady surge/swab chart: the fastest steady trip out and in at each bit depth inside "
+                    "the window, per mode, without heave (seconds, no Monte Carlo): steady_speed.csv and "
+                    "steady_speed.png in --out",
     })
 
 
@@ -42,6 +45,7 @@ _EXAMPLES = (
     "jaxtrip plan sweeps/trip_plan.toml --force      # regenerate results/trip_plan/",
     "jaxtrip plan sweeps/trip_plan.toml --resume",
     "jaxtrip plan sweeps/trip_plan.toml --dry-run",
+    "jaxtrip plan sweeps/trip_plan.toml --steady --out /tmp/steady",
     "jaxtrip plan sweeps/trip_plan.toml --set plan.seeds=5 --set plan.depth_step=400 --out /tmp/plan",
 )
 
@@ -70,6 +74,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
                 print(f"plan: --resume with the interrupted run's {' '.join(notes)}", file=sys.stderr)
         cfg = load_cli_config(args)
         spec = parse_plan(cfg)
+    if args.steady:
+        return _steady(args, cfg, spec)
     with config_stage():
         plans = plan_trip(cfg, spec)
     out = prepare_out(args, out_dir if out_dir is not None else default_out_dir(cfg, args.out), resumable=True,
@@ -110,6 +116,26 @@ def _cmd_plan(args: argparse.Namespace) -> int:
                 line += f" (saves {_fmt(r['downtime_saved_h'], digits=3)} h vs {res.spec.baseline})"
             print(line)
         print(f"jaxtrip: trip plan in {out}/ (schedule.csv, trip_time.csv, tables.md)")
+    return EXIT_OK
+
+
+def _steady(args: argparse.Namespace, cfg, spec) -> int:
+    """``--steady``: the steady surge/swab chart (:mod:`jaxtrip.engines.trip_plan.steady_chart`)."""
+    from ..engines.trip_plan.steady_chart import steady_chart, steady_figure
+
+    out = Path(args.out) if args.out else Path("results") / f"{cfg.name}_steady"
+    if args.dry_run:
+        print(f"plan --steady: {len(spec.modes)} mode(s) x {len(spec.depths)} bit depths -> {out}/steady_speed.csv")
+        return EXIT_OK
+    df = steady_chart(cfg, spec)
+    out.mkdir(parents=True, exist_ok=True)
+    df.to_csv(out / "steady_speed.csv", index=False, float_format="%.6g")
+    steady_figure(df, out / "steady_speed.png", title=f"{cfg.title or cfg.name}: steady surge/swab (no heave)")
+    if not args.quiet:
+        for _, r in df.iterrows():
+            print(f"  {r['mode']:>12s} bit {r['bit_depth_m']:7.1f} m: out <= {r['v_out_max_m_s']:.2f} m/s "
+                  f"({r['limited_out']}), in <= {r['v_in_max_m_s']:.2f} m/s ({r['limited_in']})")
+        print(f"jaxtrip: steady chart in {out}/ (steady_speed.csv, steady_speed.png)")
     return EXIT_OK
 
 

@@ -28,7 +28,7 @@ from .params import Params
 from .well_grid import grid_sizes, zone_lengths
 from .well_schematic import Schematic, parse_schematic
 
-__all__ = ["sections_of", "section_values", "annulus_mode_period"]
+__all__ = ["sections_of", "string_profile", "section_values", "annulus_mode_period"]
 
 
 def sections_of(well) -> Schematic:
@@ -44,8 +44,8 @@ def sections_of(well) -> Schematic:
     return Schematic(wall, [(float(well.L_bha), A_bit, A_d, float(well.m_bha) / float(well.L_bha))], 1)
 
 
-def _profile(sch: Schematic, well):
-    """String sections top to bit: (top, bottom, A_outer, A_bore, lambda)."""
+def string_profile(sch: Schematic, well):
+    """String sections top to bit at t = 0: (top, bottom, A_outer, A_bore, lambda)."""
     A_d, lam = float(well.A_d), float(well.lambda_d)
     L_d = float(well.L_d)
     out, bottom = [], L_d
@@ -77,7 +77,7 @@ def section_values(p: Params) -> dict[str, float]:
     """Volumes (m^3), weight in air and static hook load (N, a full bore), exact from the sections."""
     w = p.well
     sch = sections_of(w)
-    prof = _profile(sch, w)
+    prof = string_profile(sch, w)
     L_d, td = float(w.L_d), float(w.L_d) + float(w.L_bb)
     gc = float(w.g) * math.cos(float(w.theta_d))
     V_str = sum((b - t) * A_o for t, b, A_o, _, _ in prof)
@@ -110,7 +110,7 @@ def annulus_mode_period(p: Params) -> float:
     face_len = np.where(k <= n_p, dx_p, dx_b)
     face_len[0], face_len[-1] = 0.5 * dx_p, 0.5 * dx_b
     x_mid = np.where(k == 0, 0.25 * dx_p, np.where(k == n, L_d - 0.25 * dx_b, x_face))
-    prof = _profile(sch, w)
+    prof = string_profile(sch, w)
     A_o = np.full(n + 1, prof[0][2])
     for t, _, a, _, _ in prof[1:]:
         A_o = np.where(x_face > t, a, A_o)
