@@ -372,3 +372,29 @@ def test_plan_steady_chart(tmp_path, capsys):
     # no heave: both hoisting modes give the same chart
     a, c = df[df["mode"] == "active"], df[df["mode"] == "constant"]
     assert (a["v_out_max_m_s"].to_numpy() == c["v_out_max_m_s"].to_numpy()).all()
+
+
+# --------------------------------------------------------------- review mends (a hand number each)
+def test_a_shoulder_in_the_top_cell_still_weighs_on_the_hook(cfg):
+    """The plan's shallowest strings: the HWDP top 100 m below the string top with 110 m string
+    cells (n_p = 2). Its shoulder force must reach the hook (it did not: -444.7 N)."""
+    p = dataclasses.replace(cfg.params, well=dataclasses.replace(cfg.params.well, L_d=310.0, L_bb=1390.0))
+    grid = jax.jit(lambda wl: dh.make_grid(wl, 5, n_bha_cells=2))(p.well)
+    assert float(grid.sections.sh_depth[0]) == pytest.approx(100.0)
+    hook = float(dh.hook_load(dh.static_state(grid), grid))
+    assert hook == pytest.approx(se.hook_load_buoyed(STRING, 310.0, p.well.rho_a), rel=2e-6)
+
+
+def test_a_casing_run_after_a_liner_hangs_from_the_wellhead():
+    """A 7 in casing (6.184 in ID) to 1650 m after the liner: from the wellhead at 325 m down it
+    is the wall (it was taken from the liner's hanger, leaving the 12.415 in wall above 700 m)."""
+    import json
+    casings = WELL["casings"] + [{"id": "6.184 in", "shoe": "1650 m"}]
+    c = _config({"casings": casings, "open_hole": [{"diameter": "6 in", "bottom": "1700 m"}],
+                 "string": [{"od": "4.75 in", "id": "2.25 in", "length": "90 m", "bha": True},
+                            {"od": "3.5 in", "id": "2.764 in"}]})
+    wall = json.loads(c.params.well.schematic)["wall"]
+    assert [x for x, _ in wall] == [325.0, 1650.0, 1700.0]
+    assert math.sqrt(4 * wall[1][1] / math.pi) == pytest.approx(6.184 * IN)
+    with pytest.raises(ConfigError, match=r"^'well.casings\[2\].id' = \"9 in\": .*does not fit"):
+        _config({"casings": WELL["casings"] + [{"id": "9 in", "shoe": "1650 m"}]})

@@ -126,32 +126,36 @@ def _walls(given: Mapping[str, Any]) -> tuple[list[tuple[float, float]], float]:
         top = bop
     elif "well.air_gap" in given:
         raise ConfigError("well.air_gap", given["well.air_gap"], "needs well.water_depth and well.riser_id")
-    outer_id = walls[-1][1] if walls else math.inf
+    wellhead = top                       # casings hang from here; liners from their own hanger
     prev_shoe = top
     for i, raw in enumerate(given.get("well.casings", [])):
         c = _fields("well.casings", i, raw, ("id", "shoe"), ("top", "name"))
         where = f"well.casings[{i}]"
         d = _length(f"{where}.id", c["id"], diameter=True)
         shoe = _length(f"{where}.shoe", c["shoe"])
-        c_top = _length(f"{where}.top", c["top"]) if "top" in c else top
+        liner = "top" in c
+        c_top = _length(f"{where}.top", c["top"]) if liner else wellhead
         if bop is not None and i == 0 and shoe <= bop:
             raise ConfigError("well.water_depth", given["well.water_depth"],
                               f"puts the BOP at {bop:g} m, not above the first shoe ({shoe:g} m)")
-        if c_top >= shoe:
+        if liner and c_top >= shoe:
             raise ConfigError(f"{where}.top", c["top"], f"a liner top ({c_top:g} m) must lie above its shoe ({shoe:g} m)")
-        if c_top > prev_shoe + 1e-9 or (i == 0 and c_top > top + 1e-9):
-            raise ConfigError(f"{where}.top", c.get("top", c_top),
+        if liner and c_top > prev_shoe + 1e-9:
+            raise ConfigError(f"{where}.top", c["top"],
                               f"leaves a gap: the string above ends at {prev_shoe:g} m (a liner hangs inside it)")
-        if c_top < top - 1e-9:
-            raise ConfigError(f"{where}.top", c.get("top", c_top), f"lies above the wellhead / previous hanger ({top:g} m)")
-        if shoe <= prev_shoe and i > 0:
+        if liner and c_top < wellhead - 1e-9:
+            raise ConfigError(f"{where}.top", c["top"], f"lies above the wellhead ({wellhead:g} m)")
+        if i > 0 and shoe <= prev_shoe:
             raise ConfigError(f"{where}.shoe", c["shoe"], f"overlaps: not deeper than the shoe above ({prev_shoe:g} m)")
-        if d >= outer_id:
+        tops = [0.0] + [x for x, _ in walls[:-1]]
+        outside = [dd for (_, dd), t in zip(walls, tops) if t < shoe]    # every string it is run through
+        if outside and d >= min(outside):
             raise ConfigError(f"{where}.id", c["id"], f"{d / 0.0254:.3f} in does not fit inside the string outside it "
-                              f"(ID {outer_id / 0.0254:.3f} in)")
+                              f"(ID {min(outside) / 0.0254:.3f} in)")
         walls = _truncate(walls, c_top)
         walls.append((shoe, d))
-        top, prev_shoe, outer_id = c_top, shoe, d
+        prev_shoe = shoe
+    outer_id = walls[-1][1] if walls else math.inf
     shoe = prev_shoe
     holes = given.get("well.open_hole")
     if not holes:

@@ -203,7 +203,8 @@ def static_state(grid: DownholeGrid) -> DownholeState:
     if grid.sections is None:
         below = _set_last(grid.node_weight[1:], grid.node_weight[-1] - f_bit)
     else:
-        net = grid.node_weight - _shoulder_forces(grid, jnp.zeros(n, dtype), jnp.full(n, dev0, dtype), z)
+        level0 = cavity0 / _bore_top_area(grid)
+        net = grid.node_weight - _shoulder_forces(grid, jnp.zeros(n, dtype), jnp.full(n, dev0, dtype), z, level0)
         below = _set_last(net[1:], net[-1] - f_bit)
     tension = jnp.cumsum(below[::-1])[::-1]
     return DownholeState(tension=tension, v=jnp.zeros(n_p + 1, dtype), top_rise=z, bit_rise=z,
@@ -295,7 +296,7 @@ def downhole_step(state: DownholeState, v_top, grid: DownholeGrid, dt: float, p_
              - grid.node_weight)
     force = _set_last(force, force[-1] + f_bha)
     if grid.sections is not None:
-        force = force + _shoulder_forces(grid, p_a, p_i, state.bit_rise)
+        force = force + _shoulder_forces(grid, p_a, p_i, state.bit_rise, bore_level(state, grid))
     v_star = _set_first(v_old + dt * force / m, v_top)
     vp_star = _faces_from_nodes(v_star, n_faces)
     vp_old = _faces_from_nodes(v_old, n_faces)

@@ -36,14 +36,16 @@ def _bb_static_at_bit(grid, bit_rise):
     return _p_static_bb(grid, grid.x_bit0 - bit_rise)
 
 
-def _shoulder_forces(grid, p_a, p_i, bit_rise):
+def _shoulder_forces(grid, p_a, p_i, bit_rise, level):
     """Upward force (N) per string node of the mud on a schematic's shoulders: the annulus
     pressure on each outer step, the bore pressure on each inner step (gauge, the exerted
-    deviations of the cell holding it on the static profile at its depth)."""
+    deviations of the cell holding it on the static profile at its depth; a step above the
+    bore's mud level, ``level`` m below the pipe top, sees the surface pressure)."""
     sec = grid.sections
     x = sec.sh_depth - bit_rise
     p_ann = _p_static_annulus(grid, x) + sec.sh_cell @ p_a
-    p_bore = _p_static_bore(grid, x) + sec.sh_cell @ p_i
+    p_surf = grid.p_atm if grid.bore_top == "open" else grid.p_vap
+    p_bore = jnp.where(sec.sh_depth > level, _p_static_bore(grid, x) + sec.sh_cell @ p_i, p_surf)
     force = -(p_ann - grid.p_atm) * sec.sh_dA_o - (p_bore - grid.p_atm) * sec.sh_dA_i
     return force @ sec.sh_node_w
 

@@ -32,7 +32,9 @@ with its face positions, so the cell counts stay static and every length traced)
   as before), and an outer step moving up displaces dA_o v from the annulus cell holding it,
   so statics (buoyed hook load) and the volume balance are exact. Shoulders inside the BHA
   act on the rigid BHA; along the elastic pipe they are shared by the two nearest nodes
-  (linear hat weights; the displacement uses the same weights, so the coupling is lossless).
+  (linear hat weights, the hoist's node 0 share moved to node 1; the displacement uses the
+  same weights, so the coupling is lossless). A shoulder above the bore's mud level sees the
+  surface pressure inside, not the column's continuation.
 
 Without a schematic (``well.schematic = ""``, the default) nothing here is used: the thesis's
 grid bit for bit.
@@ -230,6 +232,9 @@ def schematic_grid(sch: Schematic, well, base: dict, *, n: int, n_p: int, dtype,
     hat = jnp.maximum(1.0 - jnp.abs(y[None, :] - sh_depth[:, None]) / dx_s, 0.0)
     in_bha = sh_depth[:, None] >= x_sh - 1e-6 * dx_s
     sh_node_w = jnp.where(in_bha, last[None, :].astype(dtype), hat)
+    # node 0 follows the hoist (its force never reaches the hook load): a shoulder within the top
+    # string cell acts on node 1 instead, with the same weights for its displacement
+    sh_node_w = sh_node_w.at[:, 1].add(sh_node_w[:, 0]).at[:, 0].set(0.0)
     # below the bit: the wall there; exact volumes of the bit cell and the column
     A_w_bit = _sample(A_wall, w_bounds, L_d + 1e-6 * dx_b)
     col_dx = base["col_dx"]
