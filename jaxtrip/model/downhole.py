@@ -1,6 +1,7 @@
 """Drill string and well hydraulics (thesis ch. 3, eqs. 3.1-3.8), one explicit step.
 
-The grid (two zones, the optional casing) is built by :mod:`jaxtrip.model.well_grid`
+The grid (two zones, the optional casing, or a well schematic's sections,
+:mod:`jaxtrip.model.well_schematic`) is built by :mod:`jaxtrip.model.well_grid`
 (re-exported here); this module holds the state and its step.
 
 State (staggered, semi-implicit "symplectic" Euler)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 
-
 def _p_static_annulus(grid, x):
     """Static absolute pressure in the annulus at depth x."""
     return grid.p_top + grid.rho_a * grid.g_axial * x

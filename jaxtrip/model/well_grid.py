@@ -36,6 +36,12 @@ away); cell volumes are exact. The shoe is capped at the BHA top (the config ref
 It keeps ``beta_a`` (the casing wall's compliance lumped in it like the hole's). Without a
 casing none of this is traced: the two-zone grid above, bit for bit.
 
+A well schematic (static ``well.schematic``)
+--------------------------------------------
+Riser, casings and liners, open-hole sections and string sections (BHA, heavy-weight and
+drill pipe) on the same faces: :mod:`jaxtrip.model.well_schematic` replaces the areas,
+volumes, masses, stiffness and friction tables above per face and adds the string's shoulders.
+
 The open hole below the bit (static ``sim.n_bb_cells``, traced ``well.L_bb``)
 -------------------------------------------------------------------------
 The hole from the bit to the well bottom is ``m = sim.n_bb_cells`` mud cells of equal length
