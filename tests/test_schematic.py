@@ -398,3 +398,11 @@ def test_a_casing_run_after_a_liner_hangs_from_the_wellhead():
     assert math.sqrt(4 * wall[1][1] / math.pi) == pytest.approx(6.184 * IN)
     with pytest.raises(ConfigError, match=r"^'well.casings\[2\].id' = \"9 in\": .*does not fit"):
         _config({"casings": WELL["casings"] + [{"id": "9 in", "shoe": "1650 m"}]})
+
+
+def test_params_lists_the_schematic_and_suggests_its_keys(capsys):
+    assert cli.main(["params", "riser"]) == 0
+    out = capsys.readouterr().out
+    assert "Well schematic" in out and any(ln.strip().startswith("well.riser_id ") for ln in out.splitlines())
+    with pytest.raises(ConfigError, match="did you mean 'well.water_depth'"):
+        config_from_dict({"well": {"water_dept": "100 m"}})

@@ -75,6 +75,16 @@ def _mud_rows(pattern: str | None) -> list[tuple[str, str, str, str]]:
             for k, m in MUD_KEYS.items() if matches(pattern, k, m.doc)]
 
 
+def _schematic_rows(pattern: str | None) -> list[tuple[str, str, str, str]]:
+    """(key, SI unit, example, meaning) of the well schematic's keys matching ``pattern``
+    (:mod:`jaxtrip.config.schematic`)."""
+    from ..config import matches
+    from ..config.schematic import EXAMPLES, SCHEMATIC_KEYS
+
+    return [(k, "m" if kind == "m" else "tables", EXAMPLES[k], doc)
+            for k, (kind, doc) in SCHEMATIC_KEYS.items() if matches(pattern, k, doc)]
+
+
 def _key_table(rows, title: str) -> list[str]:
     """The lines of a table of config-only keys ``(key, unit, example, doc)`` under ``title``
     (none without rows)."""
@@ -115,7 +125,8 @@ def params_text(pattern: str | None = None) -> str:
     rows = describe_params(pattern)
     geo = _geometry_rows(pattern)
     mud = _mud_rows(pattern)
-    if not rows and not geo and not mud:
+    sch = _schematic_rows(pattern)
+    if not rows and not geo and not mud and not sch:
         return f"no parameter name or description contains {pattern!r}\n"
     lines: list[str] = []
     if rows:
@@ -141,6 +152,8 @@ def params_text(pattern: str | None = None) -> str:
     lines += _key_table(mud, "Mud as reported ([well] keys turned into well.tau_0, well.K_hb, well.n_hb; give the mud "
                              "one way: tau_0/K_hb/n_hb, plastic_viscosity + yield_point, or fann; well.K_hb also "
                              "takes a viscosity, \"30 cP\", with well.n_hb = 1):")
+    lines += _key_table(sch, "Well schematic ([well] keys turned into well.schematic, L_d, L_bb, L_bha, m_bha, A_d, "
+                             "lambda_d, A_w; depths from the rig floor; README \"A floater's well\"):")
     si_units = list(dict.fromkeys([r.unit for r in rows] + [u for _, u, *_ in geo]
                                   + [u for _, u, *_ in mud if u != "deg"]))
     unit_lines = _unit_lines(si_units)
@@ -183,6 +196,10 @@ def params_markdown(pattern: str | None = None) -> str:
     if mud:
         out += ["", "| mud-report key | SI unit | example | sets |", "|---|---|---|---|"]
         out += [f"| `{k}` | {esc(u)} | `{esc(ex)}` | {esc(doc)} |" for k, u, ex, doc in mud]
+    sch = _schematic_rows(pattern)
+    if sch:
+        out += ["", "| well-schematic key | SI unit | example | meaning |", "|---|---|---|---|"]
+        out += [f"| `{k}` | {esc(u)} | `{esc(ex)}` | {esc(doc)} |" for k, u, ex, doc in sch]
     return "\n".join(out) + "\n"
 
 

@@ -20,6 +20,7 @@ import numpy as np
 
 from .geometry import FORM_OF, GEOMETRY_KEYS
 from .mud_report import MUD_KEYS
+from .schematic import SCHEMATIC_KEYS
 from .units import UnitError, parse_quantity, same_dimension, to_si
 from ..model.params import Params
 from .errors import ConfigError, UnknownKeyError
@@ -256,7 +257,7 @@ def params_to_dict(params: Params) -> dict[str, dict[str, Any]]:
 
 def _valid_keys(tables: tuple[str, ...] = ()) -> list[str]:
     return (list(_FIELDS) + list(ALIASES) + ["mode"] + [f"run.{k}" for k in RUN_KEYS]
-            + list(tables) + list(_GROUPS) + ["run"] + list(GEOMETRY_KEYS) + list(MUD_KEYS))
+            + list(tables) + list(_GROUPS) + ["run"] + list(GEOMETRY_KEYS) + list(MUD_KEYS) + list(SCHEMATIC_KEYS))
 
 
 def _suggest(key: str, tables: tuple[str, ...] = ()) -> str:
@@ -275,7 +276,9 @@ def _suggest(key: str, tables: tuple[str, ...] = ()) -> str:
         cand = same_leaf[0]
     # 2. a close name in the group given ("well.tau0" -> "well.tau_0")
     if cand is None and len(parts) == 2 and head in (*_GROUPS, "run"):
-        names = ([f.name for f in dataclasses.fields(_GROUPS[head])] if head in _GROUPS else list(RUN_KEYS))
+        names = ([f.name for f in dataclasses.fields(_GROUPS[head])]
+                 + [k.split(".", 1)[1] for k in (*GEOMETRY_KEYS, *MUD_KEYS, *SCHEMATIC_KEYS) if k.startswith(head + ".")]
+                 if head in _GROUPS else list(RUN_KEYS))
         close = difflib.get_close_matches(leaf, names, n=1, cutoff=0.6)
         if close:
             cand = f"{head}.{close[0]}"

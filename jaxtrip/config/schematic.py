@@ -49,8 +49,14 @@ from .errors import ConfigError
 from .units import UnitError, parse_quantity, to_si
 from ..model.well_schematic import schematic_json
 
-__all__ = ["SCHEMATIC_KEYS", "SETS", "derive_schematic", "check_schematic_value"]
+__all__ = ["SCHEMATIC_KEYS", "EXAMPLES", "SETS", "derive_schematic", "check_schematic_value"]
 
+#: An example value of each schematic key (``jaxtrip params``).
+EXAMPLES = {"well.air_gap": '"25 m"', "well.water_depth": '"1200 m"', "well.riser_id": '"19.5 in"',
+            "well.casings": '[{ id = "12.415 in", shoe = "3000 m" }]',
+            "well.open_hole": '[{ diameter = "8.5 in", bottom = "4200 m" }]',
+            "well.string": '[{ od = "6.75 in", id = "2.8125 in", length = "180 m", bha = true }, { od = "5 in", '
+                           'id = "4.276 in" }]'}
 #: The schematic's keys of ``[well]``: (kind, meaning).
 SCHEMATIC_KEYS: dict[str, tuple[str, str]] = {
     "well.air_gap": ("m", "rig floor to sea level (with well.water_depth)"),
