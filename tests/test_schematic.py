@@ -367,8 +367,11 @@ def test_plan_steady_chart(tmp_path, capsys):
         well = dataclasses.replace(p.well, L_d=wd["well.L_d"], L_bb=wd["well.L_bb"])
         v = r["v_out_max_m_s"]
         assert 0.0 < v < 3.0
-        swab = -np.asarray(steady_pressure_change(well, [v, v + 0.01], wd["sim.n_cells"]), float) / 1e5
-        assert swab[0] <= r["window_drop_bar"] < swab[1]
+        speeds = np.round(np.arange(1, 301) * 0.01, 6)           # the chart's own speeds, one program
+        grid_v = np.concatenate([speeds, -speeds, [0.5]])
+        swab = -np.asarray(steady_pressure_change(well, grid_v, wd["sim.n_cells"]), float)[:300] / 1e5
+        k = int(round(v / 0.01)) - 1
+        assert swab[k] <= r["window_drop_bar"] < swab[k + 1]
     # no heave: both hoisting modes give the same chart
     a, c = df[df["mode"] == "active"], df[df["mode"] == "constant"]
     assert (a["v_out_max_m_s"].to_numpy() == c["v_out_max_m_s"].to_numpy()).all()

@@ -13,6 +13,8 @@ with ``well.bore_top = "closed_linear"`` (tested), at the cost of one grid build
 """
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 
@@ -30,11 +32,15 @@ def _change(grid, speeds):
     return jnp.sum(grid.face_len * grid.perim_a / grid.A_a * tau, axis=1)
 
 
+@functools.partial(jax.jit, static_argnames=("n_cells", "n_bha_cells"))
+def _steady(well, speeds, n_cells: int, n_bha_cells: int):
+    grid = downhole.make_grid(well, n_cells, jnp.float64 if jax.config.jax_enable_x64 else jnp.float32,
+                              n_bha_cells=n_bha_cells)
+    return _change(grid, speeds)
+
+
 def steady_pressure_change(well, speeds, n_cells: int, n_bha_cells: int = 2):
     """Steady closed-end pressure change at the bit (Pa) for each speed of ``speeds`` (m/s,
-    up-positive: > 0 trips out and swabs) on the model's grid of ``well``."""
-    def run(wl, v):
-        grid = downhole.make_grid(wl, n_cells, jnp.float64 if jax.config.jax_enable_x64 else jnp.float32,
-                                  n_bha_cells=n_bha_cells)
-        return _change(grid, v)
-    return jax.jit(run)(well, jnp.asarray(speeds))
+    up-positive: > 0 trips out and swabs) on the model's grid of ``well`` (compiled once per
+    cell count and number of speeds)."""
+    return _steady(well, jnp.asarray(speeds), n_cells=int(n_cells), n_bha_cells=int(n_bha_cells))
