@@ -21,6 +21,7 @@ import dataclasses
 import datetime as _dt
 import io as _io
 import json
+import math
 import os
 import shutil
 import tempfile
@@ -147,7 +148,10 @@ def write_trace_csv(path: str | os.PathLike, columns: Mapping[str, Any], *,
 
     ``columns`` maps names with units (``power_kW``, ``p_bh_bar``) to arrays (numpy or JAX);
     ``fmt`` is a printf format for every float column or a mapping name -> format (missing
-    names use :data:`TRACE_FMT`). Integer and boolean columns are written as integers.
+    names use :data:`TRACE_FMT`). Integer and boolean columns are written as integers. No
+    inf or NaN is written as a number: a float column without any finite value (the MPD
+    topside of a run without MPD) is left out, and a non-finite value in another column (a
+    diverged run) is an empty field, which :func:`read_trace_csv` reads back as NaN.
     """
     if TIME_COLUMN not in columns:
         raise ValueError(f"write_trace_csv needs a {TIME_COLUMN!r} column; got {list(columns)}")
@@ -165,6 +169,8 @@ def write_trace_csv(path: str | os.PathLike, columns: Mapping[str, Any], *,
         elif a.shape[0] != n_rows:
             raise ValueError(f"trace column {name!r} has {a.shape[0]} rows, {TIME_COLUMN!r} has {n_rows}")
         arrays.append(a)
+    kept = [i for i, (n, a) in enumerate(zip(names, arrays)) if n == TIME_COLUMN or not _all_nonfinite(a)]
+    names, arrays = [names[i] for i in kept], [arrays[i] for i in kept]
     fmts = []
     for name, a in zip(names, arrays):
         if a.dtype.kind in "biu":
@@ -174,21 +180,29 @@ def write_trace_csv(path: str | os.PathLike, columns: Mapping[str, Any], *,
     buf = _io.StringIO()
     buf.write(",".join(names) + "\n")
     if n_rows:
-        cols = [np.char.mod(f, a.astype(np.int64) if a.dtype.kind in "biu" else a.astype(np.float64))
+        cols = [np.char.mod(f, a.astype(np.int64)) if a.dtype.kind in "biu"
+                else np.where(np.isfinite(a), np.char.mod(f, a.astype(np.float64)), "")
                 for f, a in zip(fmts, arrays)]
         buf.write("\n".join(",".join(row) for row in zip(*cols)))
         buf.write("\n")
     return atomic_write_text(path, buf.getvalue())
 
 
+def _all_nonfinite(a) -> bool:
+    a = np.asarray(a)
+    return a.dtype.kind == "f" and a.size > 0 and not np.isfinite(a).any()
+
+
 def read_trace_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
-    """Read a trace CSV back: column name -> float64 array, in file order."""
+    """Read a trace CSV back: column name -> float64 array, in file order (an empty field,
+    a non-finite value of :func:`write_trace_csv`, is NaN)."""
     with open(path, encoding="utf-8", newline="") as f:
         header = f.readline().strip()
         if not header:
             raise ValueError(f"{path}: empty trace CSV (no header row)")
         names = header.split(",")
-        data = np.loadtxt(f, delimiter=",", ndmin=2, dtype=np.float64)
+        data = np.loadtxt(f, delimiter=",", ndmin=2, dtype=np.float64,
+                          converters=lambda x: float(x) if x.strip() else math.nan)
     if data.size == 0:
         data = np.empty((0, len(names)))
     if data.shape[1] != len(names):

@@ -58,14 +58,16 @@ def test_compare_overlays_runs_and_refuses_a_folder_without_trace(tmp_path, caps
 
 def test_compare_draws_the_mpd_panels_and_a_time_range(tmp_path, capsys):
     """An MPD run (the committed Hs 8 m connection) switches compare to the managed-pressure
-    panels; the open-top run's topside columns are NaN (its choke is cut off), and a time
+    panels; the open-top run's trace has no topside columns (its choke is cut off: they would
+    be NaN throughout, and no CSV holds NaN as a number), and a time
     range keeps only that part; a reversed range is one line, exit 2."""
     from jaxtrip.engines.compare import MPD_PANELS
 
     runs = [ROOT / "results" / "mpd_connection" / m for m in ("active", "active_mpd")]
     open_top, sealed = (read_trace_csv(r / "trace.csv") for r in runs)
     assert {c for c, _, _ in MPD_PANELS} <= set(sealed)
-    assert np.isnan(open_top["p_choke_bar"]).all() and np.isfinite(sealed["p_choke_bar"]).all()
+    assert "p_choke_bar" not in open_top and np.isfinite(sealed["p_choke_bar"]).all()
+    assert "q_ann_top_m3_s" in open_top and np.isfinite(open_top["q_ann_top_m3_s"]).all()
     out = compare_runs(runs, tmp_path / "mpd.png", t_range=(40.0, 106.0))
     assert out.is_file() and out.stat().st_size > 20_000
     assert cli.main(["compare", *map(str, runs), "--t-range", "90", "50", "--out", str(tmp_path / "x.png")]) == 2

@@ -60,9 +60,16 @@ def test_trace_csv_round_trip(tmp_path):
 def test_trace_csv_accepts_jax_and_nonfinite(tmp_path):
     import jax.numpy as jnp
 
-    p = jio.write_trace_csv(tmp_path / "t.csv", {"t_s": jnp.arange(3.0), "x_m": jnp.array([jnp.nan, jnp.inf, 1.0])})
+    """No inf or NaN is written as a number: a non-finite value is an empty field (read back as
+    NaN), a float column with no finite value is left out; integer columns are kept."""
+    p = jio.write_trace_csv(tmp_path / "t.csv", {"t_s": jnp.arange(3.0), "x_m": jnp.array([jnp.nan, jnp.inf, 1.0]),
+                                                 "off_bar": jnp.full(3, jnp.nan), "n": np.arange(3)})
+    text = p.read_text()
+    assert text.splitlines() == ["t_s,x_m,n", "0,,0", "1,,1", "2,1,2"]
+    assert "nan" not in text.lower() and "inf" not in text.lower()
     back = jio.read_trace_csv(p)
-    assert np.isnan(back["x_m"][0]) and np.isinf(back["x_m"][1]) and back["x_m"][2] == 1.0
+    assert list(back) == ["t_s", "x_m", "n"]
+    assert np.isnan(back["x_m"][:2]).all() and back["x_m"][2] == 1.0
 
 
 def test_trace_csv_errors(tmp_path):

@@ -50,12 +50,18 @@ def _hand(mud, window_tvd, td_tvd, pore=0.96, frac=1.16, shoe_tvd=1000.0):
     """Hydrostatics by hand over the open hole [shoe, TD] (and the window point): static gauge
     p_sp + mud rho_w g z; the drop margin p_sp + (mud - pore) rho_w g z is smallest at TD for a
     mud lighter than the pore gradient, the rise margin (frac - mud) rho_w g z - p_sp at the
-    shoe; equal margins give p_sp."""
+    shoe; p_sp makes the least of those two and the choke's range below (p_sp, down to
+    atmospheric) and above (the cap 31.5 bar - p_sp) as large as it can be, found here by a
+    fine search over p_sp (not the closed form)."""
+    import numpy as np
+
     rg = 1000.0 * G
     zs = (shoe_tvd, window_tvd, td_tvd)
     drop0 = min((mud - pore) * rg * z for z in zs)
     rise0 = min((frac - mud) * rg * z for z in zs)
-    p_sp = max((rise0 - drop0) / 2.0, 0.0)
+    p = np.linspace(0.0, 31.5e5, 3_150_001)        # 1 Pa steps
+    least = np.minimum.reduce([drop0 + p, rise0 - p, p, 31.5e5 - p])
+    p_sp = float(p[np.argmax(least)])
     return p_sp, (drop0 + p_sp) / BAR, (rise0 - p_sp) / BAR, drop0 / BAR
 
 
@@ -66,14 +72,15 @@ def test_setpoint_schedule_centres_the_window_by_hand():
     for des, d in zip(spec.mpd, (1600.0, 1000.0, 800.0)):
         p_sp, drop, rise, no_bp = _hand(1.00, max(d, 1000.0), td)
         assert des.depth_m == d
-        assert des.p_sp == pytest.approx(p_sp, rel=1e-9)
-        assert (des.dp_below_bar, des.dp_above_bar) == pytest.approx((drop, rise), rel=1e-9)
+        assert des.p_sp == pytest.approx(p_sp, abs=1.0)
+        assert (des.dp_below_bar, des.dp_above_bar) == pytest.approx((drop, rise), abs=1e-5)
         assert des.margin_no_bp_bar == pytest.approx(no_bp, rel=1e-9) and des.overbalanced_without_bp
-        # centred: the margins equal the conventional 1.06 sg mud's at the shoe, the open hole's top
-        assert drop == pytest.approx(rise, rel=1e-9)
-        assert drop == pytest.approx((1.16 - 1.06) * 1000 * G * 1000.0 / BAR, rel=1e-9)
-        # 5.89 bar: (0.16 - 0.04) / 2 x 1000 kg/m^3 x g x 1000 m, the shoe governing at every depth
-        assert des.p_sp / BAR == pytest.approx(0.06 * G * 1000 * 1000 / BAR, rel=1e-9)
+        # the mud is overbalanced (3.92 bar at the shoe): the choke's range below the setpoint
+        # and the window's rise are the least margins, equal: 7.85 bar = 0.16 / 2 x 1000 kg/m^3
+        # x g x 1000 m, the shoe governing at every depth; the drop keeps the mud's 3.92 bar more
+        assert des.p_sp / BAR == pytest.approx(0.08 * G * 1000 * 1000 / BAR, rel=1e-9)
+        assert des.dp_above_bar == pytest.approx(des.p_sp / BAR, rel=1e-9)
+        assert des.dp_below_bar == pytest.approx(des.p_sp / BAR + 0.04 * G * 1000 * 1000 / BAR, rel=1e-9)
     # the MPD window is that design's; the conventional mode keeps its own
     assert TP.window_bar(spec, 1000.0, None, mpd=True) == (spec.mpd[1].dp_below_bar, spec.mpd[1].dp_above_bar)
     p = config_from_dict(tomllib.loads(PLAN), name="mpdplan").params
@@ -87,8 +94,10 @@ def test_mud_below_the_pore_gradient_is_underbalanced_without_back_pressure():
     spec = _spec(["plan.mpd_mud_sg=0.94"])
     for des, d in zip(spec.mpd, (1600.0, 1000.0, 800.0)):
         p_sp, drop, rise, no_bp = _hand(0.94, max(d, 1000.0), 1640.0)
-        assert des.p_sp == pytest.approx(p_sp, rel=1e-9) and des.margin_no_bp_bar == pytest.approx(no_bp, rel=1e-9)
+        assert des.p_sp == pytest.approx(p_sp, abs=1.0) and des.margin_no_bp_bar == pytest.approx(no_bp, rel=1e-9)
         assert no_bp < 0 and not des.overbalanced_without_bp
+        # underbalanced: the drop is the tighter rising margin, so the window is centred
+        assert des.dp_below_bar == pytest.approx(des.dp_above_bar, rel=1e-9)
     assert any("underbalanced without its back-pressure" in w for w in spec.warnings)
 
 
@@ -117,10 +126,15 @@ def test_bad_mpd_design_one_line_naming_the_key(over, key, words):
 
 
 def test_design_function_edges():
-    # a mud heavy enough on its own: no back-pressure
+    # a mud heavy enough on its own: back-pressure for the choke's range only, half the rise
     d = mpd_design(pore_sg=0.96, frac_sg=1.16, mud_sg=1.10, depth=1000.0, z_window=1000.0, z_td=1640.0,
                    p_choke=0.0, g=G, p_cap=31.5e5)
-    assert d.p_sp == 0.0 and d.dp_above_bar == pytest.approx(0.06 * 1000 * G * 1000 / BAR)
+    assert d.p_sp / BAR == pytest.approx(0.03 * 1000 * G * 1000 / BAR)
+    assert d.dp_above_bar == pytest.approx(0.03 * 1000 * G * 1000 / BAR)
+    # a small cap: the choke's range above the setpoint governs, p_sp = cap / 2
+    capped = mpd_design(pore_sg=0.96, frac_sg=1.16, mud_sg=1.00, depth=1000.0, z_window=1000.0, z_td=1640.0,
+                        p_choke=0.0, g=G, p_cap=6e5)
+    assert capped.p_sp == pytest.approx(3e5)
     assert math.isclose(d.margin_no_bp_bar, 0.14 * 1000 * G * 1000 / BAR)
     # a surface pressure of the base well (well.p_choke) is lost with the back-pressure
     d2 = mpd_design(pore_sg=0.96, frac_sg=1.16, mud_sg=1.10, depth=1000.0, z_window=1000.0, z_td=1640.0,

@@ -287,7 +287,7 @@ def test_cap_refuses_before_any_compute(tmp_path, capsys, monkeypatch):
     assert cli.main(["sweep", str(p), "--out", str(out), "--set", "sweep.max_scenarios=0"]) == 2
     assert one_line(capsys) == "error: 'sweep.max_scenarios' = 0: must be an integer >= 1"
     assert cli.main(["sweep", str(p), "--out", str(out), "--probe"]) == 2
-    assert one_line(capsys).startswith("error: '--probe' = true: measures one chunk for the estimate of a --dry-run")
+    assert one_line(capsys).startswith("error: '--probe' = true: measures the machine for the estimate of a --dry-run")
     assert not out.exists() and not runs
     # --yes runs it; a cap above the count too; a dry run only notes the cap
     assert cli.main(["sweep", str(p), "--out", str(out), "--max-scenarios", "2", "--yes", "-q"]) == 0
@@ -384,3 +384,60 @@ def test_done_chunks_reads_headers_only(tmp_path, monkeypatch):
     (tmp_path / "chunk_00009.npz").write_bytes((tmp_path / "chunk_00000.npz").read_bytes())   # beyond the plan
     monkeypatch.setattr(np, "load", lambda *a, **k: (_ for _ in ()).throw(AssertionError("read a whole chunk")))
     assert S.done_chunks(plan, tmp_path) == (2, 2)
+
+
+def test_probe_runs_measures_each_program_class_once_and_follows_the_run(monkeypatch):
+    """--probe (:func:`probe_runs`) of two sweeps, each of two cell counts; the second is longer,
+    so its programs differ from the first's by the run's length only: two program classes
+    are compiled and one chunk of each computed (compile and compute stubbed with a clock:
+    a chunk takes its lane batches dealt to the devices times a batch's time). Every group's
+    compute is its chunks' batch rounds at its class's measured batch time, scaled by its
+    steps; compile time follows the run: the first sweep loads the two programs the probe put
+    in the store, the second compiles its own two (another length). Without the store every
+    program compiles."""
+    import jax
+
+    from jaxtrip.engines.sweep import cost as cost_mod
+
+    nd = len(jax.local_devices())
+    clock = {"t": 0.0}
+    per_round = {16: 0.4, 8: 0.1}              # wall seconds of one batch round of each class
+    seen = set()
+
+    def fake_compiled(params, twin, chi, lanes, devices, mpd=False):
+        sig = cost_mod._signature(params, twin, chi, lanes, devices, mpd)
+        first = sig not in seen
+        seen.add(sig)
+        return [None], [], [], np.float32, (10.0 if first else 1.0)
+
+    def fake_run(plan, gi, rows, devices):
+        g = plan.groups[gi]
+        clock["t"] += (-(-(-(-len(rows) // plan.lanes)) // nd)) * per_round[int(g.params.sim.n_cells)]
+
+    monkeypatch.setattr(cost_mod, "_compiled", fake_compiled)
+    monkeypatch.setattr(cost_mod, "_run_chunk", fake_run)
+    monkeypatch.setattr(cost_mod.time, "perf_counter", lambda: clock["t"])
+    a = S.plan_sweep(tiny(["sweep.sim.n_cells=[16, 8]", "sweep.seeds=5", "sweep.chunk_size=7"]))
+    b = S.plan_sweep(tiny(["sweep.sim.n_cells=[16, 8]", "sweep.seeds=5", "sweep.chunk_size=7",
+                           "sweep.duration_margin=20.0"]))
+    assert len(a.groups) == len(b.groups) == 2 and a.groups[0].n == 20      # chunks of 7, 7, 6
+    probed_steps = {int(g.params.sim.n_cells): S._work(g.params, 1, False) for g in a.groups}
+    for store, want in ((True, (2.0, 20.0)), (False, (20.0, 20.0))):
+        seen.clear()
+        monkeypatch.setattr("jaxtrip.cache.program_key", lambda *p, _s=store: "key" if _s else None)
+        logged = []
+        pa, pb = S.probe_runs([a, b], log=logged.append)
+        assert len(logged) == 2 and "16 cells" in logged[0] and "8 cells" in logged[1]
+        assert (pa["compile_total_s"], pb["compile_total_s"]) == pytest.approx(want)
+        assert "2 program(s)" in pa["source"]
+        for plan, pr in ((a, pa), (b, pb)):
+            est = S.estimate(plan, None, pr)
+            want_s = 0.0
+            for g in plan.groups:
+                n = int(g.params.sim.n_cells)
+                rounds = sum(-(-(-(-r // plan.lanes)) // nd) for r in (7, 7, 6))
+                want_s += rounds * per_round[n] * S._work(g.params, 1, False) / probed_steps[n]
+            assert est["compute_s"] == pytest.approx(want_s, rel=1e-9) and est["compile_s"] == pr["compile_total_s"]
+        assert S.estimate(b, None, pb)["compute_s"] > S.estimate(a, None, pa)["compute_s"]    # the longer run
+        both = S.estimate_runs([(a, None), (b, None)], probed=[pa, pb])
+        assert both["compile_s"] == pytest.approx(sum(want)) and both["source"].startswith("--probe")

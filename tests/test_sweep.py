@@ -191,6 +191,21 @@ def test_cli_invalid_config_exit_2_without_compiling(tmp_path, capsys):
     assert "4 scenarios" in capsys.readouterr().out
 
 
+def test_dry_run_probe_measures_the_program_and_writes_nothing(tmp_path, capsys):
+    """``sweep --dry-run --probe`` through the CLI: the sweep's one program compiled (or read
+    back) and one chunk computed; the estimate names the probe as its source, at a positive
+    rate, and --out stays empty."""
+    good = write(tmp_path, BASE, "good.toml")
+    out = tmp_path / "o"
+    assert cli.main(["sweep", str(good), "--out", str(out), "--dry-run", "--probe", "--no-cache"]) == 0
+    cap = capsys.readouterr()
+    line = next(x for x in cap.out.splitlines() if "estimate:" in x)
+    assert "source: --probe: 1 program(s), one chunk each (4 scenarios in" in line
+    rate = float(line.split(" at ")[1].split(" scenario-steps/s")[0])
+    assert rate > 0 and "probing program 1: 16 cells, twin" in cap.err
+    assert not out.exists() or not any(out.iterdir())
+
+
 # ----------------------------------------------------------------------------------------------
 # statistics on synthetic data
 

@@ -377,9 +377,11 @@ def test_sweeps_share_one_duration_and_mpd_gains_follow_the_swab():
     spec = TP.parse_plan(cfg)
     assert spec.mpd_retune and spec.gains_depth == 1000.0
     # the MPD well (jaxtrip.engines.trip_plan.mpd_design): by default the base mud, the setpoint
-    # that centres its static pressure in the window (the margins are smallest at the window depth)
+    # that makes the least of the window's margins and the choke's range largest (the margins
+    # are smallest at the window depth; the mud is overbalanced, so half the allowed rise)
     conv = TP.window_bar(spec, 400.0, cfg.params)
-    p_sp = max(0.5 * (conv[1] - conv[0]), 0.0)
+    assert conv[0] > 0
+    p_sp = 0.5 * conv[1]
     assert spec.mpd[1].p_sp / 1e5 == pytest.approx(p_sp, abs=1e-9)
     assert TP.window_bar(spec, 400.0, cfg.params, mpd=True) == pytest.approx((conv[0] + p_sp, conv[1] - p_sp))
     plans = TP.plan_trip(cfg, spec, swab={1000.0: 4.0, 400.0: 1.0})

@@ -117,7 +117,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command in MULTI_DEVICE_COMMANDS:
         use_host_cores(getattr(args, "host_devices", 0) or None)
     cached = (args.command in CACHED_COMMANDS and not getattr(args, "no_cache", False)
-              and not getattr(args, "dry_run", False))
+              and (not getattr(args, "dry_run", False) or getattr(args, "probe", False)))   # a probe compiles
     try:
         if cached:
             from .. import cache

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ..config import ConfigError
 from .common import (EXIT_OK, add_command, add_config_arguments, add_switches, config_stage, default_out_dir,
                      keys_help, load_cli_config, prepare_out)
 
@@ -22,6 +23,9 @@ def setup(sub: Any) -> None:
                     "the interrupted run's --set overrides are reused when none are given (others are refused)",
         "--dry-run": "validate and print the plan (with --resume: the chunks done per speed); compute nothing",
         "--no-progress": "no progress lines on stderr",
+        "--probe": "with --dry-run: compile each program of every sweep once and compute one chunk of it, to "
+                   "measure this machine's rate and compile time (else the estimate uses each sweep's earlier "
+                   "run, or the committed benchmark)",
     })
 
 
@@ -69,9 +73,11 @@ def _cmd_operability(args: argparse.Namespace) -> int:
     with ``--resume`` the chunks done per speed) or run it."""
     from ..engines.operability import describe_plan, parse_operability, plan_operability, run_operability, speed_tag
     from ..report.tables import _fmt
-    from ..engines.sweep import (check_resumable, describe_estimate, done_chunks, estimate_runs, read_run_doc,
-                                 resume_cli_flags)
+    from ..engines.sweep import (check_resumable, describe_estimate, done_chunks, estimate_runs, probe_runs,
+                                 read_run_doc, resume_cli_flags)
 
+    if args.probe and not args.dry_run:
+        raise ConfigError("--probe", True, "measures the machine for the estimate of a --dry-run; add --dry-run")
     with config_stage():
         out_dir = None
         if args.resume:     # the interrupted run's --set where none are given; changed ones refused
@@ -93,7 +99,9 @@ def _cmd_operability(args: argparse.Namespace) -> int:
         for w in spec.warnings:
             print(f"operability: warning: {w}", file=sys.stderr)
         print(describe_plan(plans, spec))
-        est = estimate_runs([(plan, out / "runs" / f"v_{speed_tag(v)}") for v, _, plan in plans])
+        probed = (probe_runs([plan for *_, plan in plans], log=lambda t: print(f"  {t} ...", file=sys.stderr))
+                  if args.probe else None)
+        est = estimate_runs([(plan, out / "runs" / f"v_{speed_tag(v)}") for v, _, plan in plans], probed=probed)
         print(describe_estimate(est, sum(len(plan.groups) for _, _, plan in plans)))
         if args.resume:
             for v, _, plan in plans:

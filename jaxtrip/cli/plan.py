@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ..config import ConfigError
 from .common import (EXIT_OK, add_command, add_config_arguments, add_switches, config_stage, default_out_dir,
                      keys_help, load_cli_config, prepare_out)
 
@@ -21,6 +22,9 @@ def setup(sub: Any) -> None:
                     "the interrupted run's --set overrides are reused when none are given (others are refused)",
         "--dry-run": "validate and print the plan (the depths, cell counts and sweeps); compute nothing",
         "--no-progress": "no progress lines on stderr",
+        "--probe": "with --dry-run: compile each program of every sweep once and compute one chunk of it, to "
+                   "measure this machine's rate and compile time (else the estimate uses each sweep's earlier "
+                   "run, or the committed benchmark)",
         "--steady": "only the steady surge/swab chart: the fastest steady trip out and in at each bit depth inside "
                     "the window, per mode, without heave (seconds, no Monte Carlo): steady_speed.csv and "
                     "steady_speed.png in --out",
@@ -62,9 +66,11 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     (``--dry-run``) or run it."""
     from ..engines.trip_plan import describe_plan, parse_plan, plan_trip, replanned, run_trip_plan
     from ..report.tables import _fmt
-    from ..engines.sweep import (check_resumable, describe_estimate, done_chunks, estimate_runs, read_run_doc,
-                                 resume_cli_flags)
+    from ..engines.sweep import (check_resumable, describe_estimate, done_chunks, estimate_runs, probe_runs,
+                                 read_run_doc, resume_cli_flags)
 
+    if args.probe and not args.dry_run:
+        raise ConfigError("--probe", True, "measures the machine for the estimate of a --dry-run; add --dry-run")
     with config_stage():
         out_dir = None
         if args.resume:
@@ -84,7 +90,10 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         for w in spec.warnings:
             print(f"plan: warning: {w}", file=sys.stderr)
         print(describe_plan(plans, spec))
-        est = estimate_runs([(plan, out / "runs" / tag) for tag, _, _, plan in plans], compile_once=True)
+        probed = (probe_runs([plan for *_, plan in plans], log=lambda t: print(f"  {t} ...", file=sys.stderr))
+                  if args.probe else None)
+        est = estimate_runs([(plan, out / "runs" / tag) for tag, _, _, plan in plans], compile_once=True,
+                            probed=probed)
         print(describe_estimate(est, len(plans[0][3].groups)).replace("group(s))", "depth group(s), once for "
                                                                          "every sweep)"))
         for b, w in zip(spec.bins, spec.wells):

@@ -35,8 +35,9 @@ def setup(sub: Any) -> None:
     add_switches(p, {
         "--dry-run": "validate and print the plan with its estimated time and memory (with --resume: the "
                      "chunks already done); compute nothing. Costs the number of axis values, not of scenarios",
-        "--probe": "with --dry-run: compile and compute one chunk to measure this machine's rate (else the "
-                   "estimate uses the earlier run in --out, or the committed benchmark)",
+        "--probe": "with --dry-run: compile each program once and compute one chunk of it, to measure this "
+                   "machine's rate and compile time (else the estimate uses the earlier run in --out, or the "
+                   "committed benchmark)",
     })
     p.add_argument("--max-scenarios", type=int, default=None, metavar="N",
                    help=f"refuse a sweep of more than N scenarios (default [sweep] max_scenarios or "
@@ -99,7 +100,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     validate every cell, check ``--out``, then print the plan and its cost (``--dry-run``) or
     run it."""
     if args.probe and not args.dry_run:
-        raise ConfigError("--probe", True, "measures one chunk for the estimate of a --dry-run; add --dry-run")
+        raise ConfigError("--probe", True, "measures the machine for the estimate of a --dry-run; add --dry-run")
     from ..engines import sweep as S    # its functions as the package has them now
 
     if args.coordinator or args.num_processes or args.process_id is not None:
@@ -147,8 +148,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
                       f"{len(plan.chunks) - k} to compute")
         probed = None
         if args.probe:
-            print(f"  probing: compiling group {plan.chunks.span(0)[0]} and computing chunk 0 ...", file=sys.stderr)
-            probed = S.probe(plan)
+            probed = S.probe_runs([plan], log=lambda t: print(f"  {t} ...", file=sys.stderr))[0]
         print(S.describe_estimate(S.estimate(plan, out, probed), len(plan.groups)))
         if over:
             print(f"  over the cap: {plan.n_scenarios} scenarios > {key} = {cap} ({origin}); a real run is refused "

@@ -131,8 +131,8 @@ from .outputs import _write_outputs  # noqa: F401
 from .run import run_sweep  # noqa: F401
 from .cost import (_chunk_files_bytes, _duration_text, _manifest_rate, _size_text, _work, BENCH_SOURCE,  # noqa: F401
                    BENCH_STEPS_PER_S, COMPILE_S, describe_estimate, estimate, estimate_runs, FLOAT64_COST, GROUP_MB, PLANT_PREROLL_S,
-                   probe, PROCESS_MB, STEP_COST_NS)
+                   probe, probe_runs, PROCESS_MB, STEP_COST_NS)
 
 __all__ = ["expand_grid", "plan_sweep", "run_sweep", "summarise", "tables_markdown", "write_figures",
            "cell_stats", "t_quantile", "quadratic_fit", "SweepPlan", "REPORT_KINDS", "SUMMARY_COLUMNS",
-           "METRIC_COLUMNS", "estimate", "estimate_runs", "probe", "resume_flags", "read_run_doc", "check_resumable", "done_chunks"]
+           "METRIC_COLUMNS", "estimate", "estimate_runs", "probe", "probe_runs", "resume_flags", "read_run_doc", "check_resumable", "done_chunks"]

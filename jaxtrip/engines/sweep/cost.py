@@ -18,7 +18,7 @@ from ...config import set_params
 from ...io import peak_rss_mb
 from ...model.params import Params
 from .columns import METRIC_COLUMNS
-from .compiled import _compiled, _output_names, _run_chunk
+from .compiled import _compiled, _output_names, _run_chunk, _signature
 from .spec import _param_groups
 
 if TYPE_CHECKING:
@@ -97,30 +97,114 @@ def _manifest_rate(out: Path) -> dict | None:
             "source": f"the earlier run in {out}/ ({man.get('timestamp', 'undated')}, {n_done} scenarios computed)"}
 
 
-def probe(plan: SweepPlan) -> dict:
-    """Compile the first chunk's group and compute that chunk (kept nowhere), to measure this
-    machine: reference scenario-steps per second, compile seconds, peak RSS, and XLA's buffer
-    sizes of one compiled call (``memory_analysis``: the lanes' working memory)."""
+def _program_class(plan: SweepPlan, grp, devices: tuple) -> tuple:
+    """What a program's speed and compile time depend on: its signature with the run's length
+    left out (``sim.duration`` only sets the number of steps; :func:`_work` counts them)."""
+    return _signature(set_params(grp.params, {"sim.duration": 1.0}, check=False), plan.twin, plan.chi_gammas,
+                      plan.lanes, devices, plan.mpd)
+
+
+def _call_mb(exe) -> float | None:
+    try:
+        ma = exe.memory_analysis()
+    except (AttributeError, NotImplementedError, RuntimeError):   # not every backend reports it
+        return None
+    return (ma.temp_size_in_bytes + ma.argument_size_in_bytes + ma.output_size_in_bytes
+            + ma.generated_code_size_in_bytes) / 2 ** 20
+
+
+def _rounds(n_rows: int, lanes: int, n_devices: int) -> int:
+    """Lane batches of a chunk of ``n_rows`` (padded to whole batches of ``lanes``), dealt out
+    to ``n_devices`` that run one batch each at a time: the chunk's wall time in batch times."""
+    return -(-(-(-int(n_rows) // int(lanes))) // int(n_devices))
+
+
+def probe_runs(plans: Sequence[SweepPlan], *, log=None) -> list[dict]:
+    """Measure this machine for ``plans`` (the sweeps one engine runs after another) without
+    keeping anything: each distinct program class (:func:`_program_class`: cells, dtype,
+    options; the run's length aside) is compiled once and its largest chunk over the plans
+    computed, and, with the program store on (:mod:`jaxtrip.cache`), read back from the store
+    once to time a load. A chunk's wall time is its lane batches dealt out to the devices
+    (:func:`_rounds`, padding included) times a batch's time, which is the class's measured one
+    scaled by the steps of the chunk's group. Returns one ``probed`` dict per plan for
+    :func:`estimate`: its rate (the plan's reference scenario-steps over that time),
+    ``compile_total_s`` (what the run will pay: the run's sequence of programs through the
+    in-process cache of :data:`~.compiled.MAX_PROGRAMS`, each miss a load where the store holds
+    that very program and a compile otherwise), peak RSS and XLA's buffer sizes of one call.
+    ``log(text)`` is told each class as it starts."""
     import jax
 
+    from ...cache import MIN_COMPILE_S, program_key
+    from . import compiled as C
+
     devices = tuple(jax.local_devices())
-    gi, rows = plan.chunks[0]
-    grp = plan.groups[gi]
-    exes, _, _, _, compile_s = _compiled(grp.params, plan.twin, plan.chi_gammas, plan.lanes, devices, plan.mpd)
-    t0 = time.perf_counter()
-    _run_chunk(plan, gi, rows, devices)
-    secs = time.perf_counter() - t0
-    call_mb = None
-    try:
-        ma = exes[0].memory_analysis()
-        call_mb = (ma.temp_size_in_bytes + ma.argument_size_in_bytes + ma.output_size_in_bytes
-                   + ma.generated_code_size_in_bytes) / 2 ** 20
-    except (AttributeError, NotImplementedError, RuntimeError):   # not every backend reports it
-        call_mb = None
-    return {"steps_per_s": _work(grp.params, len(rows), plan.twin) / secs, "compile_s": compile_s or None,
-            "peak_rss_MB": peak_rss_mb(), "call_MB": call_mb, "devices": len(devices),
-            "source": f"--probe: chunk 0 ({len(rows)} scenarios) in {secs:.2f} s on {len(devices)} x "
-                      f"{devices[0].platform}"}
+    nd = len(devices)
+    store = program_key("probe") is not None
+    keys = [[(_program_class(plan, g, devices), _signature(g.params, plan.twin, plan.chi_gammas, plan.lanes, devices,
+                                                           plan.mpd)) for g in plan.groups] for plan in plans]
+    largest: dict[tuple, tuple] = {}          # class -> (rows, plan, chunk index) of its largest chunk
+    for plan, ks in zip(plans, keys):
+        for gi, (cls, _) in enumerate(ks):
+            k = int(plan.chunks.offsets[gi])             # a group's first chunk is its largest
+            r = plan.chunks.length(k)
+            if cls not in largest or r > largest[cls][0]:
+                largest[cls] = (r, plan, k)
+    classes: dict[tuple, dict] = {}
+    stored: set[tuple] = set()          # signatures the store holds after the probe
+    for i, (cls, (_, plan, k)) in enumerate(largest.items()):
+        gi, rows = plan.chunks[k]
+        grp = plan.groups[gi]
+        if log is not None:
+            log(f"probing program {i + 1} of {len(largest)}: {int(grp.params.sim.n_cells)} cells"
+                f"{', MPD' if plan.mpd else ''}{', twin' if plan.twin else ''}: compiling and computing "
+                f"{len(rows)} scenarios")
+        exes, _, _, _, compile_s = _compiled(grp.params, plan.twin, plan.chi_gammas, plan.lanes, devices, plan.mpd)
+        t0 = time.perf_counter()
+        _run_chunk(plan, gi, rows, devices)
+        secs = time.perf_counter() - t0
+        sig = _signature(grp.params, plan.twin, plan.chi_gammas, plan.lanes, devices, plan.mpd)
+        load_s = compile_s
+        if store and compile_s >= MIN_COMPILE_S:         # stored: time reading it back
+            C._COMPILED.pop(sig, None)
+            load_s = _compiled(grp.params, plan.twin, plan.chi_gammas, plan.lanes, devices, plan.mpd)[4]
+            stored.add(sig)
+        elif store:
+            stored.add(sig)        # read from the store (the probe's own time was a load)
+        classes[cls] = {"batch_s": secs / (_rounds(len(rows), plan.lanes, nd) * _work(grp.params, 1, plan.twin)),
+                        "compile_s": compile_s, "load_s": load_s, "call_MB": _call_mb(exes[0]), "n": len(rows),
+                        "secs": secs}
+    rss = peak_rss_mb()
+    lru: list[tuple] = []       # the run's programs in order, through the in-process LRU
+    out = []
+    for plan, ks in zip(plans, keys):
+        work = t = pay = 0.0
+        size = plan.chunks.size
+        for grp, (cls, sig) in zip(plan.groups, ks):
+            c = classes[cls]
+            work += _work(grp.params, grp.n, plan.twin)
+            rounds = (grp.n // size) * _rounds(size, plan.lanes, nd) + (_rounds(grp.n % size, plan.lanes, nd)
+                                                                          if grp.n % size else 0)
+            t += rounds * _work(grp.params, 1, plan.twin) * c["batch_s"]
+            if sig in lru:                         # a group's chunks run one after another
+                lru.remove(sig)
+            else:                                  # a miss: read back, or compiled (then stored)
+                pay += c["load_s"] if sig in stored else c["compile_s"]
+                if store:
+                    stored.add(sig)
+            lru = (lru + [sig])[-C.MAX_PROGRAMS:]
+        mbs = [c["call_MB"] for c in classes.values() if c["call_MB"]]
+        out.append({"steps_per_s": work / t if t > 0 else BENCH_STEPS_PER_S, "compile_s": None,
+                    "compile_total_s": pay, "peak_rss_MB": rss, "call_MB": max(mbs) if mbs else None,
+                    "devices": nd,
+                    "source": f"--probe: {len(classes)} program(s), one chunk each "
+                              f"({sum(c['n'] for c in classes.values())} scenarios in "
+                              f"{sum(c['secs'] for c in classes.values()):.1f} s) on {nd} x {devices[0].platform}"})
+    return out
+
+
+def probe(plan: SweepPlan) -> dict:
+    """:func:`probe_runs` of one sweep."""
+    return probe_runs([plan])[0]
 
 
 def _chunk_files_bytes(n_files: int, n_scenarios: int, names: Sequence[str]) -> int:
@@ -148,7 +232,10 @@ def estimate(plan: SweepPlan, out: str | os.PathLike | None = None, probed: dict
     if src is None:
         src = {"steps_per_s": BENCH_STEPS_PER_S, "compile_s": None, "peak_rss_MB": None, "source": BENCH_SOURCE}
     work = sum(_work(g.params, g.n, plan.twin) for g in plan.groups)
-    compile_s = (src.get("compile_s") or COMPILE_S * (COMPILE_TWIN if plan.twin else 1.0)) * len(plan.groups)
+    if src.get("compile_total_s") is not None:       # the probe's, per program the run loads or compiles
+        compile_s = float(src["compile_total_s"])
+    else:
+        compile_s = (src.get("compile_s") or COMPILE_S * (COMPILE_TWIN if plan.twin else 1.0)) * len(plan.groups)
     names = _output_names(plan.chi_gammas, plan.mpd)
     n = plan.n_scenarios
     n_grid = len(plan.index.columns)
@@ -161,7 +248,8 @@ def estimate(plan: SweepPlan, out: str | os.PathLike | None = None, probed: dict
     table_b = n * (2 * 8 * len(names) + 2 * 8 * n_grid + 8 * n_metrics + 16 + 20 * n_values + 8 * n_values)
     files_b = _chunk_files_bytes(len(plan.chunks), n, names)
     if probed and probed.get("peak_rss_MB"):
-        proc_mb = float(probed["peak_rss_MB"]) + GROUP_MB * (len(plan.groups) - 1)
+        proc_mb = float(probed["peak_rss_MB"]) + (0.0 if "compile_total_s" in probed
+                                                  else GROUP_MB * (len(plan.groups) - 1))
         proc_src = "measured by the probe" + (f"; one compiled call's XLA buffers {probed['call_MB']:.0f} MB per device"
                                                 if probed.get("call_MB") else "")
     elif src.get("peak_rss_MB"):
@@ -200,19 +288,26 @@ def describe_estimate(est: Mapping[str, Any], n_groups: int) -> str:
         f"program(s) and their lanes ~{_size_text(est['process_MB'])} ({est['process_source']})"])
 
 
-def estimate_runs(items: Sequence[tuple[SweepPlan, str | os.PathLike | None]], *, compile_once: bool = False) -> dict:
+def estimate_runs(items: Sequence[tuple[SweepPlan, str | os.PathLike | None]], *, compile_once: bool = False,
+                  probed: Sequence[dict] | None = None) -> dict:
     """The cost of an engine that runs several sweeps (``items``: ``(plan, run folder)`` each,
     estimated by :func:`estimate` from that folder's earlier run where there is one):
     compute and chunk files add up; the results table adds up (the engine concatenates the
     summaries); the process is the largest one (the sweeps run one after another in it);
     compile time adds up, or with ``compile_once`` (a trip plan: one program per depth group
-    serves every sweep, read from the program store after the first) is the largest sweep's."""
-    ests = [estimate(plan, out) for plan, out in items]
+    serves every sweep, read from the program store after the first) is the largest sweep's.
+    ``probed`` (:func:`probe_runs` of the plans, in order): each sweep at its measured rate, and
+    compile time the sum of the probe's per-sweep totals (it follows the run's own sequence)."""
+    if probed is not None:
+        ests = [estimate(plan, None, pr) for (plan, _), pr in zip(items, probed, strict=True)]
+        compile_once = False
+    else:
+        ests = [estimate(plan, out) for plan, out in items]
     if not ests:
         raise ValueError("estimate_runs: no sweep to estimate")
     compute = sum(e["compute_s"] for e in ests)
     comp = [e["compile_s"] for e in ests]
-    srcs = sorted({e["source"].split(" (")[0] for e in ests})
+    srcs = sorted({e["source"].split(" (")[0] for e in ests}) if probed is None else [ests[0]["source"]]
     return {"compute_s": compute, "compile_s": max(comp) if compile_once else sum(comp),
             "steps_per_s": sum(e["steps_per_s"] * e["compute_s"] for e in ests) / compute if compute > 0 else
             ests[0]["steps_per_s"],

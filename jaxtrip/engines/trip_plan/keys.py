@@ -43,8 +43,9 @@ PLAN_KEYS: dict[str, tuple[Any, str]] = {
     "mpd_mud_sg": (None, "MPD modes: the MPD well's design mud weight [sg] (default: the base mud, well.rho_a); "
                          "lighter than the pore gradient makes the back-pressure the only overbalance "
                          "(jaxtrip.engines.trip_plan.mpd_design)"),
-    "mpd_setpoint": ("schedule", '"schedule": the surface back-pressure mpd.p_sp follows the bit depth, centring the '
-                                 "static pressure in the window over the open hole (shoe, window depth, TD); "
+    "mpd_setpoint": ("schedule", '"schedule": the surface back-pressure mpd.p_sp follows the bit depth, making the '
+                                 "least of four margins largest: the window's drop and rise over the open hole "
+                                 "(shoe, window depth, TD) and the choke's range below and above the setpoint; "
                                  '"fixed": mpd.p_sp at every depth'),
     "scatter": ("default", '"default" (jaxtrip/data/scatter_north_atlantic.csv) or a CSV path, as [operability]'),
     "tz_gamma": (3.3, "JONSWAP gamma for converting a Tz scatter to Tp (DNV-RP-C205 3.5.5), in [1, 7]"),

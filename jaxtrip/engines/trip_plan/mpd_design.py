@@ -22,10 +22,22 @@ ends of what the bit's pressure reaches:
 The margins are affine in z, so these points bound them over the open hole.
 
 Setpoint schedule (``plan.mpd_setpoint = "schedule"``, the default): at each bit depth the
-``p_sp`` that centres the static pressure in that window, i.e. makes the allowed drop equal
-the allowed rise (the largest symmetric window), ``p_sp = (R0 - D0) / 2`` with ``D0 = p_choke +
-min_z (mud - pore) g z`` and ``R0 = min_z (frac - mud) g z - p_choke``, clipped to [0, ``mpd.sp_cap
-mpd.p_rcd_max``] (the controller's own cap). ``"fixed"``: ``mpd.p_sp`` at every depth.
+``p_sp`` that makes the smallest of four margins as large as it can be: the window's allowed
+drop ``D0 + p_sp`` and rise ``R0 - p_sp`` of the bottom-hole pressure (``D0 = p_choke + min_z
+(mud - pore) g z``, ``R0 = min_z (frac - mud) g z - p_choke``) and the choke's range below and
+above its setpoint, ``p_sp`` down to atmospheric (a fully open choke) and ``p_cap - p_sp`` up
+to the controller's cap ``p_cap = mpd.sp_cap mpd.p_rcd_max``. The two rising margins' least
+meets the two falling ones' least at ``p_sp = (min(R0, p_cap) - min(D0, 0)) / 2``, clipped at 0.
+With a mud lighter than the pore gradient (``D0 < 0``) that centres the static pressure in the
+window, as the drop margin is then the tighter rising one. With an overbalanced mud it keeps as
+much choke range below the setpoint as window above it: centring the window instead (``(R0 -
+D0) / 2``) left the choke 5.89 bar above atmospheric in the committed plan, and a surge
+(the string heaving in slips) asked for more, so the manifold fell to atmospheric and the
+choke's range ran out. Measured (12 seeds each, active_mpd, Hs 4 m, Tp 11 s, 1 m/s, bit at
+1200 / 1600 m): 2 / 1 of 12 trips free of MPD flags at 5.89 bar, 12 / 9 at 7.85 bar (this
+rule), 12 / 12 at 10 bar, where the rise margin of 5.7 bar no longer holds the bit's pressure
+peak (6.2 bar); at Hs 6 m the choke range runs out at every setpoint tried (results/
+benchmarks.md). ``"fixed"``: ``mpd.p_sp`` at every depth.
 
 Lost back-pressure: without any surface pressure (the RCD or the choke failed: ``p_sp`` and
 ``well.p_choke`` gone) the pore margin is ``min_z (mud - pore) g z``;
@@ -78,8 +90,8 @@ def mpd_design(*, pore_sg: float, frac_sg: float, mud_sg: float, depth: float, z
     d_open = min((mud_sg - pore_sg) * rho * z for z in zs)      # the mud's own overbalance
     d0 = p_choke + d_open
     r0 = min((frac_sg - mud_sg) * rho * z for z in zs) - p_choke
-    if p_fixed is None:
-        p_sp = max(0.5 * (r0 - d0), 0.0)
+    if p_fixed is None:                  # the largest least margin (module docstring)
+        p_sp = max(0.5 * (min(r0, p_cap) - min(d0, 0.0)), 0.0)
         if p_sp > p_cap:
             raise ValueError(f"the setpoint schedule at the bit depth {depth:g} m asks for {p_sp / BAR:.3g} bar, outside "
                              f"[0, mpd.sp_cap mpd.p_rcd_max = {p_cap / BAR:g} bar]: use a heavier MPD mud")
