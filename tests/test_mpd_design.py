@@ -144,3 +144,24 @@ def test_design_function_edges():
     deep = mpd_design(pore_sg=0.96, frac_sg=1.16, mud_sg=1.00, depth=1600.0, z_window=1600.0, z_td=1640.0,
                       p_choke=0.0, g=G, p_cap=31.5e5, z_shoe=1000.0)
     assert deep.dp_above_bar == pytest.approx(0.16 * 1000 * G * 1000 / BAR - deep.p_sp / BAR)
+
+
+def test_emw_columns_by_hand():
+    """The schedule's EMW at the window depth (jaxtrip.engines.trip_plan.schedule.emw_columns):
+    conventional, the base mud's static gauge pressure plus the deviation over rho_w g TVD; MPD,
+    the design mud under the scheduled setpoint; 8.345 ppg per sg."""
+    from jaxtrip.engines.trip_plan.schedule import emw_columns
+
+    spec = _spec()
+    p = config_from_dict(tomllib.loads(PLAN), name="mpdplan").params
+    row = {"window_depth_m": 1000.0, "p_min_rel_bar": -5.0, "p_max_rel_bar": 3.0, "mpd_setpoint_bar": math.nan}
+    e = emw_columns(row, spec, p)
+    rg = 1000.0 * G * 1000.0
+    assert e["emw_static_sg"] == pytest.approx(1.06, rel=1e-12)
+    assert e["emw_min_sg"] == pytest.approx((1060.0 * G * 1000.0 - 5e5) / rg, rel=1e-12)
+    assert e["emw_max_sg"] == pytest.approx((1060.0 * G * 1000.0 + 3e5) / rg, rel=1e-12)
+    assert e["emw_min_ppg"] == pytest.approx(e["emw_min_sg"] * 8.345404, rel=1e-6)
+    mpd = emw_columns({**row, "mpd_setpoint_bar": spec.mpd[1].p_sp / BAR}, spec, p)
+    assert mpd["emw_static_sg"] == pytest.approx(1.00 + spec.mpd[1].p_sp / rg, rel=1e-12)
+    nan = emw_columns({**row, "p_min_rel_bar": math.nan}, spec, p)
+    assert math.isnan(nan["emw_min_sg"]) and math.isfinite(nan["emw_max_sg"])

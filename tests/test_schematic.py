@@ -207,6 +207,28 @@ def test_annulus_mode_of_a_stepped_annulus(cfg):
     assert exact < 0.9 * se.uniform_quarter_wave_period(BIT, c)
 
 
+def _grid_mode_period(p) -> float:
+    """The first mode from make_grid's own arrays (float64): the open-top, closed-bit lossless
+    annulus, q_j on faces 0..n-1 with inertance rho l_j / A_j, V_k / beta compliance."""
+    from jaxtrip.model.well_grid import make_grid
+
+    with jax.enable_x64(True):
+        g = make_grid(p.well, p.sim.n_cells, jnp.float64, n_bha_cells=p.sim.n_bha_cells)
+        V, A, ln = (np.asarray(x, np.float64) for x in (g.V_a_cell, g.A_a, g.face_len))
+    n = V.size
+    D = -np.eye(n) + np.eye(n, k=1)
+    K = (D / (V / float(p.well.beta_a))[:, None]) @ (D.T / (float(p.well.rho_a) * ln[:-1] / A[:-1])[:, None])
+    return 2.0 * math.pi / math.sqrt(float(np.min(np.abs(np.linalg.eigvals(K).real))))
+
+
+def test_annulus_mode_layout_is_make_grids(cfg):
+    """check --print's numpy copy of the grid's layout (derived_grid.annulus_mode_period, so
+    that it needs no compile) against the period from make_grid's own face lengths, areas and
+    cell volumes: the schematic and the thesis's single hole."""
+    for p in (cfg.params, Params()):
+        assert annulus_mode_period(p) == pytest.approx(_grid_mode_period(p), rel=1e-9)
+
+
 def test_check_print_quotes_the_mode(tmp_path, capsys):
     toml = tmp_path / "floater.toml"
     lines = ["[well]"]

@@ -418,9 +418,19 @@ def test_plan_end_to_end_and_resume_after_kill_9(tmp_path):
     ref = tmp_path / "ref"
     res = TP.run_trip_plan(_cfg(), ref, progress=False)
     for f in ("schedule.csv", "trip_time.csv", "counts.csv", "downtime.csv", "tables.md", "schedule.png",
-              "trip_time.png", "manifest.json", "config.resolved.toml"):
+              "emw.png", "trip_time.png", "manifest.json", "config.resolved.toml"):
         assert (ref / f).is_file(), f
     sch = pd.read_csv(ref / "schedule.csv")
+    # EMW at the window depth: the static one is the mud's (vertical, no surface pressure); a
+    # bin that passes at v_safe keeps its worst realisations between the pore and fracture lines
+    rho_a = float(_cfg().params.well.rho_a)
+    assert np.allclose(sch["emw_static_sg"], rho_a / 1000.0, rtol=1e-12)
+    live = sch[sch["v_safe_m_s"] > 0]
+    assert len(live) and np.allclose((live["emw_min_sg"] - live["emw_static_sg"]) * 1000 * 9.81
+                                     * live["window_depth_m"] / 1e5, live["p_min_rel_bar"], rtol=1e-9)
+    clean = live[live["k_exceed"] == 0]
+    assert len(clean) and (clean["emw_min_sg"] >= 0.9).all() and (clean["emw_max_sg"] <= 1.2).all()
+    assert np.allclose(live["emw_min_ppg"], live["emw_min_sg"] * 8.345404, rtol=1e-6)
     for c in ("mode", "Hs", "Tp", "bit_depth_m", "v_safe_m_s", "swab_steady_bar", "p_min_rel_bar", "p_max_rel_bar",
               "n_realisations"):
         assert c in sch.columns

@@ -327,3 +327,31 @@ def test_non_finite_steps_are_rejected_and_the_best_finite_point_is_kept():
     best = next(r for r in hist if r["best"])
     assert best["accepted"] and best["zeta"] <= 2.0 and best["zeta"] > 1.5
     assert float(box.to_phys(jnp.asarray(x_best))[0]) == pytest.approx(best["zeta"], rel=1e-5)
+
+
+def test_heldout_reports_the_mpd_topside_and_its_flags():
+    """The held-out evaluation of an MPD design (the traced path of ``jaxtrip tune``): the
+    in-slips swing, the choke's peak and trough, the RCD margin (rating less the peak, by hand)
+    and each run's status and flags as the sweep gives them (``ok`` only without a flag); the
+    summary counts the flags per design and draws the MPD section."""
+    from jaxtrip.engines.tuning.report import _mpd_lines, heldout_summary
+
+    p = Params()
+    p = rep(p, sim=rep(p.sim, duration=24.0, n_cells=16),
+            control=rep(p.control, active=1.0, cmc_free=0.0),
+            trip=rep(p.trip, v_peak=1.0, a_peak=1.0, stand_length=6.0, t_connection=8.0),
+            waves=rep(p.waves, Hs=8.0, Tp=11.0), mpd=rep(p.mpd, rcd=True, on=1.0))
+    df = evaluate(p, ("mpd.k_sw",), {"default": lambda h: [2.2e6], "no swab model": lambda h: [0.0]},
+                  seeds=[5, 6], Hs=[8.0], Tp=[11.0], train_seeds=[0], twin=False, chunk=4)
+    assert len(df) == 4 and not df["diverged"].any()
+    assert np.allclose(df["rcd_margin_bar"], float(p.mpd.p_rcd_max) / 1e5 - df["choke_p_max_bar"])
+    assert (df["slips_swing_bar"] > 0.1).all() and (df["choke_p_max_bar"] > df["choke_p_min_bar"]).all()
+    assert ((df["status"] == "ok") == (df["flags"] == "")).all()
+    relief = df["flags"].str.contains("relief_valve")
+    assert (relief == (df["relief_open_s"] > 0)).all()
+    summary = heldout_summary(df, ["default", "no swab model"])
+    r = summary[0]
+    assert r["not_ok.default"] == int((df[df["design"] == "default"]["status"] != "ok").sum())
+    assert r["relief_valve.no swab model"] == int(relief[df["design"] == "no swab model"].sum())
+    text = "\n".join(_mpd_lines(summary, ["default", "no swab model"]))
+    assert "## MPD topside (held-out)" in text and "RCD margin default [bar]" in text

@@ -42,7 +42,7 @@ _DESCRIPTION = (
     "vertical depth, or it diverges; the safe speed is the fastest candidate passing with every slower one\n"
     "(as jaxtrip operability). The trip time sums the bins' stands at their depth's safe speed; the scatter\n"
     "diagram gives the fraction of time the whole trip is operable and the expected weather downtime.\n"
-    "Writes schedule.csv, trip_time.csv, counts.csv, downtime.csv, tables.md, schedule.png, trip_time.png,\n"
+    "Writes schedule.csv, trip_time.csv, counts.csv, downtime.csv, tables.md, schedule.png, emw.png, trip_time.png,\n"
     "config.resolved.toml, manifest.json to --out (default results/<config name>/), together; a folder\n"
     "holding a finished result needs --force (or --resume).\n\n")
 _EXAMPLES = (

@@ -108,7 +108,7 @@ swab_steady_bar, p_min_rel_bar, p_max_rel_bar, window_depth_m, dp_below_bar, dp_
 stand_time_s, bin_stands, n_realisations, k_exceed, mpd_gain_scale; with MPD modes
 mpd_setpoint_bar, mpd_margin_no_bp_bar), ``trip_time.csv`` (mode,
 Hs, Tp, trip_time_h, operable, v_safe_min_m_s, slowest_depth_m), ``counts.csv``,
-``downtime.csv``, ``tables.md``, ``schedule.png``, ``trip_time.png``, ``config.resolved.toml``,
+``downtime.csv``, ``tables.md``, ``schedule.png``, ``emw.png``, ``trip_time.png``, ``config.resolved.toml``,
 ``manifest.json``, ``runs/`` (the resumable sweeps).
 
 Modules: :mod:`.keys`, :mod:`.depths`, :mod:`.spec` (:func:`parse_plan`), :mod:`.mpd_gains`, :mod:`.plan`,

@@ -1,5 +1,6 @@
 """The report of a trip plan: ``tables.md`` (:func:`tables_markdown`), the trip schedule chart
-of safe speed against bit depth (:func:`fig_schedule`) and the trip time against Hs
+of safe speed against bit depth (:func:`fig_schedule`), the bottom-hole EMW against bit depth
+(:func:`fig_emw`) and the trip time against Hs
 (:func:`fig_trip_time`)."""
 from __future__ import annotations
 
@@ -64,6 +65,50 @@ def fig_schedule(schedule, spec: PlanSpec, path: Path, title: str | None = None)
     fig.suptitle((title + "\n" if title else "") + f"safe speed per depth bin (P(leave the EMW window "
                  f"{spec.pore_emw_sg:g}-{spec.frac_emw_sg:g} sg) <= {spec.epsilon:g}, {spec.n} realisations)",
                  fontsize="medium")
+    return save_png(fig, path)
+
+
+def fig_emw(schedule, spec: PlanSpec, path: Path, title: str | None = None) -> Path:
+    """The bottom-hole pressure as EMW [sg] against bit depth (depth down), one panel per sea
+    state: per mode and bin, the static EMW (marker) and the worst realisations' range at the
+    bin's safe speed (a bar from ``emw_min_sg`` to ``emw_max_sg``; none where v_safe = 0),
+    taken at the window depth (the bit, or the shoe while the bit is above it), between the
+    pore and fracture lines (``plan.pore_emw_sg``, ``frac_emw_sg``)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    states = [(h, t) for h in spec.Hs for t in spec.Tp]
+    ncol = min(4, len(states))
+    nrow = math.ceil(len(states) / ncol)
+    fig = Figure(figsize=(3.3 * ncol + 0.8, 3.6 * nrow + 0.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = np.atleast_1d(fig.subplots(nrow, ncol, sharex=True, sharey=True, squeeze=False)).ravel()
+    step = min(np.diff(sorted(spec.depths)), default=spec.td / 10.0)
+    for ax, (h, t) in zip(axes, states):
+        s = schedule[(schedule["Hs"] == h) & (schedule["Tp"] == t)]
+        ax.axvline(spec.pore_emw_sg, color="tab:red", ls="--", lw=1.2, label="pore")
+        ax.axvline(spec.frac_emw_sg, color="tab:brown", ls="--", lw=1.2, label="fracture")
+        for i, m in enumerate(spec.modes):
+            r = s[s["mode"] == m]
+            if not len(r):
+                continue
+            col, mk = _style(m)
+            y = r["bit_depth_m"].to_numpy(float) + 0.12 * step * (i - (len(spec.modes) - 1) / 2)
+            ax.plot(r["emw_static_sg"], y, mk, color=col, ms=4, mfc="none", label=m)
+            ok = np.isfinite(r["emw_min_sg"].to_numpy(float))
+            ax.hlines(y[ok], r["emw_min_sg"][ok], r["emw_max_sg"][ok], color=col, lw=2.0)
+        ax.set_title(f"Hs {h:g} m, Tp {t:g} s", fontsize="medium")
+        ax.grid(alpha=0.3)
+    for ax in axes[len(states):]:
+        ax.set_visible(False)
+    axes[0].set_ylim(spec.td, 0.0)
+    for ax in axes[(nrow - 1) * ncol:]:
+        ax.set_xlabel("bottom-hole pressure as EMW [sg]")
+    for ax in axes[::ncol]:
+        ax.set_ylabel("bit depth [m]")
+    axes[0].legend(fontsize="small", loc="lower left")
+    fig.suptitle((title + "\n" if title else "") + "EMW at the window depth (the bit, or the shoe above it): static "
+                 "(marker) and the worst realisations at the bin's safe speed (bar)", fontsize="medium")
     return save_png(fig, path)
 
 

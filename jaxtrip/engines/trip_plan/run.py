@@ -16,7 +16,7 @@ from ...io import default_out_dir
 from ..operability.downtime import downtime_table, finite_csv
 from .mpd_gains import gain_scales
 from .plan import CALM, CALM_MPD, describe_plan, plan_trip
-from .report import fig_schedule, fig_trip_time, tables_markdown
+from .report import fig_emw, fig_schedule, fig_trip_time, tables_markdown
 from .schedule import calm_swab, depth_counts, plan_downtime, schedule_table, trip_time_table
 from .spec import PlanSpec, parse_plan
 
@@ -89,7 +89,7 @@ def run_trip_plan(cfg, out_dir: str | os.PathLike | None = None, resume: bool = 
         return None
     summary = pd.concat(frames, ignore_index=True)
     counts = depth_counts(summary, spec, cfg.params)
-    schedule = schedule_table(counts, pd.concat(calm, ignore_index=True), spec, gain_scales=scales)
+    schedule = schedule_table(counts, pd.concat(calm, ignore_index=True), spec, gain_scales=scales, params=cfg.params)
     trip_time = trip_time_table(schedule, spec)
     mapped, downtime = plan_downtime(trip_time, spec)
     if spec.hindcast is not None:   # plan.hindcast: the same table with the waiting on weather with persistence
@@ -161,6 +161,7 @@ def _write_results(cfg, spec: PlanSpec, out: Path, *, counts, schedule, trip_tim
     atomic_write_text(out / "tables.md", tables_markdown(spec, schedule, trip_time, downtime, title=title,
                                                          n_diverged=n_diverged))
     figs = [fig_schedule(schedule, spec, out / "schedule.png", title=title),
+            fig_emw(schedule, spec, out / "emw.png", title=title),
             fig_trip_time(trip_time, spec, out / "trip_time.png", title=title)]
     write_manifest(out / "manifest.json", {
         "run": cfg.name, "kind": "plan", "modes": list(spec.modes), "Hs": list(spec.Hs), "Tp": list(spec.Tp),

@@ -11,7 +11,11 @@ import numpy as np
 
 from ..operability.downtime import downtime_table, map_scatter
 from ..operability.envelope import count_exceedances, safe_speeds
+from ..operability.window import BAR, RHO_WATER
 from .spec import PlanSpec, window_bar, window_depth
+
+#: 1 sg in ppg (lb/US gal): 1000 kg/m^3 over 1 lb / 231 in^3 (jaxtrip.config.units).
+PPG_PER_SG = 1000.0 / 119.826427316897
 
 #: The summary column of the bit depth (the string length, the sweep's ``well.L_d`` axis).
 DEPTH_COLUMN = "well.L_d"
@@ -96,7 +100,31 @@ def _mpd_columns(spec: PlanSpec, depth: float, mpd: bool) -> dict:
             "mpd_margin_no_bp_bar": des.margin_no_bp_bar if des else math.nan}
 
 
-def schedule_table(counts, calm, spec: PlanSpec, gain_scales=None):
+def emw_columns(row: dict, spec: PlanSpec, params) -> dict:
+    """The bottom-hole pressure of a schedule row as an equivalent mud weight at its window
+    depth (the bit, or the shoe while the bit is above it; TVD = that depth x cos theta_d):
+    ``emw_static_sg`` (the static gauge pressure over rho_water g TVD: ``p_choke + rho_a g TVD``,
+    with MPD ``p_choke + p_sp + mud g TVD`` of :mod:`.mpd_design`) and the worst realisations at
+    v_safe, ``emw_min_sg`` / ``emw_max_sg`` (static + ``p_min_rel_bar`` / ``p_max_rel_bar``; NaN
+    when v_safe = 0), also in ppg. The pore and fracture lines are ``plan.pore_emw_sg`` /
+    ``frac_emw_sg``: the window is a pressure inside them at that TVD."""
+    w = params.well
+    g = float(w.g)
+    tvd = float(row["window_depth_m"]) * math.cos(float(w.theta_d))
+    rg = RHO_WATER * g * tvd
+    if row.get("mpd_setpoint_bar") is not None and math.isfinite(row.get("mpd_setpoint_bar", math.nan)):
+        gauge = float(w.p_choke) + row["mpd_setpoint_bar"] * BAR + spec.mpd_mud_sg * rg
+    else:
+        gauge = float(w.p_choke) + float(w.rho_a) * g * tvd
+    out = {"emw_static_sg": gauge / rg}
+    for side in ("min", "max"):
+        out[f"emw_{side}_sg"] = (gauge + row[f"p_{side}_rel_bar"] * BAR) / rg
+    for side in ("min", "max"):
+        out[f"emw_{side}_ppg"] = out[f"emw_{side}_sg"] * PPG_PER_SG
+    return out
+
+
+def schedule_table(counts, calm, spec: PlanSpec, gain_scales=None, params=None):
     """One row per (mode, Hs, Tp) and bin, ``bit_depth_m`` its deep end and ``bin_top_m`` its top.
 
     The bin's safe peak speed ``v_safe_m_s``: the fastest candidate safe over the whole bin,
@@ -118,7 +146,8 @@ def schedule_table(counts, calm, spec: PlanSpec, gain_scales=None):
     ``bin_stands``, ``n_realisations`` and ``k_exceed`` (the governing end's at v_safe, at the
     slowest candidate when v_safe = 0) and ``mpd_gain_scale`` (MPD modes: the factor on the MPD
     gains at the deep end, ``gain_scales`` ``{depth: s}``, 1 when not retuned; NaN otherwise),
-    with MPD modes ``mpd_setpoint_bar`` and ``mpd_margin_no_bp_bar`` (:func:`_mpd_columns`)."""
+    with MPD modes ``mpd_setpoint_bar`` and ``mpd_margin_no_bp_bar`` (:func:`_mpd_columns`); with
+    ``params`` (the base config's) the EMW columns of :func:`emw_columns`."""
     from ...model.params import mode_mpd
 
     import pandas as pd
@@ -152,6 +181,8 @@ def schedule_table(counts, calm, spec: PlanSpec, gain_scales=None):
                          "k_exceed": int(g["k"]),
                          "mpd_gain_scale": ((gain_scales or {}).get(b.depth, 1.0) if mode_mpd(mode) else math.nan),
                          **_mpd_columns(spec, b.depth, mode_mpd(mode))})
+            if params is not None:
+                rows[-1].update(emw_columns(rows[-1], spec, params))
     order = {m: i for i, m in enumerate(spec.modes)}
     df = pd.DataFrame(rows)
     df = (df.assign(_m=df["mode"].map(order)).sort_values(["_m", "Hs", "Tp", "bit_depth_m"],

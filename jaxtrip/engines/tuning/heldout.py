@@ -8,6 +8,7 @@ from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
+from ...report.flags import status_and_flags
 from .labels import BAR, _col
 from .objective import _keys, scenario_batch
 
@@ -25,7 +26,13 @@ def evaluate(base, names: Sequence[str], designs: Mapping[str, Callable[[float],
     """Run every design (label -> Hs -> parameter values) on every (Hs, Tp, seed) and return a
     pandas DataFrame, one row per run: the real delta p ``dp_bh_bar`` (8.3) over the design's
     own window, ``dp_common_bar`` over the common window [max t1 of all designs, t2], the rms
-    persistence (8.4, with ``twin``), trip time, saturation, peak power, soft_dp, p_win_std.
+    persistence (8.4, with ``twin``), trip time, saturation, peak power, soft_dp, p_win_std,
+    ``slips_swing_bar`` (the in-slips range of the bottom-hole pressure; NaN without a
+    connection), and with the MPD topside on (``base`` in an MPD mode) its outcome:
+    ``choke_p_max_bar`` / ``choke_p_min_bar`` (gauge), ``rcd_margin_bar`` (``mpd.p_rcd_max`` less
+    the choke's peak), ``relief_open_s`` and ``choke_limit_s``; every row has the sweep's
+    ``status`` and ``flags`` (:func:`jaxtrip.report.flags.status_and_flags`: a relief-valve lift,
+    the choke's range exhausted or the manifold below atmospheric is never ``ok``).
 
     The held-out seeds must be disjoint from ``train_seeds`` (asserted). One compiled function
     for all designs (the parameters are inputs); batches of ``chunk`` (the last one padded).
@@ -104,7 +111,21 @@ def evaluate(base, names: Sequence[str], designs: Mapping[str, Callable[[float],
     df["sat_excess_rms"] = m["sat_excess_rms"]
     df["saturated_frac"] = m["saturated_frac"]
     df["peak_power_kW"] = m["peak_power"] / 1e3
+    df["slips_swing_bar"] = (m["p_slips_max_rel"] - m["p_slips_min_rel"]) / BAR
+    mpd_on = float(base.mpd.on) > 0.5
+    mpd = None
+    if mpd_on:
+        p_rcd = float(base.mpd.p_rcd_max)
+        df["choke_p_max_bar"], df["choke_p_min_bar"] = m["choke_p_max"] / BAR, m["choke_p_min"] / BAR
+        df["rcd_margin_bar"] = (p_rcd - m["choke_p_max"]) / BAR
+        df["relief_open_s"], df["choke_limit_s"] = m["relief_open_s"], m["choke_limit_s"]
+        mpd = {k: m[k] for k in ("relief_open_s", "choke_limit_s", "choke_p_max", "choke_p_min")}
+        mpd["p_rcd_max"] = p_rcd
     df["diverged"] = m["diverged"].astype(bool)
-    metric_cols = [c for c in df.columns if c.endswith(("_bar", "_kW")) or c in ("sat_excess_rms", "saturated_frac")]
+    df["status"], df["flags"] = status_and_flags(
+        diverged=df["diverged"].to_numpy(), window_complete=m["window_complete"].astype(bool), p_abs_min=m["p_abs_min"],
+        p_vap=float(base.well.p_vap), saturated_frac=m["saturated_frac"], travel_frac=m.get("travel_frac_min"), mpd=mpd)
+    metric_cols = [c for c in df.columns if c.endswith(("_bar", "_kW", "_open_s", "_limit_s"))
+                   or c in ("sat_excess_rms", "saturated_frac")]
     df.loc[df["diverged"], metric_cols] = np.nan
     return df

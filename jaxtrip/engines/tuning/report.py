@@ -37,11 +37,20 @@ def _fmt(m: float, ci: float | None = None, digits: int = 3) -> str:
     return s
 
 
+#: The MPD topside's held-out columns (:func:`.heldout.evaluate`) and the flags counted per design.
+MPD_HELDOUT = ("slips_swing_bar", "choke_p_max_bar", "choke_p_min_bar", "rcd_margin_bar", "relief_open_s",
+               "choke_limit_s")
+MPD_FLAG_COUNTS = ("relief_valve", "rcd_rating", "choke_range", "manifold_below_atm")
+
+
 def heldout_summary(df, designs: Sequence[str], base_label: str = "default") -> list[dict]:
     """Per (Hs, Tp): mean ± CI of each metric per design, and the paired differences to the
-    base design (same seeds: common random numbers)."""
+    base design (same seeds: common random numbers); with the MPD topside's columns also its
+    outcome (in-slips swing, choke range, RCD margin) and per design the count of runs not
+    ``ok`` and of each MPD flag."""
     out = []
     metrics = ["dp_bh_bar", "dp_common_bar", "rms_persist_bar", "trip_time_s", "saturated_frac", "peak_power_kW"]
+    metrics += [c for c in MPD_HELDOUT if c in df]
     for (h, t), sub in df.groupby(["Hs_m", "Tp_s"], sort=True):
         rec: dict[str, Any] = {"Hs_m": float(h), "Tp_s": float(t)}
         base = sub[sub["design"] == base_label].set_index("seed")
@@ -50,14 +59,45 @@ def heldout_summary(df, designs: Sequence[str], base_label: str = "default") -> 
             for m in metrics:
                 mu, ci, n = mean_ci(s[m])
                 rec[f"{m}.{d}"], rec[f"{m}.{d}.ci"], rec["n"] = mu, ci, n
+            if "status" in s:
+                rec[f"not_ok.{d}"] = int((s["status"] != "ok").sum())
+                for f in MPD_FLAG_COUNTS:
+                    rec[f"{f}.{d}"] = int(s["flags"].astype(str).str.split(";").map(lambda x, f=f: f in x).sum())
             if d != base_label:
-                for m in ("dp_bh_bar", "dp_common_bar", "rms_persist_bar"):
+                for m in ("dp_bh_bar", "dp_common_bar", "rms_persist_bar") + (("slips_swing_bar",) if "choke_p_max_bar"
+                                                                                in df else ()):
                     diff = (s[m] - base[m].reindex(s.index)).to_numpy()
                     mu, ci, _ = mean_ci(diff)
                     rec[f"{m}.{d}-{base_label}"], rec[f"{m}.{d}-{base_label}.ci"] = mu, ci
             rec[f"diverged.{d}"] = int(s["diverged"].sum())
         out.append(rec)
     return out
+
+
+def _mpd_lines(summary: list[dict], designs: list[str]) -> list[str]:
+    """The MPD section: per Hs the in-slips swing (paired), the choke's peak and trough, the RCD
+    margin and the runs not ok with their MPD flags, per design."""
+    lines = ["## MPD topside (held-out)", "",
+             "`swing` is the in-slips range of the bottom-hole pressure; `choke` the gauge choke pressure's peak "
+             "/ trough; `RCD margin` mpd.p_rcd_max less the peak; `not ok` the runs with any flag (relief "
+             "valve lifted, RCD rating exceeded, choke range exhausted > 1 s, manifold below atmospheric, ...), "
+             "with the counts of each MPD flag (relief / rcd / choke range / below atm).", ""]
+    hdr = ["Hs [m]", "Tp [s]"]
+    for d in designs:
+        hdr += [f"swing {d} [bar]", f"choke {d} [bar]", f"RCD margin {d} [bar]", f"not ok {d}"]
+    hdr += [f"swing {d} - {designs[0]} [bar]" for d in designs[1:]]
+    rows = []
+    for r in summary:
+        row = [f"{r['Hs_m']:g}", f"{r['Tp_s']:g}"]
+        for d in designs:
+            row += [_fmt(r[f"slips_swing_bar.{d}"], r[f"slips_swing_bar.{d}.ci"]),
+                    f"{r[f'choke_p_max_bar.{d}']:.2f} / {r[f'choke_p_min_bar.{d}']:.2f}",
+                    f"{r[f'rcd_margin_bar.{d}']:.2f}",
+                    f"{r[f'not_ok.{d}']} of {r['n']} ({' / '.join(str(r[f'{f}.{d}']) for f in MPD_FLAG_COUNTS)})"]
+        row += [_fmt(r[f"slips_swing_bar.{d}-{designs[0]}"], r[f"slips_swing_bar.{d}-{designs[0]}.ci"])
+                for d in designs[1:]]
+        rows.append(row)
+    return lines + [markdown_table(hdr, rows) + "\n"]
 
 
 def tables_markdown(*, spec: TuneSpec, fits: Mapping[str, dict], summary: list[dict], designs: list[str],
@@ -140,6 +180,8 @@ def tables_markdown(*, spec: TuneSpec, fits: Mapping[str, dict], summary: list[d
                 row += [_fmt(r[f"{metric}.{d}-{designs[0]}"], r[f"{metric}.{d}-{designs[0]}.ci"]) for d in designs[1:]]
             rows.append(row)
         lines += [f"### {label}", "", markdown_table(hdr, rows) + "\n"]
+    if summary and f"choke_p_max_bar.{designs[0]}" in summary[0]:
+        lines += _mpd_lines(summary, designs)
     div = {d: sum(r[f"diverged.{d}"] for r in summary) for d in designs}
     lines += ["Diverged held-out runs: " + ", ".join(f"{d} {v}" for d, v in div.items()), ""]
     if schedule:
