@@ -32,11 +32,11 @@ from typing import IO, Any
 import numpy as np
 
 # the run's provenance has a module of its own; its names stay importable from here
-from .provenance import environment, git_commit, git_info, peak_rss_mb
+from .provenance import environment, git_commit, git_info, peak_rss_mb, rss_mb
 
 __all__ = [
     "atomic_open", "atomic_write_text", "atomic_write_bytes", "atomic_write_json", "atomic_write_csv",
-    "write_trace_csv", "read_trace_csv", "manifest", "write_manifest", "compute_history", "markdown_table", "peak_rss_mb", "git_commit", "git_info", "to_jsonable",
+    "write_trace_csv", "read_trace_csv", "manifest", "write_manifest", "compute_history", "markdown_table", "peak_rss_mb", "rss_mb", "git_commit", "git_info", "to_jsonable",
     "TIME_COLUMN", "RESULTS_DIR", "default_out_dir", "check_out_dir", "finished_result", "staged_dir", "swap_dir", "RESULT_MARKERS",
 ]
 

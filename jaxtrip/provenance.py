@@ -56,6 +56,17 @@ def peak_rss_mb() -> float:
         return float("nan")
 
 
+def rss_mb() -> float:
+    """Resident set size of this process now (MB, from /proc/self/statm); NaN where the OS
+    does not tell (not Linux)."""
+    try:
+        with open("/proc/self/statm", encoding="ascii") as f:
+            pages = int(f.read().split()[1])
+        return pages * os.sysconf("SC_PAGE_SIZE") / 2 ** 20
+    except (OSError, ValueError, IndexError, AttributeError):
+        return float("nan")
+
+
 def environment() -> dict[str, Any]:
     """Where and with what a run ran: jaxtrip / JAX / Python versions, git commit (and whether
     tracked files differ from it), devices, default dtype, platform, command line and a UTC

@@ -202,7 +202,7 @@ def test_dry_run_probe_measures_the_program_and_writes_nothing(tmp_path, capsys)
     line = next(x for x in cap.out.splitlines() if "estimate:" in x)
     assert "source: --probe: 1 program(s), one chunk each (4 scenarios in" in line
     rate = float(line.split(" at ")[1].split(" scenario-steps/s")[0])
-    assert rate > 0 and "probing program 1: 16 cells, twin" in cap.err
+    assert rate > 0 and "probing program 1 of 1: 16 cells, twin" in cap.err
     assert not out.exists() or not any(out.iterdir())
 
 

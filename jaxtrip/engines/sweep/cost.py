@@ -3,6 +3,7 @@ measured or committed rate, memory of the results table, the chunk files and the
 :func:`probe` measures this machine on one chunk."""
 from __future__ import annotations
 
+import gc
 import io as _io
 import json
 import math
@@ -15,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ...config import set_params
-from ...io import peak_rss_mb
+from ...io import peak_rss_mb, rss_mb
 from ...model.params import Params
 from .columns import METRIC_COLUMNS
 from .compiled import _compiled, _output_names, _run_chunk, _signature
@@ -134,7 +135,7 @@ def probe_runs(plans: Sequence[SweepPlan], *, log=None) -> list[dict]:
     ``log(text)`` is told each class as it starts."""
     import jax
 
-    from ...cache import MIN_COMPILE_S, program_key
+    from ...cache import MIN_COMPILE_S, program_key, saved
     from . import compiled as C
 
     devices = tuple(jax.local_devices())
@@ -158,24 +159,33 @@ def probe_runs(plans: Sequence[SweepPlan], *, log=None) -> list[dict]:
             log(f"probing program {i + 1} of {len(largest)}: {int(grp.params.sim.n_cells)} cells"
                 f"{', MPD' if plan.mpd else ''}{', twin' if plan.twin else ''}: compiling and computing "
                 f"{len(rows)} scenarios")
+        hits = saved()[0]
         exes, _, _, _, compile_s = _compiled(grp.params, plan.twin, plan.chi_gammas, plan.lanes, devices, plan.mpd)
+        loaded = saved()[0] > hits                       # read from the store: that was a load
+        call_mb = _call_mb(exes[0])
+        del exes
         t0 = time.perf_counter()
         _run_chunk(plan, gi, rows, devices)
         secs = time.perf_counter() - t0
         sig = _signature(grp.params, plan.twin, plan.chi_gammas, plan.lanes, devices, plan.mpd)
         load_s = compile_s
-        if store and compile_s >= MIN_COMPILE_S:         # stored: time reading it back
+        if store and not loaded and compile_s >= MIN_COMPILE_S:      # compiled and stored: time a load
             C._COMPILED.pop(sig, None)
+            gc.collect()                                 # the compiled copy goes before the load
             load_s = _compiled(grp.params, plan.twin, plan.chi_gammas, plan.lanes, devices, plan.mpd)[4]
+        if store and (loaded or compile_s >= MIN_COMPILE_S):
             stored.add(sig)
-        elif store:
-            stored.add(sig)        # read from the store (the probe's own time was a load)
         classes[cls] = {"batch_s": secs / (_rounds(len(rows), plan.lanes, nd) * _work(grp.params, 1, plan.twin)),
-                        "compile_s": compile_s, "load_s": load_s, "call_MB": _call_mb(exes[0]), "n": len(rows),
+                        "compile_s": compile_s, "load_s": load_s, "call_MB": call_mb, "n": len(rows),
                         "secs": secs}
-    rss = peak_rss_mb()
+    rss, now = peak_rss_mb(), rss_mb()
+    # the process: resident with the programs now, plus a compile's transient (the peak above
+    # that) where the run compiles at all, and GROUP_MB for each program it compiles beyond one
+    transient = max(rss - now, 0.0) if math.isfinite(now) else 0.0
+    resident = now if math.isfinite(now) else rss
     lru: list[tuple] = []       # the run's programs in order, through the in-process LRU
     out = []
+    n_compiles = 0              # in the process so far (the sweeps run one after another in it)
     for plan, ks in zip(plans, keys):
         work = t = pay = 0.0
         size = plan.chunks.size
@@ -189,12 +199,14 @@ def probe_runs(plans: Sequence[SweepPlan], *, log=None) -> list[dict]:
                 lru.remove(sig)
             else:                                  # a miss: read back, or compiled (then stored)
                 pay += c["load_s"] if sig in stored else c["compile_s"]
+                n_compiles += sig not in stored
                 if store:
                     stored.add(sig)
             lru = (lru + [sig])[-C.MAX_PROGRAMS:]
         mbs = [c["call_MB"] for c in classes.values() if c["call_MB"]]
         out.append({"steps_per_s": work / t if t > 0 else BENCH_STEPS_PER_S, "compile_s": None,
-                    "compile_total_s": pay, "peak_rss_MB": rss, "call_MB": max(mbs) if mbs else None,
+                    "compile_total_s": pay, "call_MB": max(mbs) if mbs else None,
+                    "peak_rss_MB": resident + (transient + GROUP_MB * (n_compiles - 1) if n_compiles else 0.0),
                     "devices": nd,
                     "source": f"--probe: {len(classes)} program(s), one chunk each "
                               f"({sum(c['n'] for c in classes.values())} scenarios in "
