@@ -288,6 +288,10 @@ def test_cap_refuses_before_any_compute(tmp_path, capsys, monkeypatch):
     assert one_line(capsys) == "error: 'sweep.max_scenarios' = 0: must be an integer >= 1"
     assert cli.main(["sweep", str(p), "--out", str(out), "--probe"]) == 2
     assert one_line(capsys).startswith("error: '--probe' = true: measures the machine for the estimate of a --dry-run")
+    for cmd in ("plan", "operability"):          # the same refusal, before the config is read
+        assert cli.main([cmd, str(ROOT / "sweeps" / f"{'trip_plan' if cmd == 'plan' else cmd}.toml"), "--out",
+                         str(out), "--probe"]) == 2
+        assert one_line(capsys).startswith("error: '--probe' = true: measures the machine")
     assert not out.exists() and not runs
     # --yes runs it; a cap above the count too; a dry run only notes the cap
     assert cli.main(["sweep", str(p), "--out", str(out), "--max-scenarios", "2", "--yes", "-q"]) == 0

@@ -427,10 +427,10 @@ def test_plan_end_to_end_and_resume_after_kill_9(tmp_path):
     assert np.allclose(sch["emw_static_sg"], rho_a / 1000.0, rtol=1e-12)
     live = sch[sch["v_safe_m_s"] > 0]
     assert len(live) and np.allclose((live["emw_min_sg"] - live["emw_static_sg"]) * 1000 * 9.81
-                                     * live["window_depth_m"] / 1e5, live["p_min_rel_bar"], rtol=1e-9)
+                                     * live["window_depth_m"] / 1e5, live["p_min_rel_bar"], rtol=1e-4)   # %.6g
     clean = live[live["k_exceed"] == 0]
     assert len(clean) and (clean["emw_min_sg"] >= 0.9).all() and (clean["emw_max_sg"] <= 1.2).all()
-    assert np.allclose(live["emw_min_ppg"], live["emw_min_sg"] * 8.345404, rtol=1e-6)
+    assert np.allclose(live["emw_min_ppg"], live["emw_min_sg"] * 8.345404, rtol=1e-5)
     for c in ("mode", "Hs", "Tp", "bit_depth_m", "v_safe_m_s", "swab_steady_bar", "p_min_rel_bar", "p_max_rel_bar",
               "n_realisations"):
         assert c in sch.columns

@@ -490,7 +490,7 @@ def test_help_and_readme_name_configs_that_exist(capsys):
             assert "--force" in text
     table = (ROOT / "README.md").read_text().split("## Committed runs and results")[1].split("\n## ")[0]
     cmds = re.findall(r"`(jaxtrip (?:simulate|sweep|tune|operability|plan) (sweeps/\S+\.toml).*?)`", table)
-    assert len(cmds) == 16
+    assert len(cmds) == 17
     for cmd, path in cmds:
         assert cmd.endswith(" --force") and (ROOT / path).is_file()
 
