@@ -33,11 +33,12 @@ window, as the drop margin is then the tighter rising one. With an overbalanced 
 much choke range below the setpoint as window above it: centring the window instead (``(R0 -
 D0) / 2``) left the choke 5.89 bar above atmospheric in the committed plan, and a surge
 (the string heaving in slips) asked for more, so the manifold fell to atmospheric and the
-choke's range ran out. Measured (12 seeds each, active_mpd, Hs 4 m, Tp 11 s, 1 m/s, bit at
-1200 / 1600 m): 2 / 1 of 12 trips free of MPD flags at 5.89 bar, 12 / 9 at 7.85 bar (this
-rule), 12 / 12 at 10 bar, where the rise margin of 5.7 bar no longer holds the bit's pressure
-peak (6.2 bar); at Hs 6 m the choke range runs out at every setpoint tried (results/
-benchmarks.md). ``"fixed"``: ``mpd.p_sp`` at every depth.
+choke's range ran out. Measured on 2026-12-25 with the committed plan's ``runs/v_1`` config
+cut to active_mpd, 12 seeds, Hs 4 and 6 m, the bit at 1200 and 1600 m, ``mpd.p_sp`` swept:
+at Hs 4 m 2 / 1 of 12 trips free of MPD flags at 5.89 bar, 12 / 9 at 7.85 bar (this rule),
+12 / 12 at 10 bar, where the rise margin of 5.7 bar no longer holds the bit's pressure peak
+(6.2 bar); at Hs 6 m the choke range runs out at every setpoint tried (9 of 12 free at best).
+The regenerated plan: README, "Trip plan". ``"fixed"``: ``mpd.p_sp`` at every depth.
 
 Lost back-pressure: without any surface pressure (the RCD or the choke failed: ``p_sp`` and
 ``well.p_choke`` gone) the pore margin is ``min_z (mud - pore) g z``;
