@@ -19,7 +19,7 @@ from ...config import set_params
 from ...io import peak_rss_mb, rss_mb
 from ...model.params import Params
 from .columns import METRIC_COLUMNS
-from .compiled import _compiled, _output_names, _run_chunk, _signature
+from .compiled import _COMPILED, MAX_PROGRAMS, _compiled, _output_names, _run_chunk, _signature
 from .spec import _param_groups
 
 if TYPE_CHECKING:
@@ -136,7 +136,6 @@ def probe_runs(plans: Sequence[SweepPlan], *, log=None) -> list[dict]:
     import jax
 
     from ...cache import MIN_COMPILE_S, program_key, saved
-    from . import compiled as C
 
     devices = tuple(jax.local_devices())
     nd = len(devices)
@@ -170,7 +169,7 @@ def probe_runs(plans: Sequence[SweepPlan], *, log=None) -> list[dict]:
         sig = _signature(grp.params, plan.twin, plan.chi_gammas, plan.lanes, devices, plan.mpd)
         load_s = compile_s
         if store and not loaded and compile_s >= MIN_COMPILE_S:      # compiled and stored: time a load
-            C._COMPILED.pop(sig, None)
+            _COMPILED.pop(sig, None)
             gc.collect()                                 # the compiled copy goes before the load
             load_s = _compiled(grp.params, plan.twin, plan.chi_gammas, plan.lanes, devices, plan.mpd)[4]
         if store and (loaded or compile_s >= MIN_COMPILE_S):
@@ -202,7 +201,7 @@ def probe_runs(plans: Sequence[SweepPlan], *, log=None) -> list[dict]:
                 n_compiles += sig not in stored
                 if store:
                     stored.add(sig)
-            lru = (lru + [sig])[-C.MAX_PROGRAMS:]
+            lru = (lru + [sig])[-MAX_PROGRAMS:]
         mbs = [c["call_MB"] for c in classes.values() if c["call_MB"]]
         out.append({"steps_per_s": work / t if t > 0 else BENCH_STEPS_PER_S, "compile_s": None,
                     "compile_total_s": pay, "call_MB": max(mbs) if mbs else None,

@@ -25,9 +25,10 @@ def _style(mode: str):
     return _STYLE.get(mode, ("black", "x"))
 
 
-def fig_schedule(schedule, spec: PlanSpec, path: Path, title: str | None = None) -> Path:
-    """Safe peak speed against bit depth (depth down, as a trip schedule chart), one panel per
-    sea state (Hs, Tp), one step line per mode: each bin's speed from its depth up to the next."""
+def _depth_panels(spec: PlanSpec, *, xlabel: str):
+    """A figure of one panel per sea state (Hs, Tp), at most four a row, sharing axes: bit
+    depth down from TD to the surface, titled, gridded and labelled (``xlabel`` on the bottom
+    row); unused panels hidden. Returns ``(figure, [(axes, (Hs, Tp)), ...])``."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -38,6 +39,23 @@ def fig_schedule(schedule, spec: PlanSpec, path: Path, title: str | None = None)
     FigureCanvasAgg(fig)
     axes = np.atleast_1d(fig.subplots(nrow, ncol, sharex=True, sharey=True, squeeze=False)).ravel()
     for ax, (h, t) in zip(axes, states):
+        ax.set_title(f"Hs {h:g} m, Tp {t:g} s", fontsize="medium")
+        ax.grid(alpha=0.3)
+    for ax in axes[len(states):]:
+        ax.set_visible(False)
+    axes[0].set_ylim(spec.td, 0.0)
+    for ax in axes[(nrow - 1) * ncol:]:
+        ax.set_xlabel(xlabel)
+    for ax in axes[::ncol]:
+        ax.set_ylabel("bit depth [m]")
+    return fig, list(zip(axes, states))
+
+
+def fig_schedule(schedule, spec: PlanSpec, path: Path, title: str | None = None) -> Path:
+    """Safe peak speed against bit depth (depth down, as a trip schedule chart), one panel per
+    sea state (Hs, Tp), one step line per mode: each bin's speed from its depth up to the next."""
+    fig, panels = _depth_panels(spec, xlabel="safe peak tripping speed [m/s]")
+    for ax, (h, t) in panels:
         s = schedule[(schedule["Hs"] == h) & (schedule["Tp"] == t)]
         for i, m in enumerate(spec.modes):
             r = s[s["mode"] == m].sort_values("bit_depth_m", ascending=False)
@@ -51,17 +69,8 @@ def fig_schedule(schedule, spec: PlanSpec, path: Path, title: str | None = None)
             ys = np.column_stack([depth, top]).ravel()
             ax.plot(xs, ys, color=col, lw=1.8, label=m)
             ax.plot(v, depth, mk, color=col, ms=4)
-        ax.set_title(f"Hs {h:g} m, Tp {t:g} s", fontsize="medium")
-        ax.grid(alpha=0.3)
-    for ax in axes[len(states):]:
-        ax.set_visible(False)
-    axes[0].set_ylim(spec.td, 0.0)
-    axes[0].set_xlim(-0.05, max(spec.speeds) * 1.1)
-    for ax in axes[(nrow - 1) * ncol:]:
-        ax.set_xlabel("safe peak tripping speed [m/s]")
-    for ax in axes[::ncol]:
-        ax.set_ylabel("bit depth [m]")
-    axes[0].legend(fontsize="small", loc="lower left")
+    panels[0][0].set_xlim(-0.05, max(spec.speeds) * 1.1)
+    panels[0][0].legend(fontsize="small", loc="lower left")
     fig.suptitle((title + "\n" if title else "") + f"safe speed per depth bin (P(leave the EMW window "
                  f"{spec.pore_emw_sg:g}-{spec.frac_emw_sg:g} sg) <= {spec.epsilon:g}, {spec.n} realisations)",
                  fontsize="medium")
@@ -74,17 +83,9 @@ def fig_emw(schedule, spec: PlanSpec, path: Path, title: str | None = None) -> P
     bin's safe speed (a bar from ``emw_min_sg`` to ``emw_max_sg``; none where v_safe = 0),
     taken at the window depth (the bit, or the shoe while the bit is above it), between the
     pore and fracture lines (``plan.pore_emw_sg``, ``frac_emw_sg``)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    states = [(h, t) for h in spec.Hs for t in spec.Tp]
-    ncol = min(4, len(states))
-    nrow = math.ceil(len(states) / ncol)
-    fig = Figure(figsize=(3.3 * ncol + 0.8, 3.6 * nrow + 0.6), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = np.atleast_1d(fig.subplots(nrow, ncol, sharex=True, sharey=True, squeeze=False)).ravel()
+    fig, panels = _depth_panels(spec, xlabel="bottom-hole pressure as EMW [sg]")
     step = min(np.diff(sorted(spec.depths)), default=spec.td / 10.0)
-    for ax, (h, t) in zip(axes, states):
+    for ax, (h, t) in panels:
         s = schedule[(schedule["Hs"] == h) & (schedule["Tp"] == t)]
         ax.axvline(spec.pore_emw_sg, color="tab:red", ls="--", lw=1.2, label="pore")
         ax.axvline(spec.frac_emw_sg, color="tab:brown", ls="--", lw=1.2, label="fracture")
@@ -97,16 +98,7 @@ def fig_emw(schedule, spec: PlanSpec, path: Path, title: str | None = None) -> P
             ax.plot(r["emw_static_sg"], y, mk, color=col, ms=4, mfc="none", label=m)
             ok = np.isfinite(r["emw_min_sg"].to_numpy(float))
             ax.hlines(y[ok], r["emw_min_sg"][ok], r["emw_max_sg"][ok], color=col, lw=2.0)
-        ax.set_title(f"Hs {h:g} m, Tp {t:g} s", fontsize="medium")
-        ax.grid(alpha=0.3)
-    for ax in axes[len(states):]:
-        ax.set_visible(False)
-    axes[0].set_ylim(spec.td, 0.0)
-    for ax in axes[(nrow - 1) * ncol:]:
-        ax.set_xlabel("bottom-hole pressure as EMW [sg]")
-    for ax in axes[::ncol]:
-        ax.set_ylabel("bit depth [m]")
-    axes[0].legend(fontsize="small", loc="lower left")
+    panels[0][0].legend(fontsize="small", loc="lower left")
     fig.suptitle((title + "\n" if title else "") + "EMW at the window depth (the bit, or the shoe above it): static "
                  "(marker) and the worst realisations at the bin's safe speed (bar)", fontsize="medium")
     return save_png(fig, path)
