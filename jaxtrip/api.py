@@ -11,9 +11,15 @@ nothing unless asked (``out_dir``)::
 
     df = jaxtrip.sweep({"sweep": {"mode": ["active", "constant"], "Hs": [2.0, 6.0]}})
 
-    p = jaxtrip.stack(jaxtrip.Params(), {"waves.Hs": [2.0, 4.0, 6.0]})   # a batch of 3
-    keys = jax.random.split(jax.random.key(0), 3)
+    p = jaxtrip.replace(cfg.params, "control.zeta", 0.8)          # one checked update
+    p = jaxtrip.stack(p, {"waves.Hs": [2.0, 4.0, 6.0]})             # a batch of 3
+    keys = jax.vmap(jax.random.key)(jnp.array([1, 2, 3]))           # seeds 1, 2, 3, as the CLI's
     metrics, _ = jax.jit(jax.vmap(jaxtrip.simulate_trip))(p, keys)      # pure: jit, vmap, grad
+    jaxtrip.in_output_units(metrics)["dp_bh_bar"]                  # SI -> the tables' names
+
+Seeds. Scenario seed ``s`` of a sweep (and ``[run] seed = s`` of one run) draws its sea and
+its sensor noise from ``jax.random.key(s)``: pass that key to :func:`simulate_trip` to
+reproduce the CLI's row. ``jax.random.split(jax.random.key(0), n)`` gives other seas.
 
 The heavy modules are imported when a function is called, so ``import jaxtrip`` stays light.
 """
@@ -25,7 +31,7 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 __all__ = ["load_config", "config_from_dict", "simulate", "simulate_trip", "sweep", "tune", "operability",
-           "trip_plan", "stack"]
+           "trip_plan", "stack", "replace", "in_output_units"]
 
 
 def load_config(path: str | os.PathLike, overrides: Iterable[str] = ()):
@@ -119,6 +125,29 @@ def trip_plan(cfg, out_dir: str | os.PathLike | None = None, *, progress: bool =
         return run_trip_plan(cfg, out_dir, resume=resume, progress=progress)
     with tempfile.TemporaryDirectory(prefix="jaxtrip-plan-") as tmp:
         return run_trip_plan(cfg, os.path.join(tmp, cfg.name), progress=progress)
+
+
+def replace(params, key: str | Mapping[str, Any], value: Any = None):
+    """A copy of the :class:`jaxtrip.Params` pytree ``params`` with parameters set by dotted
+    name, checked as a config's values are (units and drilling aliases accepted; a bad
+    name or value raises a one-line :class:`jaxtrip.config.ConfigError`)::
+
+        p = jaxtrip.replace(p, "control.zeta", 0.8)
+        p = jaxtrip.replace(p, {"control.zeta": 0.8, "Hs": 4.0, "well.L_d": "5000 ft"})
+    """
+    from .config import set_params
+
+    updates = dict(key) if isinstance(key, Mapping) else {key: value}
+    return set_params(params, updates)
+
+
+def in_output_units(metrics: Mapping[str, Any]) -> dict:
+    """The SI metrics of :func:`simulate_trip` under the names and units of ``summary.csv``
+    (``dp_bh`` [Pa] -> ``dp_bh_bar``, ``peak_power`` [W] -> ``peak_power_kW``; see
+    :data:`jaxtrip.model.metric_units.OUTPUT_UNITS`); batched or traced arrays too."""
+    from .model.metric_units import in_output_units as _convert
+
+    return _convert(metrics)
 
 
 def stack(params, values: Mapping[str, Iterable[float]]):

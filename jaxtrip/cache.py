@@ -21,7 +21,8 @@ kept one level higher, in ``programs/`` of the same folder (:func:`load_program`
 :func:`save_program`): the compiled executable itself, zlib-compressed, keyed by what the
 engine knows before tracing (the parameter structure with its static values, the options,
 lanes, device kind, dtype and x64 mode) and by a digest of this package's source, the JAX,
-jaxlib and numpy versions, the XLA flags, the ``JAX_*`` variables and the CPU. A hit skips
+jaxlib and numpy versions, the XLA flags, the ``JAX_*`` variables, the CPU and the vector
+width chosen for it (:mod:`jaxtrip.xla_cpu`, passed to every compile here). A hit skips
 the tracing and lowering that JAX's cache still pays (3-4 s of the main job;
 results/benchmarks.md). A program is compiled once, for the first device, and loaded onto
 every other device of the run (:func:`on_device`), with the cache or without: one XLA
@@ -175,7 +176,9 @@ def program_key(*parts) -> str | None:
     program depends on besides the environment), or None while the store is off."""
     if _PROGRAMS["dir"] is None:
         return None
-    h = hashlib.sha256(_environment().encode())
+    from .xla_cpu import vector_width
+
+    h = hashlib.sha256(_environment().encode() + f"\0vector_width={vector_width()}".encode())
     for part in parts:
         h.update(b"\0" + repr(part).encode())
     return h.hexdigest()[:48]
@@ -234,11 +237,14 @@ def compile_program(key: str | None, lower: Callable, devices: Sequence, started
 
     from jax.experimental import serialize_executable
 
+    from .xla_cpu import compile_options
+
     _listen()
     exes: list = [None] * len(devices)
     for i, device in enumerate(devices):
         hits = getattr(_THREAD, "jax_hits", 0)
-        exes[i] = lower(device).compile()
+        opts = compile_options(device)          # the CPU's vector width (jaxtrip.xla_cpu)
+        exes[i] = _compiled(lower(device), opts)
         if getattr(_THREAD, "jax_hits", 0) != hits:      # read from JAX's cache
             continue
         compile_s = time.perf_counter() - started
@@ -248,13 +254,18 @@ def compile_program(key: str | None, lower: Callable, devices: Sequence, started
             copies = _each(lambda j: on_device(serialized, devices[j], (in_tree, out_tree)), rest)
         except (RuntimeError, ValueError, NotImplementedError, pickle.UnpicklingError) as e:
             _warn(f"compiled program not copied to the other devices ({type(e).__name__}: {e}); compiling each")
-            copies = [lower(devices[j]).compile() for j in rest]
+            copies = [_compiled(lower(devices[j]), opts) for j in rest]
         else:
             save_program(key, serialized, compile_s)
         for j, exe in zip(rest, copies):
             exes[j] = exe
         break
     return exes
+
+
+def _compiled(lowered, opts: dict):
+    """``lowered.compile()``, with ``compiler_options`` only where there are any."""
+    return lowered.compile(compiler_options=opts) if opts else lowered.compile()
 
 
 def on_device(serialized: bytes, device, trees: tuple):

@@ -37,7 +37,7 @@ from .provenance import environment, git_commit, git_info, peak_rss_mb, rss_mb
 __all__ = [
     "atomic_open", "atomic_write_text", "atomic_write_bytes", "atomic_write_json", "atomic_write_csv",
     "write_trace_csv", "read_trace_csv", "manifest", "write_manifest", "compute_history", "markdown_table", "peak_rss_mb", "rss_mb", "git_commit", "git_info", "to_jsonable",
-    "TIME_COLUMN", "RESULTS_DIR", "default_out_dir", "check_out_dir", "finished_result", "staged_dir", "swap_dir", "RESULT_MARKERS",
+    "TIME_COLUMN", "RESULTS_DIR", "default_out_dir", "check_out_dir", "finished_result", "interrupted_run", "staged_dir", "swap_dir", "RESULT_MARKERS",
 ]
 
 #: Name of the time column of every trace CSV (always written first).
@@ -320,6 +320,22 @@ def finished_result(out: str | os.PathLike) -> str | None:
         bits.append(str(man["timestamp"]))
     return (f"a finished {kind}" + (f" '{name}'" if name else "")
             + (f" ({', '.join(bits)})" if bits else ""))
+
+
+def interrupted_run(out: str | os.PathLike) -> str | None:
+    """What an interrupted run left in ``out``, as a short phrase (``"an interrupted run's 10
+    saved chunks"``), or ``None`` when it left nothing: ``out`` holds a finished result
+    (:func:`finished_result`), or no saved chunk (``chunks/chunk_*.npz``, or those of an
+    operability or plan run's sweeps in ``runs/*/chunks/``) and no finished sweep of such a
+    run (``runs/*/manifest.json``)."""
+    out = Path(out)
+    if (out / "manifest.json").is_file() or not out.is_dir():
+        return None
+    n_chunks = len(list(out.glob("chunks/chunk_*.npz"))) + len(list(out.glob("runs/*/chunks/chunk_*.npz")))
+    n_runs = len(list(out.glob("runs/*/manifest.json")))
+    bits = ([f"{n_runs} finished sweep{'s' if n_runs != 1 else ''}"] if n_runs else []) + (
+        [f"{n_chunks} saved chunk{'s' if n_chunks != 1 else ''}"] if n_chunks else [])
+    return f"an interrupted run's {' and '.join(bits)}" if bits else None
 
 
 def swap_dir(new: str | os.PathLike, out: str | os.PathLike, keep: Sequence[str] = ()) -> Path:

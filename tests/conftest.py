@@ -3,7 +3,7 @@ the user's ~/.cache: made before collection (so the subprocess environments that
 build at import inherit it), shared by the xdist workers, which inherit the variable, and
 enabled in-process, so a program compiled by one test is read back by the next that builds
 the same one (the sweep engine's program store too: no test patches the model in-process).
-Removed at the end."""
+Removed at the end. The vector width of the compiles is pinned to XLA's default (256 bits)."""
 from __future__ import annotations
 
 import os
@@ -14,6 +14,10 @@ _OWNER = "JAXTRIP_TEST_CACHE_OWNER"
 
 
 def pytest_configure(config):
+    # XLA's default vector width on every host, so that the suite's numbers (and the committed
+    # results they are compared with, computed on an AVX2 host) do not depend on AVX-512
+    # (jaxtrip.xla_cpu; tests/test_cache.py checks the choice itself and a 512-bit compile)
+    os.environ.setdefault("JAXTRIP_VECTOR_WIDTH", "256")
     if os.environ.get(_OWNER) is None:                 # the first process: make the folder
         os.environ["JAXTRIP_CACHE_DIR"] = tempfile.mkdtemp(prefix="jaxtrip-test-cache-")
         os.environ[_OWNER] = str(os.getpid())

@@ -209,3 +209,35 @@ def test_a_backend_that_refuses_the_copy_compiles_each_device(monkeypatch, capsy
     assert all(np.array_equal(np.asarray(e(x)), np.asarray(f(x))) for e in exes)
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "not copied to the other devices (RuntimeError" in err[0]
+
+
+def test_the_vector_width_follows_the_cpu_and_is_in_the_program_key(monkeypatch, tmp_path):
+    """512-bit vectors where the CPU has AVX-512F, XLA's default elsewhere; the environment
+    variable chooses; the width is part of the store's key; a 512-bit compile agrees with
+    the default one to float32 rounding (it runs on an AVX2 CPU too: LLVM splits the vectors)."""
+    import jax
+    import numpy as np
+    import pytest
+
+    from jaxtrip import xla_cpu
+
+    monkeypatch.delenv(xla_cpu.VECTOR_WIDTH_ENV, raising=False)
+    monkeypatch.setattr(xla_cpu, "cpu_flags", lambda: frozenset({"sse2", "avx2", "avx512f"}))
+    assert xla_cpu.vector_width() == 512
+    cpu = jax.devices("cpu")[0]
+    assert xla_cpu.compile_options(cpu) == {"xla_cpu_prefer_vector_width": 512}
+    monkeypatch.setattr(xla_cpu, "cpu_flags", lambda: frozenset({"sse2", "avx2"}))
+    assert xla_cpu.vector_width() is None and xla_cpu.compile_options(cpu) == {}
+    monkeypatch.setenv(xla_cpu.VECTOR_WIDTH_ENV, "128")
+    with pytest.raises(ValueError, match=r"^JAXTRIP_VECTOR_WIDTH = '128': expected 256 or 512"):
+        xla_cpu.vector_width()
+    keys = {}
+    monkeypatch.setitem(cache._PROGRAMS, "dir", tmp_path)
+    for w in ("256", "512"):
+        monkeypatch.setenv(xla_cpu.VECTOR_WIDTH_ENV, w)
+        keys[w] = cache.program_key("same program")
+    assert keys["256"] != keys["512"]
+    monkeypatch.setitem(cache._PROGRAMS, "dir", None)
+    f, x, lower = _tiny_program()
+    exe, = cache.compile_program(None, lower, [cpu], 0.0)              # 512 bits (set above)
+    np.testing.assert_allclose(np.asarray(exe(x)), np.asarray(f(x)), rtol=1e-6, atol=1e-6)

@@ -457,3 +457,34 @@ def test_with_table_and_a_table_without_spec():
     C.validate(sub)
     with pytest.raises(ConfigError, match=r"^'grid' = \{a = 1\}: table \[grid\] is not accepted here"):
         C.validate(cfg.replace(tables={"grid": {"a": 1}}))
+
+
+def test_repeated_axis_values_and_breaking_seas_are_warned(capsys):
+    """Hs = [2, 2] runs its scenarios twice; Hs 8 m at Tp 4 s is steeper than any sea
+    (DNV-RP-C205 3.5.5.4: 2 pi Hs/(g Tp^2) <= 1/15 up to Tp 8 s, 1/25 from 15 s). A zipped
+    axis may repeat values; Hs and Tp zipped are checked pairwise."""
+    from jaxtrip.config.plausible import breaking_steepness, implausible, warn_implausible
+    from jaxtrip.engines.specs import SWEEP
+
+    def found(sweep, **top):
+        return implausible(C.config_from_dict({**top, "sweep": sweep}, tables=(SWEEP,)))
+
+    assert found({"Hs": [2.0, 4.0]}, Tp=9.0) == []
+    (key, value, msg), = found({"Hs": [2.0, 2.0]}, Tp=9.0)
+    assert (key, value) == ("waves.Hs", 2.0) and "twice among the values of its [sweep] axis" in msg
+    assert found({"Hs": [2.0, 2.0], "hoist.K_t": [3.7, 1.0], "zip": [["Hs", "hoist.K_t"]]}, Tp=9.0) == []
+    # the limit by hand: at Tp 8 s, Hs = 9.80665 * 64 / (2 pi * 15) = 6.66 m
+    assert breaking_steepness([4.0, 8.0, 11.5, 15.0, 20.0]) == pytest.approx([1 / 15, 1 / 15, 0.05333, 1 / 25, 1 / 25],
+                                                                           rel=1e-3)
+    assert found({"Hs": [2.0, 6.6]}, Tp=8.0) == []
+    (key, value, msg), = found({"Hs": [2.0, 6.7]}, Tp=8.0)
+    assert (key, value) == ("waves.Hs", 6.7) and msg.startswith("with Tp 8 s the sea's steepness 2 pi Hs/(g Tp^2) = 0.0671")
+    (key, value, msg), = found({"Hs": [2.0, 8.0], "Tp": [5.0, 12.0]})           # every Hs with every Tp
+    assert (key, value) == ("waves.Hs", 8.0) and "with Tp 5 s" in msg
+    assert found({"Hs": [2.0, 8.0], "Tp": [5.0, 12.0], "zip": [["Hs", "Tp"]]}) == []   # pairwise: (2, 5), (8, 12)
+    assert [k for k, *_ in implausible(C.config_from_dict({"waves": {"Hs": 8.0, "Tp": 4.0}}))] == ["waves.Hs"]
+    # the CLI's one line on stderr, and --strict refuses it
+    warn_implausible(C.config_from_dict({"waves": {"Hs": 8.0, "Tp": 4.0}}))
+    assert capsys.readouterr().err.startswith("jaxtrip: warning: 'waves.Hs' = 8.0: with Tp 4 s the sea's steepness")
+    with pytest.raises(ConfigError, match=r"above the breaking limit 0.0667 .* \(--strict\)"):
+        warn_implausible(C.config_from_dict({"waves": {"Hs": 8.0, "Tp": 4.0}}), strict=True)

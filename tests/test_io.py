@@ -136,3 +136,23 @@ def test_plot_panels(tmp_path):
     assert _no_temp_files(tmp_path / "figs")
     with pytest.raises(ValueError, match="samples"):
         plot_panels(tmp_path / "bad.png", t, [{"series": [("y", np.ones(3))]}])
+
+
+def test_interrupted_run_counts_what_a_rerun_would_discard(tmp_path):
+    """A sweep's saved chunks, or an operability / plan run's finished speeds and saved chunks
+    in runs/, are an interrupted run; a finished result (manifest.json) or stray files are not."""
+    assert jio.interrupted_run(tmp_path / "absent") is None
+    (tmp_path / "s" / "chunks").mkdir(parents=True)
+    (tmp_path / "s" / "chunks" / "fingerprint.json").write_text("{}")
+    assert jio.interrupted_run(tmp_path / "s") is None                    # nothing computed yet
+    (tmp_path / "s" / "chunks" / "chunk_00000.npz").write_bytes(b"x")
+    (tmp_path / "s" / "chunks" / ".chunk_00001.npz.abc.tmp").write_bytes(b"half")
+    assert jio.interrupted_run(tmp_path / "s") == "an interrupted run's 1 saved chunk"
+    for tag in ("v_0.2", "v_0.4"):
+        (tmp_path / "p" / "runs" / tag / "chunks").mkdir(parents=True)
+    (tmp_path / "p" / "runs" / "v_0.2" / "manifest.json").write_text("{}")
+    for k in range(2):
+        (tmp_path / "p" / "runs" / "v_0.4" / "chunks" / f"chunk_{k:05d}.npz").write_bytes(b"x")
+    assert jio.interrupted_run(tmp_path / "p") == "an interrupted run's 1 finished sweep and 2 saved chunks"
+    (tmp_path / "p" / "manifest.json").write_text("{}")
+    assert jio.interrupted_run(tmp_path / "p") is None                    # finished: finished_result's case

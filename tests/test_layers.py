@@ -15,6 +15,7 @@ PKG = Path(__file__).resolve().parents[1] / "jaxtrip"
 
 #: Layer of a module by its path under jaxtrip/ (lower layers never import higher ones).
 LAYERS = {"_version": 0, "model": 0, "config": 1, "stats": 2, "report": 2, "io": 2, "provenance": 2, "cache": 2,
+          "xla_cpu": 2,
           "engines": 3, "cli": 4, "api": 5, "__init__": 5}
 
 

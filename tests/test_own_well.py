@@ -1,4 +1,4 @@
-"""The README's worked example "Your own well": the block equals sweeps/own_well.toml,
+"""The docs' worked example "Your own well": the block equals sweeps/own_well.toml,
 `jaxtrip check --print` accepts it and prints SI, and the derived values (jaxtrip.model.derived)
 equal independent hand numbers and the model's own static state."""
 from __future__ import annotations
@@ -33,17 +33,21 @@ LAMBDA = RHO_P * (A_O - A_D)
 M_BHA = RHO_P * L_BHA * (A_BHA - A_D)
 
 
+def _own_well_section() -> str:
+    """The docs' 'Your own well' page up to its floater section."""
+    text = (ROOT / "docs" / "own-well.md").read_text()
+    return text.split("# Your own well\n", 1)[1].split("\n## ", 1)[0]
+
+
 def readme_block() -> str:
-    text = (ROOT / "README.md").read_text()
-    section = text.split("\n## Your own well\n", 1)[1].split("\n## ", 1)[0]
-    m = re.search(r"```toml\n(.*?)```", section, re.S)
-    assert m, "no ```toml block in the README's 'Your own well' section"
+    m = re.search(r"```toml\n(.*?)```", _own_well_section(), re.S)
+    assert m, "no ```toml block in the docs' 'Your own well' page"
     return m.group(1)
 
 
 def test_readme_block_is_the_shipped_file():
     assert readme_block() == TOML.read_text()
-    section = (ROOT / "README.md").read_text().split("\n## Your own well\n", 1)[1].split("\n## ", 1)[0]
+    section = _own_well_section()
     assert "jaxtrip check sweeps/own_well.toml --print" in section
     assert "jaxtrip simulate sweeps/own_well.toml" in section
 

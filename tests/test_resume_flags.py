@@ -138,6 +138,10 @@ def test_sweep_resume_reuses_the_flags(tmp_path, capsys):
     assert len(chunks) == 3 and not (out / "summary.csv").exists()
     assert stored_flags(out) == {"chunk_size": 1, "lanes": 2, "set": ["sweep.seeds=2"]}
     before = [c.stat().st_mtime_ns for c in chunks]
+    # a rerun without --resume or --force is refused before any compute: the chunks are kept
+    assert cli.main(["sweep", str(p), "--out", str(out), *flags]) == 2
+    assert one_line(capsys) == (f"error: '--out' = \"{out}\": already holds an interrupted run's 3 saved chunks; "
+                                "add --resume to finish it, or --force to discard it and start over")
     # other flags are refused, one line naming them; nothing is touched
     for extra, what in ((["--chunk-size", "4"], "--chunk-size 4 (the interrupted run used 1)"),
                         (["--lanes", "4"], "--lanes 4 (the interrupted run used 2)"),

@@ -124,6 +124,25 @@ def test_duration_counts_every_stand_and_connection():
     assert cfg_err({"v_peak": 0.0, "duration": 2.0}).startswith("'sim.duration' = 2.0: too short for the position hold")
 
 
+def test_a_default_duration_too_short_is_sized_up_with_a_note(capsys, tmp_path):
+    """A 30 m stand at 0.5 m/s does not fit the default 50 s: the run is sized to the trip's
+    end plus 5 s with one note; a duration the config sets is never changed."""
+    from jaxtrip.config import GeometryWarning
+
+    d = {"v_peak": 0.5, "trip": {"stand_length": 30.0}}
+    with pytest.warns(GeometryWarning, match=r"^'sim.duration' = 50: the default is shorter than this trip; "
+                                             r"sized up to \d+ s"):
+        cfg = config_from_dict(d)
+    end = _trip_end(cfg.params.trip)
+    assert end > 50.0 and float(cfg.params.sim.duration) == np.ceil(end + 5.0)
+    assert cfg_err({**d, "duration": 50.0}).startswith("'sim.duration' = 50.0: shorter than the trip")
+    p = tmp_path / "slow.toml"
+    p.write_text("v_peak = 0.5\n[trip]\nstand_length = 30.0\n")
+    assert main(["check", str(p)]) == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("jaxtrip: warning: 'sim.duration' = 50: the default is shorter")
+
+
 def test_sweep_scenarios_always_cover_their_trip():
     """A sweep sets each group's duration from its longest trip (an explicit sim.duration only
     raises it), so every scenario passes the check even with a far too short duration."""
@@ -469,7 +488,7 @@ def test_tune_and_operability_refuse_a_finished_result(capsys, tmp_path):
 # 8. documentation: examples that work, LICENSE
 
 def test_readme_seeds_example_works():
-    readme = (ROOT / "README.md").read_text()
+    readme = (ROOT / "docs" / "engines" / "sweep.md").read_text()
     assert "jaxtrip sweep sweeps/modes.toml --set seeds=5 --out /tmp/modes" in readme
     cfg = load_config(ROOT / "sweeps" / "modes.toml", ["seeds=5"])
     assert cfg.table("sweep")["seeds"] == 5 and cfg.raw["sweep"]["seeds"] == 5
@@ -488,11 +507,26 @@ def test_help_and_readme_name_configs_that_exist(capsys):
             assert (ROOT / name).is_file(), (sub, name)
         if sub != "check":
             assert "--force" in text
-    table = (ROOT / "README.md").read_text().split("## Committed runs and results")[1].split("\n## ")[0]
+    table = (ROOT / "docs" / "results.md").read_text().split("# Committed runs and results")[1].split("\n## ")[0]
     cmds = re.findall(r"`(jaxtrip (?:simulate|sweep|tune|operability|plan) (sweeps/\S+\.toml).*?)`", table)
     assert len(cmds) == 17
     for cmd, path in cmds:
         assert cmd.endswith(" --force") and (ROOT / path).is_file()
+
+
+def test_the_main_job_leaves_the_tracked_files_as_committed():
+    """The README's first command writes into an ignored folder, and no committed result is a
+    file that a run without the parquet extra would not write again (summary.parquet)."""
+    first = (ROOT / "README.md").read_text().split("```bash\n", 1)[1].splitlines()[0]
+    out = first.split("--out ", 1)[1].split()[0]
+    assert first.endswith(f"jaxtrip sweep sweeps/table_8_2.toml --out {out}") and not out.startswith("results")
+    git = ["git", "-C", str(ROOT)]
+    if subprocess.run([*git, "rev-parse"], capture_output=True).returncode != 0:
+        pytest.skip("not a git checkout")
+    for path in (f"{out}/summary.csv", "results/x/summary.parquet"):
+        assert subprocess.run([*git, "check-ignore", "-q", path], capture_output=True).returncode == 0, path
+    tracked = subprocess.run([*git, "ls-files", "results"], capture_output=True, text=True, check=True).stdout
+    assert tracked and not [f for f in tracked.splitlines() if f.endswith(".parquet")]
 
 
 def test_license_matches_pyproject():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import io
 import sys
 from typing import Any
 
@@ -71,10 +72,12 @@ def _cmd_check(args: argparse.Namespace) -> int:
     that the output stays a loadable config."""
     from ..config import resolved_toml
 
-    with config_stage(), geometry_warnings():
-        cfg = load_cli_config(args)              # every check, the model's included
+    warned = io.StringIO()                       # printed once the tables pass too
+    with config_stage(), geometry_warnings(warned):
+        cfg = load_cli_config(args, stream=warned)   # every check, the model's included
     with config_stage():
         notes = check_tables(cfg)
+    sys.stderr.write(warned.getvalue())
     if args.print:
         from ..model.derived import derived_values, format_derived
 

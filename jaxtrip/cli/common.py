@@ -85,11 +85,13 @@ def add_config_arguments(p: argparse.ArgumentParser, *, out: bool = True) -> Non
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
 
 
-def load_cli_config(args: argparse.Namespace, *, warn: bool = True):
+def load_cli_config(args: argparse.Namespace, *, warn: bool = True, stream=None):
     """Load and validate ``args.config`` with ``args.overrides``, accepting every engine's table
     (:data:`jaxtrip.engines.TABLES`; raises ``ConfigError``), then warn about implausible
-    inputs, one line each (``--strict``: refuse the first). ``warn=False``: neither the
-    geometry nor the plausibility warnings (a load only for the output folder)."""
+    inputs, one line each on ``stream`` (default stderr; ``--strict``: refuse the first).
+    ``warn=False``: neither the geometry nor the plausibility warnings (a load only for the
+    output folder). A command that checks more before compute passes a buffer as ``stream``
+    and prints it once those checks pass, so that an error is its only line."""
     import warnings
 
     from ..config import load_config
@@ -101,9 +103,9 @@ def load_cli_config(args: argparse.Namespace, *, warn: bool = True):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             return load_config(args.config, overrides, tables=TABLES)
-    with geometry_warnings():
+    with geometry_warnings(stream):
         cfg = load_config(args.config, overrides, tables=TABLES)
-    warn_implausible(cfg, strict=bool(getattr(args, "strict", False)))
+    warn_implausible(cfg, strict=bool(getattr(args, "strict", False)), stream=stream)
     return cfg
 
 
@@ -112,16 +114,23 @@ def prepare_out(args: argparse.Namespace, out: str | os.PathLike, *, resumable: 
     """Check the output folder ``out`` before any compute (:func:`jaxtrip.io.check_out_dir`:
     it can be created, no file in the way, nothing foreign in it), then refuse to replace a
     finished result there (:func:`jaxtrip.io.finished_result`) unless ``args.force`` (or, for
-    ``resumable`` commands, ``args.resume``). A dry run only reports that on stderr. Raises
-    one-line ``ConfigError`` s naming ``--out``; returns ``Path(out)``."""
+    ``resumable`` commands, ``args.resume``); for those, an interrupted run's saved chunks
+    (:func:`jaxtrip.io.interrupted_run`) are likewise never discarded without ``--force``.
+    A dry run only reports that on stderr. Raises one-line ``ConfigError`` s naming
+    ``--out``; returns ``Path(out)``."""
     from ..config import ConfigError
-    from ..io import check_out_dir, finished_result
+    from ..io import check_out_dir, finished_result, interrupted_run
 
     out = check_out_dir(out)
-    what = finished_result(out)
-    if what is None or getattr(args, "force", False) or (resumable and getattr(args, "resume", False)):
+    if getattr(args, "force", False) or (resumable and getattr(args, "resume", False)):
         return out
-    how = "add --force to replace it" + (" or --resume to reuse its finished chunks" if resumable else "")
+    what = finished_result(out)
+    if what is None and resumable and (what := interrupted_run(out)) is not None:
+        how = "add --resume to finish it, or --force to discard it and start over"
+    elif what is None:
+        return out
+    else:
+        how = "add --force to replace it" + (" or --resume to reuse its finished chunks" if resumable else "")
     if dry_run:
         print(f"note: {out}/ already holds {what}; a real run needs --force"
               + (" or --resume" if resumable else ""), file=sys.stderr)

@@ -153,7 +153,7 @@ def params_text(pattern: str | None = None) -> str:
                              "one way: tau_0/K_hb/n_hb, plastic_viscosity + yield_point, or fann; well.K_hb also "
                              "takes a viscosity, \"30 cP\", with well.n_hb = 1):")
     lines += _key_table(sch, "Well schematic ([well] keys turned into well.schematic, L_d, L_bb, L_bha, m_bha, A_d, "
-                             "lambda_d, A_w; depths from the rig floor; README \"A floater's well\"):")
+                             "lambda_d, A_w; depths from the rig floor; docs/own-well.md):")
     si_units = list(dict.fromkeys([r.unit for r in rows] + [u for _, u, *_ in geo]
                                   + [u for _, u, *_ in mud if u != "deg"]))
     unit_lines = _unit_lines(si_units)
@@ -175,7 +175,7 @@ def params_text(pattern: str | None = None) -> str:
 
 
 def params_markdown(pattern: str | None = None) -> str:
-    """Every parameter as a Markdown table (for the README): name, default, SI unit, symbol,
+    """Every parameter as a Markdown table (for the docs' Params reference): name, default, SI unit, symbol,
     the physical range, the plausible range and the description; then the drilling-terms keys
     (a second table). ``pattern`` filters names and descriptions as in :func:`params_text`."""
     from ..config import describe_params

@@ -7,6 +7,7 @@ functions up on the package :mod:`jaxtrip.engines.sweep` when it runs."""
 from __future__ import annotations
 
 import argparse
+import io
 import sys
 from collections.abc import Mapping
 from typing import Any
@@ -113,6 +114,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         jax.distributed.initialize(coordinator_address=args.coordinator, num_processes=args.num_processes,
                                    process_id=args.process_id)
 
+    warned = io.StringIO()
     with config_stage():
         if args.resume:      # the interrupted run's flags where none are given; changed ones refused
             # only for the folder: the final load below warns
@@ -120,7 +122,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             notes = S.resume_cli_flags(args, [S.read_run_doc(out_dir / "chunks")], out_dir)
             if notes and not args.quiet:
                 print(f"sweep: --resume with the interrupted run's {' '.join(notes)}", file=sys.stderr)
-        cfg = load_cli_config(args)
+        cfg = load_cli_config(args, stream=warned)   # the warnings printed once the [sweep] table passes
         if not args.resume:
             out_dir = default_out_dir(cfg, args.out)
         index, _, options = S._build_index(cfg)  # the [sweep] table's own errors first (no JAX backend needed)
@@ -132,6 +134,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
                           "check its cost first with --dry-run")
     with config_stage():
         plan = S.plan_sweep(cfg, chunk_size=args.chunk_size, lanes=args.lanes)
+    sys.stderr.write(warned.getvalue())
     # --out before any compute: creatable, and a finished result only with --force / --resume
     out = prepare_out(args, out_dir, resumable=True, dry_run=args.dry_run)
     flags = {"chunk_size": args.chunk_size, "lanes": args.lanes, "set": list(args.overrides or [])}

@@ -210,8 +210,26 @@ def config_from_dict(d: Mapping, name: str = "config", overrides: Iterable[str] 
                     tables={n: found[n] for n in names if n in found}, specs=specs,
                     path=Path(path) if path is not None else None)
     if check:
-        validate(cfg)
+        cfg = _validated(cfg, may_size="sim.duration" not in param_values)
     return cfg
+
+
+def _validated(cfg: RunConfig, *, may_size: bool) -> RunConfig:
+    """:func:`validate` ``cfg``; where the only fault is a trip longer than the default
+    ``sim.duration`` (``may_size``: the config does not set it), the duration is sized up to
+    cover the trip with a :class:`DurationNote` instead. A duration the config sets is
+    never changed: too short, it stays the one-line error."""
+    from .model_checks import TripDurationError, sized_duration
+
+    try:
+        return validate(cfg)
+    except TripDurationError:
+        if not may_size:
+            raise
+    old, new = float(cfg.params.sim.duration), sized_duration(cfg.params)
+    warnings.warn(f"'sim.duration' = {old:g}: the default is shorter than this trip; sized up to {new:g} s "
+                  "(the trip's end plus 5 s; set sim.duration to choose)", DurationNote, stacklevel=3)
+    return validate(cfg.replace(params=set_params(cfg.params, {"sim.duration": new}, check=False)))
 
 
 class GeometryWarning(UserWarning):
@@ -223,6 +241,11 @@ class UnitWarning(GeometryWarning):
     """A bare number (taken in SI) for a key engineers write in field units that also reads as
     a plausible value in its field unit (:func:`jaxtrip.config.units.bare_number_note`): a
     :class:`GeometryWarning`, so that the commands print it as one ``jaxtrip: warning:`` line."""
+
+
+class DurationNote(GeometryWarning):
+    """The default ``sim.duration`` was too short for the trip and was sized up
+    (:func:`jaxtrip.config.model_checks.sized_duration`): one ``jaxtrip: warning:`` line."""
 
 
 def _warn_bare_numbers(layers: Iterable[_Layer]) -> None:

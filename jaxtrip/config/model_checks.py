@@ -12,7 +12,16 @@ from ..model.params import Params
 from .errors import ConfigError, format_value
 from .runconfig import RunConfig
 
-__all__ = ["check_numerics", "check_trip_duration", "trip_end"]
+__all__ = ["check_numerics", "check_trip_duration", "trip_end", "sized_duration", "TripDurationError",
+           "DURATION_MARGIN"]
+
+#: Seconds simulated after the trip's end when a run's duration is sized from its trip (the
+#: sweep engine's default ``duration_margin``; :func:`sized_duration`).
+DURATION_MARGIN = 5.0
+
+
+class TripDurationError(ConfigError):
+    """``sim.duration`` shorter than the trip (:func:`check_trip_duration`)."""
 
 
 def check_numerics(cfg: RunConfig) -> None:
@@ -87,9 +96,18 @@ def check_trip_duration(cfg: RunConfig, *, always: bool = False) -> None:
                 + (f" with trip.t_connection = {format_value(p.trip.t_connection)} s in slips after each"
                    if float(np.max(np.asarray(p.trip.t_connection, float))) > 0 else ""))
         if hold:
-            raise ConfigError("sim.duration", p.sim.duration,
+            raise TripDurationError("sim.duration", p.sim.duration,
                               f"too short for the position hold ({what}): the minimum duration is more than "
                               f"{end:.6g} s")
-        raise ConfigError("sim.duration", p.sim.duration,
-                          f"shorter than the trip: its reference ({what}) ends at t = {end:.6g} s; "
-                          f"the minimum duration is {end:.6g} s")
+        raise TripDurationError("sim.duration", p.sim.duration,
+                                f"shorter than the trip: its reference ({what}) ends at t = {end:.6g} s; "
+                                f"the minimum duration is {end:.6g} s")
+
+
+def sized_duration(p: Params) -> float:
+    """A run duration that covers the trip of ``p``: ``ceil(trip_end + DURATION_MARGIN)`` s,
+    as the sweep engine sizes its groups (what a config that leaves ``sim.duration`` at its
+    default gets when the default is too short for the trip)."""
+    import math
+
+    return float(math.ceil(trip_end(p) + DURATION_MARGIN))

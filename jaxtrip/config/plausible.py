@@ -27,11 +27,20 @@ from .registry import ALIASES, check_param
 from .runconfig import RunConfig
 from ..model.params import Params
 
-__all__ = ["RAO_MAX", "plausible_range", "out_of_range", "implausible", "warn_implausible", "param_axes",
+__all__ = ["RAO_MAX", "breaking_steepness", "plausible_range", "out_of_range", "implausible", "warn_implausible", "param_axes",
            "implausible_rows"]
 
 #: Largest plausible heave RAO amplitude [m/m].
 RAO_MAX = 2.0
+
+_G = 9.80665
+
+
+def breaking_steepness(Tp: Any) -> np.ndarray:
+    """The largest mean steepness ``S_p = 2 pi Hs / (g Tp^2)`` a sea state can have before its
+    waves break (DNV-RP-C205, 3.5.5.4): 1/15 for Tp <= 8 s, 1/25 for Tp >= 15 s, linear in
+    between."""
+    return np.interp(np.asarray(Tp, dtype=float), [8.0, 15.0], [1.0 / 15.0, 1.0 / 25.0])
 
 
 def _field(key: str) -> dataclasses.Field | None:
@@ -132,11 +141,79 @@ def _table_axes(cfg: RunConfig) -> dict[str, list]:
     return out
 
 
+def _zip_groups(table: Mapping) -> list[set[str]]:
+    """The zip groups of an engine table (``zip = [["Hs", "Tp"]]``), as sets of dotted keys."""
+    z = table.get("zip")
+    if isinstance(z, (list, tuple)) and z and all(isinstance(x, str) for x in z):
+        z = [z]
+    groups = z if isinstance(z, (list, tuple)) else []
+    return [{ALIASES.get(n, n) for n in g if isinstance(n, str)} for g in groups if isinstance(g, (list, tuple))]
+
+
+def _repeated_axis_values(cfg: RunConfig) -> list[tuple[str, Any, str]]:
+    """``(key, value, message)`` for each axis of an engine table (not zipped) that lists a
+    value twice (``Hs = [2, 2]``): its scenarios would run twice and count twice."""
+    found = []
+    for spec in cfg.specs:
+        table = cfg.table(spec.name)
+        if spec.axes is None or not isinstance(table, Mapping):
+            continue
+        zipped = set().union(*_zip_groups(table))
+        for key, vals in spec.axes(table).items():
+            seen: set[float] = set()
+            for v in vals:
+                if key not in zipped and float(v) in seen:
+                    found.append((key, v, f"given twice among the values of its [{spec.name}] axis: those "
+                                  "scenarios would run, and count in the statistics, twice"))
+                    break
+                seen.add(float(v))
+    return found
+
+
+def _breaking_seas(cfg: RunConfig) -> list[tuple[str, Any, str]]:
+    """``(key, value, message)`` for the steepest sea state of ``cfg`` (its base Hs / Tp and
+    those of its engine tables' axes: each Hs with each Tp, or pairwise where they are zipped)
+    where it is steeper than breaking (:func:`breaking_steepness`): at most one entry, named
+    ``waves.Hs`` as the plausible ranges name an axis's values."""
+    w = cfg.params.waves
+    pairs = [(np.atleast_1d(np.asarray(w.Hs, float)), np.atleast_1d(np.asarray(w.Tp, float)))]
+    for spec in cfg.specs:
+        table = cfg.table(spec.name)
+        if spec.axes is None or not isinstance(table, Mapping):
+            continue
+        axes = spec.axes(table)
+        hs = np.asarray(axes.get("waves.Hs", []), float)
+        tp = np.asarray(axes.get("waves.Tp", []), float)
+        if any({"waves.Hs", "waves.Tp"} <= g for g in _zip_groups(table)) and hs.size == tp.size:
+            pairs.append((hs, tp))
+            continue
+        hs = hs if hs.size else pairs[0][0]
+        tp = tp if tp.size else pairs[0][1]
+        pairs.append((np.repeat(hs, tp.size), np.tile(tp, hs.size)))
+    worst = None
+    for hs, tp in pairs:
+        if not (hs.size and tp.size):
+            continue
+        hs, tp = np.broadcast_arrays(hs, tp)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = (2.0 * np.pi * hs / (_G * tp ** 2)) / breaking_steepness(tp)
+        ratio = np.where(np.isfinite(ratio), ratio, 0.0)
+        i = int(np.argmax(ratio))
+        if ratio[i] > 1.0 and (worst is None or ratio[i] > worst[0]):
+            worst = (float(ratio[i]), float(hs[i]), float(tp[i]))
+    if worst is None:
+        return []
+    _, hs, tp = worst
+    s = 2.0 * np.pi * hs / (_G * tp ** 2)
+    return [("waves.Hs", hs, f"with Tp {tp:g} s the sea's steepness 2 pi Hs/(g Tp^2) = {s:.3g} is above the breaking "
+             f"limit {float(breaking_steepness(tp)):.3g} (DNV-RP-C205 3.5.5.4): waves this steep break")]
+
+
 def implausible(cfg: RunConfig, axes: Mapping[str, Iterable[Any]] | None = None) -> list[tuple[str, Any, str]]:
     """``(key, value, message)`` for each implausible input of ``cfg``: its parameters (the
     first offending element of a batched value), the values of its axes (``axes``: key ->
-    values; by default those of its engine tables, each by its spec's ``axes``) and its RAO
-    file."""
+    values; by default those of its engine tables, each by its spec's ``axes``), its RAO
+    file, an axis value given twice and a sea steeper than breaking."""
     found: list[tuple[str, Any, str]] = []
 
     def add(key: str, values: Any) -> None:
@@ -154,7 +231,7 @@ def implausible(cfg: RunConfig, axes: Mapping[str, Iterable[Any]] | None = None)
     rao = _rao_message(cfg.params)
     if rao:
         found.append(("waves.rao_file", cfg.params.waves.rao_file, rao))
-    return found
+    return found + _repeated_axis_values(cfg) + _breaking_seas(cfg)
 
 
 def warn_implausible(cfg: RunConfig, *, strict: bool = False, stream=None) -> list[tuple[str, Any, str]]:

@@ -30,9 +30,11 @@ from ..io import atomic_write_json, write_manifest, write_trace_csv
 from ..config import RunConfig
 from ..config.plausible import implausible
 from ..model import downhole, hoist, hoist_run
+from ..model.metric_units import in_output_units
 from ..model.params import Params
 from ..report import plotting
 from ..report.flags import status_and_flags
+from .sweep.columns import METRIC_COLUMNS, MPD_COLUMNS
 
 __all__ = ["Result", "simulate", "run_simulation"]
 
@@ -255,24 +257,16 @@ def _trip_run(cfg: RunConfig):
         diverged=bool(m["diverged"]), window_complete=bool(m["window_complete"]), p_abs_min=m["p_abs_min"],
         p_vap=float(p.well.p_vap), saturated_frac=m["saturated_frac"], implausible=bool(implausible(cfg)),
         travel_frac=m["travel_frac_min"], mpd=mpd)
-    summary = {"dp_bh_bar": m["dp_bh"] / 1e5, "rms_persist_bar": m["rms_persist"] / 1e5,
-               "p_min_rel_bar": m["p_min_rel"] / 1e5, "p_max_rel_bar": m["p_max_rel"] / 1e5,
-               "p_abs_min_bar": m["p_abs_min"] / 1e5,
-               "peak_power_kW": m["peak_power"] / 1e3, "saturated_frac": m["saturated_frac"],
-               "bit_travel_m": m["bit_travel"], "travel_frac_min": m["travel_frac_min"],
-               "trip_time_s": m["trip_time"], "trip_time_plan_s": m["trip_time_plan"],
-               "t1_s": m["t1"], "t2_s": m["t2"], "status": str(status[0]), "flags": str(flags[0])}
+    u = in_output_units(m)
+    summary = {**{k: u[k] for k in METRIC_COLUMNS}, "status": str(status[0]), "flags": str(flags[0])}
+    names = []
     if "choke_p_max" in m:   # the MPD topside (mpd.rcd): in-slips range and the topside's summary columns
-        summary.update({"p_slips_min_rel_bar": m["p_slips_min_rel"] / 1e5, "p_slips_max_rel_bar": m["p_slips_max_rel"] / 1e5,
-                        "choke_p_max_bar": m["choke_p_max"] / 1e5, "choke_p_min_bar": m["choke_p_min"] / 1e5,
-                        "bpp_q_max_m3_s": m["bpp_q_max"], "mpd_saturated_frac": m["mpd_saturated_frac"],
-                        "relief_open_s": m["relief_open_s"], "choke_limit_s": m["choke_limit_s"]})
+        names += ["p_slips_min_rel_bar", "p_slips_max_rel_bar", *MPD_COLUMNS]
     if int(p.sim.n_bb_cells) > 1:   # a column below the bit: the watch cell's extremes (sim.x_watch)
-        summary.update({"p_watch_min_rel_bar": m["p_watch_min_rel"] / 1e5,
-                        "p_watch_max_rel_bar": m["p_watch_max_rel"] / 1e5})
+        names += ["p_watch_min_rel_bar", "p_watch_max_rel_bar"]
+    summary.update({k: u[k] for k in names})
     # achieved motion per stand against the plan (jaxtrip.model.trip_metrics.stand_progress)
-    summary.update({"stand_travel_m": per_stand["stand_travel"], "stand_travel_frac": per_stand["travel_frac"],
-                    "stand_time_s": per_stand["stand_time"]})
+    summary.update(in_output_units(per_stand))
     if m["diverged"]:   # as in a sweep row: no number from a run that left the model's range
         summary.update({k: float("nan") for k, v in summary.items() if isinstance(v, float)})
     figure, title = trip_figure(rec, cfg)

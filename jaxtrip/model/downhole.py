@@ -37,7 +37,7 @@ closed, a vapour cavity opens under the cap when the top would go below p_vap. T
 is lumped at the top face: its pressure is the surface pressure minus the head of the
 missing column (rho_d g cavity / A_d), so hydrostatics below it stays exact.
 
-Physics choices (see README "Modelling choices")
+Physics choices (see docs/physics.md, "Modelling choices")
 ------------------------------------------------
 * Wall friction (:mod:`jaxtrip.model.rheology`): exact steady Herschel-Bulkley laws, blended into
   transitional and turbulent flow (API RP 13D, ``well.friction``); the annulus is concentric:

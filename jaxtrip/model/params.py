@@ -5,7 +5,7 @@ is a leaf, so any of them can be batched (``vmap``) or differentiated (``grad``)
 metadata carries the thesis symbol, the SI unit and the validity rule used by
 :mod:`jaxtrip.config` before any compute.
 
-Reading notes (see README, "Modelling choices"):
+Reading notes (see docs/physics.md, "Modelling choices"):
 
 * Table 4.1 swaps the unit labels of K_v and K_t; here K_v is the back-emf constant in
   V*s/rad and K_t the torque constant in N*m/A (same value 3.715).

@@ -13,6 +13,7 @@ from typing import Any
 from ...config import (ALIASES, ConfigError, EngineTable, RunConfig, UnknownKeyError, check_param, option_floats,
                        option_int, param_axes, param_names, seed_list)
 from ...model.params import MODES, Params
+from ...config.model_checks import DURATION_MARGIN
 
 
 #: Named scenario axes (always columns of the summary) -> dotted parameter name.
@@ -29,7 +30,7 @@ REPORT_KINDS = ("table_8_2", "persistence", "acceleration", "position_control", 
 _KIND_ALIASES = {"modes": "table_8_2", "fig_8_3": "table_8_2", "fig_8_6": "persistence", "fig_8_4": "acceleration",
                  "table_8_1": "position_control", "fig_8_1": "position_control"}
 DEFAULT_CHUNK = 256
-DEFAULT_MARGIN = 5.0
+DEFAULT_MARGIN = DURATION_MARGIN      # s after the longest trip's end (jaxtrip.config.model_checks)
 #: ``jaxtrip sweep`` refuses a plan with more scenarios than this (``[sweep] max_scenarios`` or
 #: ``--max-scenarios`` change it, ``--yes`` overrides it): a typo such as ``seeds = 100000000``
 #: would otherwise start years of compute (10^6 reference trips of 50 s are about 1.6 h on the

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ...model.metric_units import in_output_units
 from ...stats import cell_stats, quadratic_fit
 from .columns import METRIC_COLUMNS, MPD_COLUMNS
 from .spec import _KIND_ALIASES, _derive_kinds
@@ -26,37 +27,26 @@ def _summary_frame(plan: SweepPlan, values: np.ndarray, names: list[str]):
     from ...config.plausible import implausible_rows, plausible_range
 
     v = {n: values[:, i] for i, n in enumerate(names)}
+    u = in_output_units(v)
     df = plan.grid.copy()
     df.index = pd.RangeIndex(len(df))
     df.insert(0, "scenario", np.arange(len(df)))
-    cols = {
-        "dp_bh_bar": v["dp_bh"] / 1e5, "rms_persist_bar": v["rms_persist"] / 1e5,
-        "p_min_rel_bar": v["p_min_rel"] / 1e5, "p_max_rel_bar": v["p_max_rel"] / 1e5,
-        "p_abs_min_bar": v["p_abs_min"] / 1e5, "peak_power_kW": v["peak_power"] / 1e3, "saturated_frac": v["saturated_frac"],
-        "bit_travel_m": v["bit_travel"], "travel_frac_min": v["travel_frac_min"], "trip_time_s": v["trip_time"],
-        "trip_time_plan_s": v["trip_time_plan"], "t1_s": v["t1"], "t2_s": v["t2"],
-    }
+    names_out = list(METRIC_COLUMNS)
     if any(float(np.max(np.asarray(g.params.trip.t_connection))) > 0 for g in plan.groups) \
             or "trip.t_connection" in df.columns:
         # time in slips between stands (multi-stand trips): NaN for scenarios without slips
-        cols["p_slips_min_rel_bar"] = v["p_slips_min_rel"] / 1e5
-        cols["p_slips_max_rel_bar"] = v["p_slips_max_rel"] / 1e5
+        names_out += ["p_slips_min_rel_bar", "p_slips_max_rel_bar"]
     if "choke_p_max" in v:   # the MPD topside (mpd.rcd): NaN in the modes without MPD
-        cols.update(choke_p_max_bar=v["choke_p_max"] / 1e5, choke_p_min_bar=v["choke_p_min"] / 1e5,
-                    bpp_q_max_m3_s=v["bpp_q_max"], mpd_saturated_frac=v["mpd_saturated_frac"],
-                    relief_open_s=v["relief_open_s"], choke_limit_s=v["choke_limit_s"])
+        names_out += list(MPD_COLUMNS)
     if plan.window_mean:     # [sweep] window_mean: the window's mean deviation (the steady swab at calm sea)
-        cols["p_win_mean_rel_bar"] = v["p_win_mean_rel"] / 1e5
+        names_out.append("p_win_mean_rel_bar")
     if any(int(g.params.sim.n_bb_cells) > 1 for g in plan.groups):
         # a column below the bit: the watch cell's extremes (sim.x_watch; NaN where lumped)
-        cols["p_watch_min_rel_bar"] = v["p_watch_min_rel"] / 1e5
-        cols["p_watch_max_rel_bar"] = v["p_watch_max_rel"] / 1e5
-    chi_cols = []
+        names_out += ["p_watch_min_rel_bar", "p_watch_max_rel_bar"]
+    chi_cols = [f"chi_{g}" for g in plan.chi_gammas]
     if plan.chi_gammas:
-        cols["rms_hold_bar"] = v["rms_hold"] / 1e5
-        for g in plan.chi_gammas:
-            cols[f"chi_{g}"] = v[f"chi_{g}"]
-            chi_cols.append(f"chi_{g}")
+        names_out += ["rms_hold_bar", *chi_cols]
+    cols = {c: u[c] for c in names_out}
     metrics = pd.DataFrame(cols, index=df.index)
     hold = np.asarray(df["v_peak"] <= 0)
     duration = np.zeros(len(df))

@@ -38,7 +38,7 @@ cut to active_mpd, 12 seeds, Hs 4 and 6 m, the bit at 1200 and 1600 m, ``mpd.p_s
 at Hs 4 m 2 / 1 of 12 trips free of MPD flags at 5.89 bar, 12 / 9 at 7.85 bar (this rule),
 12 / 12 at 10 bar, where the rise margin of 5.7 bar no longer holds the bit's pressure peak
 (6.2 bar); at Hs 6 m the choke range runs out at every setpoint tried (9 of 12 free at best).
-The regenerated plan: README, "Trip plan". ``"fixed"``: ``mpd.p_sp`` at every depth.
+The regenerated plan: docs/engines/plan.md. ``"fixed"``: ``mpd.p_sp`` at every depth.
 
 Lost back-pressure: without any surface pressure (the RCD or the choke failed: ``p_sp`` and
 ``well.p_choke`` gone) the pore margin is ``min_z (mud - pore) g z``;

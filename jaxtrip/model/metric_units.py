@@ -1,0 +1,47 @@
+"""The trip's metrics in output units: :func:`in_output_units` turns the SI dict of
+:func:`jaxtrip.model.trip.simulate_trip` (``dp_bh`` in Pa, ``peak_power`` in W) into the
+names and units of every table jaxtrip writes (``dp_bh_bar``, ``peak_power_kW``), so a
+script that calls the pure function reads the same numbers as ``summary.csv``.
+
+Pressures are in bar (1 bar = 1e5 Pa), power in kW, times in s, lengths in m, flow in
+m^3/s; fractions, flags and counts keep their names. A negative ``p_min_rel_bar`` is a swab
+(the bottom-hole pressure below static), a positive ``p_max_rel_bar`` a surge.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+__all__ = ["OUTPUT_UNITS", "in_output_units"]
+
+_BAR = 1e5
+
+#: SI metric name -> (name in the output tables, divisor from SI to that unit).
+OUTPUT_UNITS: dict[str, tuple[str, float]] = {
+    **{k: (f"{k}_bar", _BAR) for k in (
+        "dp_bh", "rms_persist", "p_min_rel", "p_max_rel", "p_abs_min", "p_static", "p_slips_min_rel",
+        "p_slips_max_rel", "p_watch_min_rel", "p_watch_max_rel", "p_win_mean_rel", "p_win_std", "soft_dp",
+        "soft_rms_persist", "soft_slips_swing", "choke_p_max", "choke_p_min", "rms_hold")},
+    "peak_power": ("peak_power_kW", 1e3),
+    "bit_travel": ("bit_travel_m", 1.0),
+    "stand_travel": ("stand_travel_m", 1.0),
+    "travel_frac": ("stand_travel_frac", 1.0),
+    "trip_time": ("trip_time_s", 1.0),
+    "trip_time_plan": ("trip_time_plan_s", 1.0),
+    "stand_time": ("stand_time_s", 1.0),
+    "t1": ("t1_s", 1.0),
+    "t2": ("t2_s", 1.0),
+    "bpp_q_max": ("bpp_q_max_m3_s", 1.0),
+}
+
+
+def in_output_units(metrics: Mapping[str, Any]) -> dict[str, Any]:
+    """``metrics`` (SI, as :func:`jaxtrip.model.trip.simulate_trip` returns them; arrays of any
+    batch shape, traced or not) renamed and scaled by :data:`OUTPUT_UNITS`; every other entry
+    (``saturated_frac``, ``travel_frac_min``, ``diverged``, ``window_complete``, ``chi_<g>``,
+    ``relief_open_s`` ...) is kept as it is, under its own name."""
+    out: dict[str, Any] = {}
+    for k, v in metrics.items():
+        name, scale = OUTPUT_UNITS.get(k, (k, 1.0))
+        out[name] = v / scale if scale != 1.0 else v
+    return out
