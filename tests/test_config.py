@@ -459,32 +459,46 @@ def test_with_table_and_a_table_without_spec():
         C.validate(cfg.replace(tables={"grid": {"a": 1}}))
 
 
-def test_repeated_axis_values_and_breaking_seas_are_warned(capsys):
-    """Hs = [2, 2] runs its scenarios twice; Hs 8 m at Tp 4 s is steeper than any sea
-    (DNV-RP-C205 3.5.5.4: 2 pi Hs/(g Tp^2) <= 1/15 up to Tp 8 s, 1/25 from 15 s). A zipped
-    axis may repeat values; Hs and Tp zipped are checked pairwise."""
-    from jaxtrip.config.plausible import breaking_steepness, implausible, warn_implausible
-    from jaxtrip.engines.specs import SWEEP
+def test_repeated_axis_values_and_steep_seas_are_warned(capsys):
+    """Hs = [2, 2] runs its scenarios twice; Hs 8 m at Tp 4 s is steeper than any sea state
+    DNV-RP-C205's steepness criteria allow (2 pi Hs/(g Tp^2) <= 1/15 up to Tp 8 s, 1/25 from
+    15 s, linear in Tp between). A zipped axis may repeat values; Hs and Tp zipped are checked
+    pairwise; an [operability] table's Hs x Tp grid is checked; batched values too. Warned,
+    never a row flag: implausible() (what flags a run) stays the plausible ranges."""
+    from jaxtrip.config.plausible import implausible, input_warnings, limiting_steepness, warn_implausible
+    from jaxtrip.engines.specs import OPERABILITY, SWEEP
 
     def found(sweep, **top):
-        return implausible(C.config_from_dict({**top, "sweep": sweep}, tables=(SWEEP,)))
+        return input_warnings(C.config_from_dict({**top, "sweep": sweep}, tables=(SWEEP,)))
 
     assert found({"Hs": [2.0, 4.0]}, Tp=9.0) == []
     (key, value, msg), = found({"Hs": [2.0, 2.0]}, Tp=9.0)
     assert (key, value) == ("waves.Hs", 2.0) and "twice among the values of its [sweep] axis" in msg
     assert found({"Hs": [2.0, 2.0], "hoist.K_t": [3.7, 1.0], "zip": [["Hs", "hoist.K_t"]]}, Tp=9.0) == []
-    # the limit by hand: at Tp 8 s, Hs = 9.80665 * 64 / (2 pi * 15) = 6.66 m
-    assert breaking_steepness([4.0, 8.0, 11.5, 15.0, 20.0]) == pytest.approx([1 / 15, 1 / 15, 0.05333, 1 / 25, 1 / 25],
+    # the limit by hand: at Tp 8 s, Hs = 9.80665 * 64 / (2 pi * 15) = 6.66 m; at 11.5 s 0.0533
+    assert limiting_steepness([4.0, 8.0, 11.5, 15.0, 20.0]) == pytest.approx([1 / 15, 1 / 15, 0.05333, 1 / 25, 1 / 25],
                                                                            rel=1e-3)
     assert found({"Hs": [2.0, 6.6]}, Tp=8.0) == []
     (key, value, msg), = found({"Hs": [2.0, 6.7]}, Tp=8.0)
-    assert (key, value) == ("waves.Hs", 6.7) and msg.startswith("with Tp 8 s the sea's steepness 2 pi Hs/(g Tp^2) = 0.0671")
+    assert (key, value) == ("waves.Hs", 6.7) and msg.startswith("with Tp 8 s the sea's mean steepness 2 pi Hs/(g Tp^2) "
+                                                                "= 0.0671 is above 0.0667, DNV-RP-C205's limit")
     (key, value, msg), = found({"Hs": [2.0, 8.0], "Tp": [5.0, 12.0]})           # every Hs with every Tp
     assert (key, value) == ("waves.Hs", 8.0) and "with Tp 5 s" in msg
     assert found({"Hs": [2.0, 8.0], "Tp": [5.0, 12.0], "zip": [["Hs", "Tp"]]}) == []   # pairwise: (2, 5), (8, 12)
-    assert [k for k, *_ in implausible(C.config_from_dict({"waves": {"Hs": 8.0, "Tp": 4.0}}))] == ["waves.Hs"]
+    steep = C.config_from_dict({"waves": {"Hs": 8.0, "Tp": 4.0}})
+    assert [k for k, *_ in input_warnings(steep)] == ["waves.Hs"] and implausible(steep) == []
+    # [operability]: its own Hs x Tp grid (the shipped config's 8 m at 8 s: 0.080 against 0.0667)
+    op = C.config_from_dict({"operability": {"Hs": [2.0, 8.0], "Tp": [8.0, 14.0], "speeds": [0.5]}},
+                            tables=(OPERABILITY,))
+    (key, value, msg), = input_warnings(op)
+    assert value == 8.0 and "with Tp 8 s" in msg and "0.0801" in msg
+    # batched base values: pairwise when they are batched alike
+    from jaxtrip.config import set_params
+    batched = steep.replace(params=set_params(steep.params, {"waves.Hs": np.array([[1.0, 2.0], [2.0, 1.0]]),
+                                                             "waves.Tp": np.array([[10.0, 12.0], [12.0, 10.0]])}))
+    assert input_warnings(batched) == []
     # the CLI's one line on stderr, and --strict refuses it
-    warn_implausible(C.config_from_dict({"waves": {"Hs": 8.0, "Tp": 4.0}}))
-    assert capsys.readouterr().err.startswith("jaxtrip: warning: 'waves.Hs' = 8.0: with Tp 4 s the sea's steepness")
-    with pytest.raises(ConfigError, match=r"above the breaking limit 0.0667 .* \(--strict\)"):
-        warn_implausible(C.config_from_dict({"waves": {"Hs": 8.0, "Tp": 4.0}}), strict=True)
+    warn_implausible(steep)
+    assert capsys.readouterr().err.startswith("jaxtrip: warning: 'waves.Hs' = 8.0: with Tp 4 s the sea's mean steepness")
+    with pytest.raises(ConfigError, match=r"above 0.0667, DNV-RP-C205's limit .* \(--strict\)"):
+        warn_implausible(steep, strict=True)

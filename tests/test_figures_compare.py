@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from jaxtrip import cli
 from jaxtrip.engines.compare import PANELS, compare_runs
@@ -73,3 +74,49 @@ def test_compare_draws_the_mpd_panels_and_a_time_range(tmp_path, capsys):
     assert cli.main(["compare", *map(str, runs), "--t-range", "90", "50", "--out", str(tmp_path / "x.png")]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "'--t-range'" in err and not (tmp_path / "x.png").exists()
+
+
+def test_the_trip_figure_marks_the_window_the_drive_limit_and_an_emw_axis(tmp_path):
+    """Panel (e) shades [t1, t2] with its dp and carries an EMW axis on which a zero deviation
+    reads the mud's own density in sg (hydrostatics: p_static = rho_a g TVD with an open
+    annulus top); panel (d) shades where the drive is at its power or voltage limit."""
+    import json
+
+    cfg = load_config(ROOT / "sweeps" / "ch7_active.toml")
+    rec = read_trace_csv(ROOT / "results" / "ch7_active" / "trace.csv")
+    summary = json.loads((ROOT / "results" / "ch7_active" / "metrics.json").read_text())
+    panels, _ = trip_figure(rec, cfg, summary)
+    power, pressure = panels[3], panels[4]
+    (t1, t2, label), = pressure["spans"]
+    assert (t1, t2) == (summary["t1_s"], summary["t2_s"]) and f"dp = {summary['dp_bh_bar']:.2f} bar" in label
+    name, forward, inverse = pressure["secondary_y"]
+    assert name == "EMW at the bit [sg]"
+    assert forward(0.0) == pytest.approx(float(cfg.params.well.rho_a) / 1000.0, rel=1e-12)
+    assert inverse(forward(-7.5)) == pytest.approx(-7.5)
+    (mask, what), = power["where"]
+    limited = (rec["power_kW"] >= 0.995 * float(cfg.params.control.P_max) / 1e3) | \
+        (np.abs(rec["u_V"]) >= 0.995 * float(cfg.params.control.u_max))
+    assert np.array_equal(mask, limited) and "limit" in what
+    from jaxtrip.report.plotting import plot_panels
+
+    long = "Well A-12, 8.5 in section, a title that is far too long for one line: " + "x" * 10
+    out = plot_panels(tmp_path / "t.png", rec["t_s"], panels, title=long)
+    assert out.stat().st_size > 50_000
+
+
+def test_compare_labels_say_what_differs_once():
+    from jaxtrip.engines.compare import _labels
+
+    labels, shared = _labels([ROOT / "results" / "ch7_active", ROOT / "results" / "ch7_constant"])
+    assert labels == ["ch7_active", "ch7_constant"]            # the mode is already in the name
+    assert shared == "Hs 6 m, Tp 12 s, seed 1"
+
+
+def test_a_long_title_is_wrapped_after_commas():
+    from jaxtrip.report.plotting import _wrapped
+
+    title = "Well A-12, 8.5 in section: Trip, mode active: Hs 6 m, Tp 12 s, v_peak 1 m/s, a_peak 0.25 m/s^2, seed 1"
+    lines = _wrapped(title, 60).split("\n")
+    assert len(lines) == 2 and all(len(x) <= 60 for x in lines) and " ".join(lines) == title
+    assert all(x.endswith((",", ":")) for x in lines[:-1])             # "Tp 12 s" stays whole
+    assert _wrapped("short", 60) == "short"

@@ -112,8 +112,8 @@ def test_summary_rows_carry_status_and_flags(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["jaxtrip: warning: 'waves.Hs' = 20.0: outside its plausible range 0.0..16.0 m "
                    "(--strict refuses it)",
-                   "jaxtrip: warning: 'waves.Hs' = 20.0: with Tp 12 s the sea's steepness 2 pi Hs/(g Tp^2) = 0.089 "
-                   "is above the breaking limit 0.0514 (DNV-RP-C205 3.5.5.4): waves this steep break "
+                   "jaxtrip: warning: 'waves.Hs' = 20.0: with Tp 12 s the sea's mean steepness 2 pi Hs/(g Tp^2) "
+                   "= 0.089 is above 0.0514, DNV-RP-C205's limit for a sea state (steeper waves break) "
                    "(--strict refuses it)"]
     assert main(["check", p, "--strict"]) == 2
     err = capsys.readouterr().err.strip()

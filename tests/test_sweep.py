@@ -458,3 +458,21 @@ def test_position_hold(tmp_path):
     assert (out / "fig_8_1_chi_vs_gamma.png").stat().st_size > 10_000
     md = (out / "tables.md").read_text()
     assert "cf. thesis Table 8.1" in md and "chi_1.5" in md
+
+
+def test_per_seed_metric_columns_never_split_a_cell():
+    """The watch point's extremes and the window mean vary from seed to seed like every metric:
+    they are statistics of a cell, never one of its axes (a plan's sweep of 30 seeds per cell
+    had been split into a cell per seed)."""
+    rng = np.random.default_rng(0)
+    n = 6
+    df = pd.DataFrame({"scenario": range(n), "mode": ["active"] * n, "Hs": [2.0] * 3 + [4.0] * 3,
+                       "seed": [0, 1, 2] * 2, "dp_bh_bar": rng.random(n), "p_watch_min_rel_bar": rng.random(n),
+                       "p_watch_max_rel_bar": rng.random(n), "p_win_mean_rel_bar": rng.random(n),
+                       "status": ["ok"] * n, "flags": [""] * n})
+    assert S._cell_axes(df) == ["Hs"]
+    cells = S.summarise(df, kinds=[])["cells"]
+    watch = cells[cells["metric"] == "p_watch_min_rel_bar"]
+    assert len(watch) == 2 and watch["n"].tolist() == [3, 3]
+    assert watch["mean"].tolist() == pytest.approx([df["p_watch_min_rel_bar"][:3].mean(),
+                                                    df["p_watch_min_rel_bar"][3:].mean()])

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import io
 import os
 import sys
 from collections.abc import Callable, Mapping, Sequence
@@ -159,15 +160,18 @@ def engine_config(args: argparse.Namespace, table: Any, parse: Callable[[Any], A
     compute. Errors are one-line configuration errors (exit 2)."""
     from ..config import ConfigError, validate
 
+    warned = io.StringIO()                  # the input warnings, printed once the table passes
     with config_stage():
-        cfg = load_cli_config(args)
+        cfg = load_cli_config(args, stream=warned)
         if cfg.table(table.name) is None:
             raise ConfigError(table.name, None, missing)
     with config_stage():
         validate(cfg)
         spec = parse(cfg)
     # --out before any compute: creatable, and a finished result only with --force
-    return cfg, spec, (check_out or prepare_out)(args, default_out_dir(cfg, args.out))
+    out = (check_out or prepare_out)(args, default_out_dir(cfg, args.out))
+    sys.stderr.write(warned.getvalue())
+    return cfg, spec, out
 
 
 class _ConfigStage(Exception):

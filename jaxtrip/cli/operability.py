@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import io
 import math
 import sys
 from pathlib import Path
@@ -78,6 +79,7 @@ def _cmd_operability(args: argparse.Namespace) -> int:
 
     if args.probe and not args.dry_run:
         raise ConfigError("--probe", True, "measures the machine for the estimate of a --dry-run; add --dry-run")
+    warned = io.StringIO()
     with config_stage():
         out_dir = None
         if args.resume:     # the interrupted run's --set where none are given; changed ones refused
@@ -86,7 +88,7 @@ def _cmd_operability(args: argparse.Namespace) -> int:
             notes = resume_cli_flags(args, _run_docs(out_dir), out_dir, what="operability run", options=False)
             if notes and not args.quiet:
                 print(f"operability: --resume with the interrupted run's {' '.join(notes)}", file=sys.stderr)
-        cfg = load_cli_config(args)
+        cfg = load_cli_config(args, stream=warned)   # printed once the table and its sweeps pass
         spec = parse_operability(cfg)  # the [operability] table's own errors first (nothing compiled)
     with config_stage():
         # every scenario of every speed through validate() with the model's checks (plan_sweep);
@@ -95,6 +97,7 @@ def _cmd_operability(args: argparse.Namespace) -> int:
     # --out before any compute: creatable, and a finished result only with --force / --resume
     out = prepare_out(args, out_dir if out_dir is not None else default_out_dir(cfg, args.out), resumable=True,
                       dry_run=args.dry_run)
+    sys.stderr.write(warned.getvalue())
     if args.dry_run:
         for w in spec.warnings:
             print(f"operability: warning: {w}", file=sys.stderr)

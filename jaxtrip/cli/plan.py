@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import io
 import math
 import sys
 from pathlib import Path
@@ -71,6 +72,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
     if args.probe and not args.dry_run:
         raise ConfigError("--probe", True, "measures the machine for the estimate of a --dry-run; add --dry-run")
+    warned = io.StringIO()
     with config_stage():
         out_dir = None
         if args.resume:
@@ -78,14 +80,16 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             notes = resume_cli_flags(args, _run_docs(out_dir), out_dir, what="trip plan", options=False)
             if notes and not args.quiet:
                 print(f"plan: --resume with the interrupted run's {' '.join(notes)}", file=sys.stderr)
-        cfg = load_cli_config(args)
+        cfg = load_cli_config(args, stream=warned)   # printed once the table and its sweeps pass
         spec = parse_plan(cfg)
     if args.steady:
+        sys.stderr.write(warned.getvalue())
         return _steady(args, cfg, spec)
     with config_stage():
         plans = plan_trip(cfg, spec)
     out = prepare_out(args, out_dir if out_dir is not None else default_out_dir(cfg, args.out), resumable=True,
                       dry_run=args.dry_run)
+    sys.stderr.write(warned.getvalue())
     if args.dry_run:
         for w in spec.warnings:
             print(f"plan: warning: {w}", file=sys.stderr)

@@ -134,9 +134,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
                           "check its cost first with --dry-run")
     with config_stage():
         plan = S.plan_sweep(cfg, chunk_size=args.chunk_size, lanes=args.lanes)
-    sys.stderr.write(warned.getvalue())
     # --out before any compute: creatable, and a finished result only with --force / --resume
     out = prepare_out(args, out_dir, resumable=True, dry_run=args.dry_run)
+    sys.stderr.write(warned.getvalue())
     flags = {"chunk_size": args.chunk_size, "lanes": args.lanes, "set": list(args.overrides or [])}
     if args.dry_run:
         print(plan.describe())

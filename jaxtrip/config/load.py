@@ -219,7 +219,7 @@ def _validated(cfg: RunConfig, *, may_size: bool) -> RunConfig:
     ``sim.duration`` (``may_size``: the config does not set it), the duration is sized up to
     cover the trip with a :class:`DurationNote` instead. A duration the config sets is
     never changed: too short, it stays the one-line error."""
-    from .model_checks import TripDurationError, sized_duration
+    from .model_checks import DURATION_MARGIN, TripDurationError, sized_duration
 
     try:
         return validate(cfg)
@@ -228,7 +228,7 @@ def _validated(cfg: RunConfig, *, may_size: bool) -> RunConfig:
             raise
     old, new = float(cfg.params.sim.duration), sized_duration(cfg.params)
     warnings.warn(f"'sim.duration' = {old:g}: the default is shorter than this trip; sized up to {new:g} s "
-                  "(the trip's end plus 5 s; set sim.duration to choose)", DurationNote, stacklevel=3)
+                  f"(the trip's end plus {DURATION_MARGIN:g} s; set sim.duration to choose)", DurationNote, stacklevel=3)
     return validate(cfg.replace(params=set_params(cfg.params, {"sim.duration": new}, check=False)))
 
 

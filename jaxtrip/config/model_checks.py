@@ -97,8 +97,8 @@ def check_trip_duration(cfg: RunConfig, *, always: bool = False) -> None:
                    if float(np.max(np.asarray(p.trip.t_connection, float))) > 0 else ""))
         if hold:
             raise TripDurationError("sim.duration", p.sim.duration,
-                              f"too short for the position hold ({what}): the minimum duration is more than "
-                              f"{end:.6g} s")
+                                    f"too short for the position hold ({what}): the minimum duration is more "
+                                    f"than {end:.6g} s")
         raise TripDurationError("sim.duration", p.sim.duration,
                                 f"shorter than the trip: its reference ({what}) ends at t = {end:.6g} s; "
                                 f"the minimum duration is {end:.6g} s")

@@ -11,7 +11,10 @@ Summaries flag each row computed from such a value ``implausible_input``
 :data:`RAO_MAX` m/m (a semi-submersible peaks near 1 m/m at resonance) is implausible.
 
 The ranges are deliberately wide (they catch unit and typing mistakes, not engineering
-judgement) and every default of the model lies inside its range (tested).
+judgement) and every default of the model lies inside its range (tested). Two more inputs
+are warned about (:func:`input_warnings`; ``--strict`` refuses them too) without flagging a
+row: an axis value given twice, and a sea state steeper than DNV-RP-C205's steepness
+criteria allow (:func:`limiting_steepness`).
 """
 from __future__ import annotations
 
@@ -27,8 +30,8 @@ from .registry import ALIASES, check_param
 from .runconfig import RunConfig
 from ..model.params import Params
 
-__all__ = ["RAO_MAX", "breaking_steepness", "plausible_range", "out_of_range", "implausible", "warn_implausible", "param_axes",
-           "implausible_rows"]
+__all__ = ["RAO_MAX", "limiting_steepness", "input_warnings", "plausible_range", "out_of_range", "implausible",
+           "warn_implausible", "param_axes", "implausible_rows"]
 
 #: Largest plausible heave RAO amplitude [m/m].
 RAO_MAX = 2.0
@@ -36,10 +39,10 @@ RAO_MAX = 2.0
 _G = 9.80665
 
 
-def breaking_steepness(Tp: Any) -> np.ndarray:
-    """The largest mean steepness ``S_p = 2 pi Hs / (g Tp^2)`` a sea state can have before its
-    waves break (DNV-RP-C205, 3.5.5.4): 1/15 for Tp <= 8 s, 1/25 for Tp >= 15 s, linear in
-    between."""
+def limiting_steepness(Tp: Any) -> np.ndarray:
+    """The largest mean steepness ``S_p = 2 pi Hs / (g Tp^2)`` of a sea state in DNV-RP-C205's
+    steepness criteria (the envelope of observed seas; steeper waves break): 1/15 for Tp <= 8
+    s, 1/25 for Tp >= 15 s, linear in Tp in between."""
     return np.interp(np.asarray(Tp, dtype=float), [8.0, 15.0], [1.0 / 15.0, 1.0 / 25.0])
 
 
@@ -170,33 +173,58 @@ def _repeated_axis_values(cfg: RunConfig) -> list[tuple[str, Any, str]]:
     return found
 
 
-def _breaking_seas(cfg: RunConfig) -> list[tuple[str, Any, str]]:
+def _table_seas(table: Mapping) -> tuple[np.ndarray, np.ndarray]:
+    """The Hs and Tp values an engine table without parameter axes names (``[operability]``,
+    ``[plan]``: ``Hs = [...]``, ``Tp = [...]``, numbers or values with units); a value its
+    engine will refuse is left out here (the engine's own check names it)."""
+    out = []
+    for short, key in (("Hs", "waves.Hs"), ("Tp", "waves.Tp")):
+        vals = table.get(short, table.get(key, []))
+        vals = vals if isinstance(vals, (list, tuple)) else [vals]
+        got = []
+        for v in vals:
+            try:
+                got.append(float(check_param(key, v)))
+            except (ConfigError, TypeError, ValueError):
+                continue                        # refused by the engine, with its own message
+        out.append(np.asarray(got, float))
+    return out[0], out[1]
+
+
+def _steep_seas(cfg: RunConfig) -> list[tuple[str, Any, str]]:
     """``(key, value, message)`` for the steepest sea state of ``cfg`` (its base Hs / Tp and
-    those of its engine tables' axes: each Hs with each Tp, or pairwise where they are zipped)
-    where it is steeper than breaking (:func:`breaking_steepness`): at most one entry, named
-    ``waves.Hs`` as the plausible ranges name an axis's values."""
+    those of its engine tables: each Hs with each Tp, or pairwise where they are zipped or
+    batched alike) that is steeper than DNV-RP-C205's steepness criteria
+    (:func:`limiting_steepness`): at most one entry, named ``waves.Hs`` as the plausible
+    ranges name an axis's values."""
+    def product(hs, tp):
+        hs, tp = np.ravel(hs), np.ravel(tp)
+        return np.repeat(hs, tp.size), np.tile(tp, hs.size)
+
     w = cfg.params.waves
-    pairs = [(np.atleast_1d(np.asarray(w.Hs, float)), np.atleast_1d(np.asarray(w.Tp, float)))]
+    hs0, tp0 = np.asarray(w.Hs, float), np.asarray(w.Tp, float)
+    pairs = [(hs0.ravel(), tp0.ravel()) if hs0.shape == tp0.shape else product(hs0, tp0)]
     for spec in cfg.specs:
         table = cfg.table(spec.name)
-        if spec.axes is None or not isinstance(table, Mapping):
+        if not isinstance(table, Mapping):
             continue
-        axes = spec.axes(table)
-        hs = np.asarray(axes.get("waves.Hs", []), float)
-        tp = np.asarray(axes.get("waves.Tp", []), float)
-        if any({"waves.Hs", "waves.Tp"} <= g for g in _zip_groups(table)) and hs.size == tp.size:
-            pairs.append((hs, tp))
-            continue
-        hs = hs if hs.size else pairs[0][0]
-        tp = tp if tp.size else pairs[0][1]
-        pairs.append((np.repeat(hs, tp.size), np.tile(tp, hs.size)))
+        if spec.axes is not None:
+            axes = spec.axes(table)
+            hs = np.asarray(axes.get("waves.Hs", []), float)
+            tp = np.asarray(axes.get("waves.Tp", []), float)
+            if any({"waves.Hs", "waves.Tp"} <= g for g in _zip_groups(table)) and hs.size == tp.size:
+                pairs.append((hs, tp))
+                continue
+        else:
+            hs, tp = _table_seas(table)
+        if hs.size or tp.size:
+            pairs.append(product(hs if hs.size else hs0, tp if tp.size else tp0))
     worst = None
     for hs, tp in pairs:
         if not (hs.size and tp.size):
             continue
-        hs, tp = np.broadcast_arrays(hs, tp)
         with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = (2.0 * np.pi * hs / (_G * tp ** 2)) / breaking_steepness(tp)
+            ratio = (2.0 * np.pi * hs / (_G * tp ** 2)) / limiting_steepness(tp)
         ratio = np.where(np.isfinite(ratio), ratio, 0.0)
         i = int(np.argmax(ratio))
         if ratio[i] > 1.0 and (worst is None or ratio[i] > worst[0]):
@@ -205,19 +233,19 @@ def _breaking_seas(cfg: RunConfig) -> list[tuple[str, Any, str]]:
         return []
     _, hs, tp = worst
     s = 2.0 * np.pi * hs / (_G * tp ** 2)
-    return [("waves.Hs", hs, f"with Tp {tp:g} s the sea's steepness 2 pi Hs/(g Tp^2) = {s:.3g} is above the breaking "
-             f"limit {float(breaking_steepness(tp)):.3g} (DNV-RP-C205 3.5.5.4): waves this steep break")]
+    return [("waves.Hs", hs, f"with Tp {tp:g} s the sea's mean steepness 2 pi Hs/(g Tp^2) = {s:.3g} is above "
+             f"{float(limiting_steepness(tp)):.3g}, DNV-RP-C205's limit for a sea state (steeper waves break)")]
 
 
 def implausible(cfg: RunConfig, axes: Mapping[str, Iterable[Any]] | None = None) -> list[tuple[str, Any, str]]:
     """``(key, value, message)`` for each implausible input of ``cfg``: its parameters (the
     first offending element of a batched value), the values of its axes (``axes``: key ->
-    values; by default those of its engine tables, each by its spec's ``axes``), its RAO
-    file, an axis value given twice and a sea steeper than breaking."""
+    values; by default those of its engine tables, each by its spec's ``axes``) and its RAO
+    file: what flags a run ``implausible_input``."""
     found: list[tuple[str, Any, str]] = []
 
     def add(key: str, values: Any) -> None:
-        v = np.atleast_1d(np.asarray(values, dtype=float))
+        v = np.ravel(np.asarray(values, dtype=float))          # batched values of any shape
         v = v[[_physical(key, x) for x in v]]          # a value out of its physical range is an error
         bad = out_of_range(key, v)
         if np.any(bad):
@@ -231,14 +259,22 @@ def implausible(cfg: RunConfig, axes: Mapping[str, Iterable[Any]] | None = None)
     rao = _rao_message(cfg.params)
     if rao:
         found.append(("waves.rao_file", cfg.params.waves.rao_file, rao))
-    return found + _repeated_axis_values(cfg) + _breaking_seas(cfg)
+    return found
+
+
+def input_warnings(cfg: RunConfig) -> list[tuple[str, Any, str]]:
+    """``(key, value, message)`` for every input of ``cfg`` worth a warning: the implausible
+    ones (:func:`implausible`), an axis value given twice and the steepest sea state where it
+    is steeper than DNV-RP-C205 allows (warned only: a row is flagged ``implausible_input``
+    by its own parameters' ranges)."""
+    return implausible(cfg) + _repeated_axis_values(cfg) + _steep_seas(cfg)
 
 
 def warn_implausible(cfg: RunConfig, *, strict: bool = False, stream=None) -> list[tuple[str, Any, str]]:
-    """Warn (one line each, on ``stream``, default stderr) about every implausible input of
-    ``cfg``; with ``strict`` raise the first as a one-line
-    :class:`~jaxtrip.config.ConfigError` instead. Returns what :func:`implausible` found."""
-    found = implausible(cfg)
+    """Warn (one line each, on ``stream``, default stderr) about every input of ``cfg`` that
+    :func:`input_warnings` finds; with ``strict`` raise the first as a one-line
+    :class:`~jaxtrip.config.ConfigError` instead. Returns what it found."""
+    found = input_warnings(cfg)
     if found and strict:
         key, value, msg = found[0]
         raise ConfigError(key, value, msg + " (--strict)")

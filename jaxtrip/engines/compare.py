@@ -40,7 +40,9 @@ MPD_PANELS = (
 )
 
 
-def _label(run: Path) -> str:
+def _label_bits(run: Path) -> list[str]:
+    """What a run's folder says about it: its name, then its mode, Hs, Tp and seed (from
+    ``manifest.json`` and ``config.resolved.toml``)."""
     man = run / "manifest.json"
     bits = [run.name]
     if man.is_file():
@@ -58,7 +60,17 @@ def _label(run: Path) -> str:
                 bits.append(f"Tp {waves['Tp']:g} s")
         if m.get("seed") is not None:
             bits.append(f"seed {m['seed']}")
-    return ", ".join(bits)
+    return bits
+
+
+def _labels(runs: Sequence[Path]) -> tuple[list[str], str]:
+    """One legend label per run and what every run shares (for the title): each label is the
+    folder's name and what differs between the runs, leaving out a mode its name already
+    says (``ch7_active``, not ``ch7_active, active``)."""
+    bits = [_label_bits(r) for r in runs]
+    shared = [b for b in bits[0][1:] if all(b in other[1:] for other in bits[1:])] if len(runs) > 1 else []
+    labels = [", ".join([b[0], *[x for x in b[1:] if x not in shared and x not in b[0]]]) for b in bits]
+    return labels, ", ".join(shared)
 
 
 def compare_runs(runs: Sequence[str | Path], out: str | Path, *, labels: Sequence[str] | None = None,
@@ -80,7 +92,8 @@ def compare_runs(runs: Sequence[str | Path], out: str | Path, *, labels: Sequenc
             raise ConfigError("RUN_DIR", str(r), "holds no trace.csv (compare takes `jaxtrip simulate` output "
                               "folders; sweep folders have no trace)")
         traces.append(read_trace_csv(tr))
-    names = list(labels) if labels is not None else [_label(r) for r in runs]
+    names, shared = _labels(runs)
+    names = list(labels) if labels is not None else names
     panels: list[dict[str, Any]] = []
     if t_range is not None:
         t_range = [float(x) for x in t_range]
@@ -107,4 +120,5 @@ def compare_runs(runs: Sequence[str | Path], out: str | Path, *, labels: Sequenc
     t1 = max(float(tr["t_s"][-1]) for tr in traces)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    return plot_panels(out, [t0, t1], panels, title=title or f"Comparison of {len(runs)} runs")
+    return plot_panels(out, [t0, t1], panels,
+                       title=title or f"Comparison of {len(runs)} runs" + (f" (all: {shared})" if shared else ""))

@@ -269,15 +269,29 @@ def _trip_run(cfg: RunConfig):
     summary.update(in_output_units(per_stand))
     if m["diverged"]:   # as in a sweep row: no number from a run that left the model's range
         summary.update({k: float("nan") for k, v in summary.items() if isinstance(v, float)})
-    figure, title = trip_figure(rec, cfg)
+    figure, title = trip_figure(rec, cfg, summary)
     return rec, figure, title, summary
 
 
-def trip_figure(rec: dict, cfg: RunConfig) -> tuple[list[dict], str]:
+def trip_figure(rec: dict, cfg: RunConfig, summary: dict | None = None) -> tuple[list[dict], str]:
     """The panels and the automatic title of a trip run's figure (``rec``: the trace columns).
     Constant hoisting uses neither the heave filter nor the velocity estimate, so its figure
-    draws no lines for them."""
+    draws no lines for them. The power panel shades where the drive is at its power or
+    voltage limit; the pressure panel shades the window [t1, t2] of ``dp_bh_bar`` (from
+    ``summary``, the run's metrics) and has an EMW axis: the bit's pressure as an equivalent
+    mud weight at its starting TVD, ``(p_static + dev) / (rho_water g TVD)`` with the static
+    gauge pressure ``p_choke (+ mpd.p_sp with MPD) + rho_a g TVD`` (the trip plan's EMW)."""
     p = cfg.params
+    w = p.well
+    tvd = float(np.asarray(rec["z_bit_m"])[0]) * math.cos(float(np.max(np.asarray(w.theta_d, float))))
+    rg = 1000.0 * float(w.g) * max(tvd, 1e-9)
+    static = float(w.p_choke) + float(w.rho_a) * float(w.g) * tvd + (
+        float(p.mpd.p_sp) if float(np.max(np.asarray(p.mpd.on, float))) > 0 else 0.0)
+    at_limit = ((np.asarray(rec["power_kW"]) >= 0.995 * float(p.control.P_max) / 1e3)
+                | (np.abs(np.asarray(rec["u_V"])) >= 0.995 * float(p.control.u_max)))
+    window = []
+    if summary is not None and math.isfinite(summary.get("dp_bh_bar", math.nan)):
+        window = [(summary["t1_s"], summary["t2_s"], f"window [t1, t2]: dp = {summary['dp_bh_bar']:.2f} bar")]
     mode = cfg.mode or "custom"
     active = bool(np.max(np.asarray(p.control.active, float)) > 0)
     est = [("estimated", rec["v_trip_est_m_s"], {"lw": 0.8})] if active else []
@@ -290,9 +304,10 @@ def trip_figure(rec: dict, cfg: RunConfig) -> tuple[list[dict], str]:
          "series": [("true", rec["v_rig_m_s"])] + hf_line},
         {"title": "(d) drawworks motor power", "ylabel": "power [kW]",
          "series": [("u i_a", rec["power_kW"])],
-         "hlines": [(p.control.P_max / 1e3, "rating")]},
-        {"title": "(e) bottom-hole pressure relative to static", "ylabel": "pressure [bar]",
-         "series": [("p_bh - p_static", rec["p_bh_rel_bar"])]},
+         "hlines": [(p.control.P_max / 1e3, "rating")], "where": [(at_limit, "drive at its power or voltage limit")]},
+        {"title": "(e) bottom-hole pressure relative to static (negative: swab)", "ylabel": "pressure [bar]",
+         "series": [("p_bh - p_static", rec["p_bh_rel_bar"])], "spans": window,
+         "secondary_y": ("EMW at the bit [sg]", lambda x: (static + x * 1e5) / rg, lambda e: (e * rg - static) / 1e5)},
         {"title": "(f) bit depth", "ylabel": "depth [m]", "series": [("z_bit", rec["z_bit_m"])]},
         {"title": "(g) hook load", "ylabel": "hook load [kN]",
          "series": [("measured (4 Hz)", rec["hook_load_meas_kN"], {"lw": 0.7}),

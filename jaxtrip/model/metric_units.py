@@ -1,7 +1,10 @@
 """The trip's metrics in output units: :func:`in_output_units` turns the SI dict of
 :func:`jaxtrip.model.trip.simulate_trip` (``dp_bh`` in Pa, ``peak_power`` in W) into the
 names and units of every table jaxtrip writes (``dp_bh_bar``, ``peak_power_kW``), so a
-script that calls the pure function reads the same numbers as ``summary.csv``.
+script that calls the pure function reads the numbers of ``summary.csv`` under the same
+names. Two rewrites of the sweep engine are not the pure function's: a position hold's
+``dp_bh`` there covers the whole recorded run (and its ``rms_persist`` is NaN), and a
+diverged row's metrics are NaN.
 
 Pressures are in bar (1 bar = 1e5 Pa), power in kW, times in s, lengths in m, flow in
 m^3/s; fractions, flags and counts keep their names. A negative ``p_min_rel_bar`` is a swab

@@ -52,8 +52,13 @@ def panels_figure(t: Any, panels: Sequence[Mapping[str, Any]], *, title: str | N
     ``"power [kW]"``), ``"series"``: ``[(label, y, style_kwargs), ...]`` (style optional; a
     ``"t"`` entry in it gives that series its own time vector, e.g. for sampled sensors; other
     entries go to ``Axes.plot``). Optional panel keys: ``"hlines"``: ``[(y, label, style), ...]``
-    for limits, ``"ylim"``: ``(lo, hi)``, ``"yscale"``: ``"log"``, ``"legend_loc"``.
+    for limits, ``"spans"``: ``[(t0, t1, label), ...]`` shaded time windows, ``"where"``:
+    ``[(mask, label), ...]`` shaded where a boolean series (on ``t``) holds, ``"secondary_y"``:
+    ``(label, forward, inverse)`` a second y axis on the right (e.g. EMW for a pressure),
+    ``"ylim"``: ``(lo, hi)``, ``"yscale"``: ``"log"``, ``"legend_loc"``. A long title is
+    wrapped to the figure's width.
     """
+
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -83,6 +88,18 @@ def panels_figure(t: Any, panels: Sequence[Mapping[str, Any]], *, title: str | N
             kw = {"color": "k", "linestyle": ":", "linewidth": 1.0, **dict(style or {})}
             ax.axhline(float(y0), label=label, **kw)
             labelled |= bool(label)
+        for t0, t1, label in panel.get("spans", ()):
+            ax.axvspan(float(t0), float(t1), color="C2", alpha=0.12, label=label)
+            labelled |= bool(label)
+        for mask, label in panel.get("where", ()):
+            mask = np.asarray(mask, bool)
+            if mask.any():
+                ax.fill_between(t, 0, 1, where=mask, transform=ax.get_xaxis_transform(), color="C3", alpha=0.2,
+                                linewidth=0, label=label)
+                labelled |= bool(label)
+        if panel.get("secondary_y") is not None:
+            label2, forward, inverse = panel["secondary_y"]
+            ax.secondary_yaxis("right", functions=(forward, inverse)).set_ylabel(label2)
         if panel.get("title"):
             ax.set_title(panel["title"], fontsize="medium")
         if panel.get("ylabel"):
@@ -98,8 +115,23 @@ def panels_figure(t: Any, panels: Sequence[Mapping[str, Any]], *, title: str | N
     if t.size and np.min(t) < np.max(t):
         axes[-1].set_xlim(float(np.min(t)), float(np.max(t)))
     if title:
-        fig.suptitle(title)
+        fig.suptitle(_wrapped(title, int(11.5 * width)))   # about 10 px a character at 120 dpi
     return fig
+
+
+def _wrapped(title: str, width: int) -> str:
+    """``title`` in lines of at most about ``width`` characters, broken after a comma or a
+    colon (so that ``Tp 12 s`` stays on one line), else at spaces."""
+    import re
+    import textwrap
+
+    lines: list[str] = []
+    for piece in re.split(r"(?<=[,:]) ", title):
+        if lines and len(lines[-1]) + 1 + len(piece) <= width:
+            lines[-1] += " " + piece
+        else:
+            lines += textwrap.wrap(piece, width) or [""]
+    return "\n".join(lines)
 
 
 def save_png(fig: Any, path: str | os.PathLike, dpi: int = DPI) -> Path:

@@ -94,7 +94,8 @@ def _summary_frame(plan: SweepPlan, values: np.ndarray, names: list[str]):
 def _metric_cols(df) -> list[str]:
     cols = [c for c in METRIC_COLUMNS if c in df.columns and c not in ("t1_s", "t2_s")]
     cols += [c for c in df.columns if c in ("rms_hold_bar", "p_slips_min_rel_bar", "p_slips_max_rel_bar",
-                                                 "p_slips_swing_bar") + MPD_COLUMNS or c.startswith("chi_")]
+                                                 "p_slips_swing_bar", "p_win_mean_rel_bar", "p_watch_min_rel_bar",
+                                                 "p_watch_max_rel_bar") + MPD_COLUMNS or c.startswith("chi_")]
     return cols
 
 

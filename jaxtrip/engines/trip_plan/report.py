@@ -53,9 +53,13 @@ def _depth_panels(spec: PlanSpec, *, xlabel: str):
 
 def fig_schedule(schedule, spec: PlanSpec, path: Path, title: str | None = None) -> Path:
     """Safe peak speed against bit depth (depth down, as a trip schedule chart), one panel per
-    sea state (Hs, Tp), one step line per mode: each bin's speed from its depth up to the next."""
+    sea state (Hs, Tp), one step line per mode: each bin's speed from its depth up to the next.
+    A dotted line marks the fastest candidate speed: a bin drawn there may be safe faster (no
+    faster speed was tried)."""
     fig, panels = _depth_panels(spec, xlabel="safe peak tripping speed [m/s]")
+    v_top = max(spec.speeds)
     for ax, (h, t) in panels:
+        ax.axvline(v_top, color="0.35", ls=":", lw=1.2, label=f"fastest speed tried ({v_top:g} m/s)")
         s = schedule[(schedule["Hs"] == h) & (schedule["Tp"] == t)]
         for i, m in enumerate(spec.modes):
             r = s[s["mode"] == m].sort_values("bit_depth_m", ascending=False)
