@@ -60,14 +60,14 @@ def test_the_readme_is_short_and_starts_with_the_two_commands():
 
 
 def test_the_outputs_guide_names_every_summary_column():
-    from jaxtrip.engines.sweep.columns import METRIC_COLUMNS, MPD_COLUMNS, SUMMARY_COLUMNS
+    from jaxtrip.engines.sweep.columns import EMW_COLUMNS, METRIC_COLUMNS, MPD_COLUMNS, SUMMARY_COLUMNS
     from jaxtrip.model.metric_units import OUTPUT_UNITS
 
     guide = (ROOT / "docs" / "outputs.md").read_text()
     optional = {name for name, _ in OUTPUT_UNITS.values()} - {
         "p_static_bar", "p_win_std_bar", "soft_dp_bar", "soft_rms_persist_bar", "soft_slips_swing_bar",
         "stand_travel_m", "stand_travel_frac", "stand_time_s"}           # the tuner's and metrics.json's
-    for col in (*SUMMARY_COLUMNS, *METRIC_COLUMNS, *MPD_COLUMNS, *optional, "status", "flags"):
+    for col in (*SUMMARY_COLUMNS, *METRIC_COLUMNS, *MPD_COLUMNS, *EMW_COLUMNS, *optional, "status", "flags"):
         assert f"`{col}`" in guide, col
     assert "swab" in guide and "surge" in guide and "[t1, t2]" in guide
 

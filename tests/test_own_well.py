@@ -74,7 +74,7 @@ def test_check_print_is_si_and_derived(capsys):
     assert doc["waves"]["Hs"] == 4.0 and doc["trip"]["v_peak"] == 1.0
     assert "hole_diameter" not in w and not any(isinstance(v, str) and "in" in v.split() for v in w.values())
     assert 'from well.hole_diameter = "12.25 in"' in out
-    assert "# derived values:" in out and "static bottom-hole pressure (absolute)" in out
+    assert "# derived values:" in out and "static bottom-hole pressure (absolute" in out
     assert "323.46 bar" in out and "1.2941 sg  (10.8 ppg)" in out
 
 
@@ -162,3 +162,15 @@ def test_batched_params_refused():
     p = set_params(Params(), {"well.L_d": np.array([1600.0, 1700.0])})
     with pytest.raises(ValueError, match="'well.L_d' is batched"):
         derived_values(p)
+
+
+def test_static_pressure_and_emw_of_an_mpd_mode_hold_the_setpoint():
+    """check --print's static bottom-hole pressure and EMW in an MPD mode: the hydrostatics by
+    hand plus the choke's static setpoint mpd.p_sp (as simulate_trip holds it)."""
+    p = load_config(ROOT / "sweeps" / "mpd_connection.toml", ["mode=active_mpd"]).params
+    w = p.well
+    hand = w.p_atm + w.p_choke + p.mpd.p_sp + w.rho_a * w.g * w.L_d + w.rho_bb * w.g * w.L_bb
+    d = derived_values(p)
+    assert d["p_bh_static_bar"] == pytest.approx(hand / 1e5, rel=1e-12)
+    assert d["emw_sg"] == pytest.approx((hand - w.p_atm) / (1000.0 * w.g * (w.L_d + w.L_bb)), rel=1e-12)
+    assert d["emw_sg"] > float(w.rho_a) / 1000.0 + 0.1          # 17 bar over 1640 m: +0.106 sg

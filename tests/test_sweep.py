@@ -299,7 +299,10 @@ def test_outputs(full):
     pq = pd.read_parquet(out / "summary.parquet")
     assert list(pq.columns) == list(df.columns) and np.array_equal(pq[METRICS].to_numpy(), df[METRICS].to_numpy())
     md = (out / "tables.md").read_text()
-    assert "cf. thesis Table 8.2" in md and "rms persistence" in md and "95% CI" in md and "P95" in md
+    assert "cf. thesis Table 8.2" in md and "rms persistence" in md
+    # one seed per cell: the cells' values in one table, no statistics that would repeat them
+    assert "## Cell values (one seed per cell)" in md and "P95" not in md and "95% CI" not in md
+    assert md.count("\n| active | 0 |") == 1 and "| dp_detrended_bar [bar] |" in md
     for fig in ("fig_8_3_dp_vs_Hs.png", "fig_8_6_rms_persistence.png"):
         assert (out / fig).stat().st_size > 10_000
     resolved = load_config(out / "config.resolved.toml")
@@ -453,7 +456,7 @@ def test_position_hold(tmp_path):
     assert ((df["chi_1.0"] > df["chi_1.5"]) & (df["chi_1.5"] >= df["chi_2.0"]) & (df["chi_1.0"] < 1)).all()
     # no constant-velocity window: dp is the range over the whole recorded run; no persistence
     assert np.allclose(df["dp_bh_bar"], df["p_max_rel_bar"] - df["p_min_rel_bar"], rtol=1e-5)
-    assert df["rms_persist_bar"].isna().all()
+    assert "rms_persist_bar" not in df.columns          # no twin: no persistence column at all
     out = tmp_path / "hold"
     assert (out / "fig_8_1_chi_vs_gamma.png").stat().st_size > 10_000
     md = (out / "tables.md").read_text()
@@ -476,3 +479,78 @@ def test_per_seed_metric_columns_never_split_a_cell():
     assert len(watch) == 2 and watch["n"].tolist() == [3, 3]
     assert watch["mean"].tolist() == pytest.approx([df["p_watch_min_rel_bar"][:3].mean(),
                                                     df["p_watch_min_rel_bar"][3:].mean()])
+    emw = pd.DataFrame({**{c: df[c] for c in df.columns[:6]}, "emw_static_sg": [1.1, 1.1, 1.2, 1.2, 1.2, 1.2],
+                        "emw_min_sg": rng.random(n), "emw_max_sg": rng.random(n), "emw_min_ppg": rng.random(n),
+                        "emw_max_ppg": rng.random(n), "status": ["ok"] * n, "flags": [""] * n})
+    assert S._cell_axes(emw) == ["Hs"]        # the EMW columns are the cell's numbers, never its axes
+
+
+def test_emw_columns_against_hand_hydrostatics(full):
+    """The bottom-hole EMW columns: static from the well's hydrostatics by hand (rho_a g L_d +
+    rho_bb g L_bb over 1000 g TVD), the run's lowest / highest from its p_min_rel / p_max_rel,
+    and 1 sg = 8.3454 ppg; the detrended dp is there, and persistence with the twin."""
+    from jaxtrip.model.params import Params
+
+    df, out = full
+    w = Params().well
+    g, tvd = w.g, (w.L_d + w.L_bb) * math.cos(w.theta_d)
+    static = (w.p_choke + w.rho_a * g * w.L_d + w.rho_bb * g * w.L_bb) / (1000.0 * g * tvd)
+    assert df["emw_static_sg"].to_numpy() == pytest.approx(static, rel=1e-5)
+    for side in ("min", "max"):
+        hand = static + df[f"p_{side}_rel_bar"] * 1e5 / (1000.0 * g * tvd)
+        assert df[f"emw_{side}_sg"].to_numpy() == pytest.approx(hand.to_numpy(), rel=1e-5)
+        assert df[f"emw_{side}_ppg"].to_numpy() == pytest.approx(8.345404 * df[f"emw_{side}_sg"].to_numpy(), rel=1e-6)
+    assert (df["emw_min_sg"] < static).all() and (df["emw_max_sg"] >= static - 1e-9).all()
+    assert np.isfinite(df["dp_detrended_bar"]).all() and (df["dp_detrended_bar"] > 0).all()
+    csv = read_summary(out / "summary.csv")
+    assert {"dp_detrended_bar", "rms_persist_bar", "emw_min_sg", "emw_max_ppg"} <= set(csv.columns)
+
+
+def test_persistence_column_only_where_the_twin_ran():
+    """Without the no-wave twin the summary has no rms_persist_bar column (a NaN column in
+    rows marked ok would read as computed), and tables.md says it was not computed."""
+    from jaxtrip.engines.sweep.columns import _RAW
+    from jaxtrip.engines.sweep.summary import _summary_frame
+
+    for twin in (False, True):
+        plan = S.plan_sweep(cfg_of(BASE.replace("twin = true", f"twin = {str(twin).lower()}")))
+        n = len(plan.grid)
+        values = np.ones((n, len(_RAW)))
+        values[:, list(_RAW).index("diverged")] = 0.0
+        values[:, list(_RAW).index("t2")] = 5.0
+        values[:, list(_RAW).index("p_static")] = 1.7e7
+        df = _summary_frame(plan, values, list(_RAW))
+        assert ("rms_persist_bar" in df.columns) is twin and (df["status"] != "diverged").all()
+        md = S.tables_markdown(S.summarise(df, []), df)
+        assert ("rms persistence (8.4) not computed" in md) is (not twin)
+
+
+def test_gains_report_on_synthetic_data(tmp_path):
+    """The gains report: per condition the best and worst (zeta, omega_b) by mean delta p,
+    their spread, and the thesis design minus the best paired over the same seeds (a common
+    per-seed offset cancels: the paired interval is that of the differences alone)."""
+    rng = np.random.default_rng(3)
+    rows = []
+    for depth, scale in ((1600.0, 0.01), (3000.0, 0.5)):
+        for z in (0.5, 1.0, 2.0):
+            for w in (2.0, 8.0):
+                for seed in range(6):
+                    sea = 10.0 * seed                      # the seed's own sea, shared by every design
+                    dp = 1.0 + sea + scale * ((z - 2.0) ** 2 + (w - 2.0) / 6.0) + 0.001 * rng.standard_normal()
+                    rows.append({"mode": "active", "well.L_d": depth, "zeta": z, "omega_b": w, "seed": seed,
+                                 "dp_bh_bar": dp, "status": "ok", "flags": ""})
+    df = pd.DataFrame(rows)
+    t = S.summarise(df, ["gains"])
+    g = t["gains"].set_index("well.L_d")
+    assert list(g.index) == [1600.0, 3000.0]
+    assert list(g["best_zeta"]) == [2.0, 2.0] and list(g["best_omega_b"]) == [2.0, 2.0]
+    assert list(g["worst_zeta"]) == [0.5, 0.5] and list(g["worst_omega_b"]) == [8.0, 8.0]
+    assert g.loc[3000.0, "spread_bar"] == pytest.approx(0.5 * (2.25 + 1.0), abs=0.01)
+    assert g.loc[1600.0, "spread_bar"] == pytest.approx(0.01 * 3.25, abs=0.005)
+    assert g.loc[3000.0, "thesis_minus_best_bar"] == pytest.approx(0.5 * (1.0 + 1.0), abs=0.005)
+    # paired: the seeds' spread of 50 bar cancels, so the interval is about the noise's
+    assert g.loc[3000.0, "thesis_minus_best_ci95_bar"] < 0.01 and g.loc[3000.0, "n_seeds"] == 6
+    md = S.tables_markdown(t, df, "gains")
+    assert "## Where the gains matter" in md and "| well.L_d [m] |" in md
+    paths = S.write_figures(df, tmp_path, ["gains"])
+    assert [p.name for p in paths] == ["fig_gains_dp.png"] and paths[0].stat().st_size > 10_000

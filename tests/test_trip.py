@@ -352,3 +352,36 @@ def test_closed_over_params_give_the_same_answer_as_arguments():
     assert m_arg["dp_bh"] > 1e4
     assert m_closed["dp_bh"] == pytest.approx(m_arg["dp_bh"], rel=1e-3)
     assert m_closed["p_min_rel"] == pytest.approx(m_arg["p_min_rel"], rel=1e-3)
+
+
+def test_detrended_dp_is_the_range_about_the_windows_least_squares_line(noisy):
+    """``dp_detrended`` (simulate_trip's metric, every plant step of the window) against an
+    independent numpy least-squares line through the same trace samples; at calm sea the
+    line falls (the open bore drains through the float)."""
+    _, r = noisy
+    for k in ("s0", "s0_twin"):
+        m, tr = r[k]
+        t, y = tr["t_s"].astype(float), tr["p_bh_rel_bar"].astype(float)
+        w = (t >= float(m["t1"]) - 1e-6) & (t <= float(m["t2"]) + 1e-6)
+        slope, icpt = np.polyfit(t[w], y[w], 1)
+        res = y[w] - (slope * t[w] + icpt)
+        assert float(m["dp_detrended"]) / 1e5 == pytest.approx(res.max() - res.min(), abs=2e-3), k
+        assert float(m["dp_bh"]) / 1e5 == pytest.approx(y[w].max() - y[w].min(), abs=1e-4), k
+    m, tr = r["s0_twin"]
+    t, y = tr["t_s"].astype(float), tr["p_bh_rel_bar"].astype(float)
+    w = (t >= float(m["t1"])) & (t <= float(m["t2"]))
+    assert -0.1 < np.polyfit(t[w], y[w], 1)[0] < -0.005      # bar/s
+
+
+def test_detrended_range_of_a_line_and_a_sinusoid():
+    from jaxtrip.model.trip_metrics import detrended_range
+    t = np.linspace(0.0, 40.0, 4001)
+    ramp = -3000.0 * t + 2e4
+    wave = 5e4 * np.sin(2 * np.pi * t / 7.3)
+    f = lambda y, a=5.0, b=30.0: float(detrended_range(jnp.asarray(y), jnp.asarray(t), a, b))  # noqa: E731
+    w = (t >= 5.0) & (t <= 30.0)
+    assert f(ramp) == pytest.approx(0.0, abs=0.5)          # Pa, float32 rounding
+    c = np.polyfit(t[w], (ramp + wave)[w], 1)
+    res = (ramp + wave)[w] - np.polyval(c, t[w])
+    assert f(ramp + wave) == pytest.approx(res.max() - res.min(), rel=1e-5)
+    assert f(wave, 100.0, 200.0) == 0.0                       # an empty window

@@ -418,9 +418,21 @@ def test_plan_end_to_end_and_resume_after_kill_9(tmp_path):
     ref = tmp_path / "ref"
     res = TP.run_trip_plan(_cfg(), ref, progress=False)
     for f in ("schedule.csv", "trip_time.csv", "counts.csv", "downtime.csv", "tables.md", "schedule.png",
-              "emw.png", "trip_time.png", "manifest.json", "config.resolved.toml"):
+              "emw.png", "trip_time.png", "steady_speed.csv", "steady_speed.png", "manifest.json",
+              "config.resolved.toml"):
         assert (ref / f).is_file(), f
     sch = pd.read_csv(ref / "schedule.csv")
+    # the steady chart beside the schedule: each bin's v_steady_m_s is the chart's trip-out limit
+    # at its depth, and the chart is the one `plan --steady` computes alone
+    from jaxtrip.engines.trip_plan.steady_chart import steady_chart
+
+    steady = pd.read_csv(ref / "steady_speed.csv")
+    pd.testing.assert_frame_equal(steady, steady_chart(_cfg(), TP.parse_plan(_cfg())),
+                                  check_dtype=False, rtol=1e-5)
+    lim = steady.set_index(["mode", "bit_depth_m"])["v_out_max_m_s"]
+    assert [lim[(m, d)] for m, d in zip(sch["mode"], sch["bit_depth_m"])] == pytest.approx(list(sch["v_steady_m_s"]))
+    assert (steady["v_out_max_m_s"] > 0).all()
+    assert "steady trip-out limit" in (ref / "tables.md").read_text()
     # EMW at the window depth: the static one is the mud's (vertical, no surface pressure); a
     # bin that passes at v_safe keeps its worst realisations between the pore and fracture lines
     rho_a = float(_cfg().params.well.rho_a)

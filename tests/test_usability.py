@@ -508,8 +508,11 @@ def test_help_and_readme_name_configs_that_exist(capsys):
         if sub != "check":
             assert "--force" in text
     table = (ROOT / "docs" / "results.md").read_text().split("# Committed runs and results")[1].split("\n## ")[0]
-    cmds = re.findall(r"`(jaxtrip (?:simulate|sweep|tune|operability|plan) (sweeps/\S+\.toml).*?)`", table)
-    assert len(cmds) == 17
+    cmds = re.findall(r"`(jaxtrip (?:simulate|sweep|tune|design|operability|plan) (sweeps/\S+\.toml).*?)`", table)
+    # every committed result folder has its row, and every row's folder is committed
+    outs = {o for o in re.findall(r"\| `results/([^`/]+)/` \|", table)}
+    assert outs == {p.name for p in (ROOT / "results").iterdir() if p.is_dir() and not p.name.startswith(".")}
+    assert len(cmds) == len(outs) - 1            # mpd_connection: its config names its three commands
     for cmd, path in cmds:
         assert cmd.endswith(" --force") and (ROOT / path).is_file()
 

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import io
 import sys
 from typing import Any
 
-from .common import (EXIT_OK, add_command, add_config_arguments, add_switches, config_stage,  # noqa: F401
+from .common import (EXIT_OK, HeldWarnings, add_command, add_config_arguments, add_switches, config_stage,  # noqa: F401
                      geometry_warnings, load_cli_config, _say)
 
 
@@ -72,12 +71,12 @@ def _cmd_check(args: argparse.Namespace) -> int:
     that the output stays a loadable config."""
     from ..config import resolved_toml
 
-    warned = io.StringIO()                       # printed once the tables pass too
+    warned = HeldWarnings()                       # printed once the tables pass too
     with config_stage(), geometry_warnings(warned):
         cfg = load_cli_config(args, stream=warned)   # every check, the model's included
     with config_stage():
         notes = check_tables(cfg)
-    sys.stderr.write(warned.getvalue())
+    warned.release()
     if args.print:
         from ..model.derived import derived_values, format_derived
 

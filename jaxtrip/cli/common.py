@@ -30,6 +30,17 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
     """Keeps the layout of descriptions and examples."""
 
 
+class HeldWarnings(io.StringIO):
+    """A command's input warnings, held (as the ``stream`` of :func:`load_cli_config`) until
+    its pre-compute checks and ``--out`` have passed, so that an error is its only line."""
+
+    def release(self) -> None:
+        """Print what is held to stderr, once."""
+        sys.stderr.write(self.getvalue())
+        self.seek(0)
+        self.truncate()
+
+
 def example(*lines: str) -> str:
     """An ``epilog`` listing example command lines."""
     return "examples:\n" + "\n".join(f"  {ln}" for ln in lines)
@@ -160,7 +171,7 @@ def engine_config(args: argparse.Namespace, table: Any, parse: Callable[[Any], A
     compute. Errors are one-line configuration errors (exit 2)."""
     from ..config import ConfigError, validate
 
-    warned = io.StringIO()                  # the input warnings, printed once the table passes
+    warned = HeldWarnings()                  # the input warnings, printed once the table passes
     with config_stage():
         cfg = load_cli_config(args, stream=warned)
         if cfg.table(table.name) is None:
@@ -170,7 +181,7 @@ def engine_config(args: argparse.Namespace, table: Any, parse: Callable[[Any], A
         spec = parse(cfg)
     # --out before any compute: creatable, and a finished result only with --force
     out = (check_out or prepare_out)(args, default_out_dir(cfg, args.out))
-    sys.stderr.write(warned.getvalue())
+    warned.release()
     return cfg, spec, out
 
 

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import io
 import math
 import sys
 from pathlib import Path
 from typing import Any
 
 from ..config import ConfigError
-from .common import (EXIT_OK, add_command, add_config_arguments, add_switches, config_stage, default_out_dir,
+from .common import (EXIT_OK, HeldWarnings, add_command, add_config_arguments, add_switches, config_stage, default_out_dir,
                      keys_help, load_cli_config, prepare_out)
 
 
@@ -79,7 +78,7 @@ def _cmd_operability(args: argparse.Namespace) -> int:
 
     if args.probe and not args.dry_run:
         raise ConfigError("--probe", True, "measures the machine for the estimate of a --dry-run; add --dry-run")
-    warned = io.StringIO()
+    warned = HeldWarnings()
     with config_stage():
         out_dir = None
         if args.resume:     # the interrupted run's --set where none are given; changed ones refused
@@ -97,7 +96,7 @@ def _cmd_operability(args: argparse.Namespace) -> int:
     # --out before any compute: creatable, and a finished result only with --force / --resume
     out = prepare_out(args, out_dir if out_dir is not None else default_out_dir(cfg, args.out), resumable=True,
                       dry_run=args.dry_run)
-    sys.stderr.write(warned.getvalue())
+    warned.release()
     if args.dry_run:
         for w in spec.warnings:
             print(f"operability: warning: {w}", file=sys.stderr)

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import io
 import math
 import sys
 from pathlib import Path
 from typing import Any
 
 from ..config import ConfigError
-from .common import (EXIT_OK, add_command, add_config_arguments, add_switches, config_stage, default_out_dir,
+from .common import (EXIT_OK, HeldWarnings, add_command, add_config_arguments, add_switches, config_stage, default_out_dir,
                      keys_help, load_cli_config, prepare_out)
 
 
@@ -43,7 +42,8 @@ _DESCRIPTION = (
     "vertical depth, or it diverges; the safe speed is the fastest candidate passing with every slower one\n"
     "(as jaxtrip operability). The trip time sums the bins' stands at their depth's safe speed; the scatter\n"
     "diagram gives the fraction of time the whole trip is operable and the expected weather downtime.\n"
-    "Writes schedule.csv, trip_time.csv, counts.csv, downtime.csv, tables.md, schedule.png, emw.png, trip_time.png,\n"
+    "Writes schedule.csv, trip_time.csv, counts.csv, downtime.csv, steady_speed.csv (the steady surge/swab chart,\n"
+    "as --steady), tables.md, schedule.png, emw.png, steady_speed.png, trip_time.png,\n"
     "config.resolved.toml, manifest.json to --out (default results/<config name>/), together; a folder\n"
     "holding a finished result needs --force (or --resume).\n\n")
 _EXAMPLES = (
@@ -72,7 +72,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
     if args.probe and not args.dry_run:
         raise ConfigError("--probe", True, "measures the machine for the estimate of a --dry-run; add --dry-run")
-    warned = io.StringIO()
+    warned = HeldWarnings()
     with config_stage():
         out_dir = None
         if args.resume:
@@ -83,13 +83,13 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         cfg = load_cli_config(args, stream=warned)   # printed once the table and its sweeps pass
         spec = parse_plan(cfg)
     if args.steady:
-        sys.stderr.write(warned.getvalue())
+        warned.release()
         return _steady(args, cfg, spec)
     with config_stage():
         plans = plan_trip(cfg, spec)
     out = prepare_out(args, out_dir if out_dir is not None else default_out_dir(cfg, args.out), resumable=True,
                       dry_run=args.dry_run)
-    sys.stderr.write(warned.getvalue())
+    warned.release()
     if args.dry_run:
         for w in spec.warnings:
             print(f"plan: warning: {w}", file=sys.stderr)
@@ -143,7 +143,7 @@ def _steady(args: argparse.Namespace, cfg, spec) -> int:
     df = steady_chart(cfg, spec)
     out.mkdir(parents=True, exist_ok=True)
     df.to_csv(out / "steady_speed.csv", index=False, float_format="%.6g")
-    steady_figure(df, out / "steady_speed.png", title=f"{cfg.title or cfg.name}: steady surge/swab (no heave)")
+    steady_figure(df, out / "steady_speed.png", title=f"{cfg.title or cfg.name}: steady surge/swab")
     if not args.quiet:
         for _, r in df.iterrows():
             print(f"  {r['mode']:>12s} bit {r['bit_depth_m']:7.1f} m: out <= {r['v_out_max_m_s']:.2f} m/s "

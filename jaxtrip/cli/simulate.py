@@ -4,13 +4,12 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
-import io
 import os
 import sys
 from pathlib import Path
 from typing import Any
 
-from .common import (EXIT_OK, add_command, add_config_arguments, config_stage, default_out_dir, example,  # noqa: F401
+from .common import (EXIT_OK, HeldWarnings, add_command, add_config_arguments, config_stage, default_out_dir, example,  # noqa: F401
                      load_cli_config, prepare_out, _say)
 
 
@@ -39,13 +38,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from ..config.model_checks import check_trip_duration
     from ..io import atomic_write_text, staged_dir
 
-    warned = io.StringIO()                       # the input warnings, printed once every check passed
+    warned = HeldWarnings()                       # the input warnings, printed once every check passed
     with config_stage():
         cfg = load_cli_config(args, stream=warned)   # every check, the model's included
         check_trip_duration(cfg, always=True)    # simulate runs sim.duration as given, also with a [sweep]
     runs = importlib.import_module("jaxtrip.engines.runs")   # the module as registered in sys.modules
     out_dir = prepare_out(args, default_out_dir(cfg, args.out))
-    sys.stderr.write(warned.getvalue())
+    warned.release()
     mode = f", mode = {cfg.mode or '-'}" if cfg.kind == "trip" else ""   # modes apply to trips only
     _say(args, f"jaxtrip: running '{cfg.name}' (kind = {cfg.kind}{mode}) -> {out_dir}/")
     with staged_dir(out_dir) as tmp:

@@ -7,14 +7,13 @@ functions up on the package :mod:`jaxtrip.engines.sweep` when it runs."""
 from __future__ import annotations
 
 import argparse
-import io
 import sys
 from collections.abc import Mapping
 from typing import Any
 
 from ..config import ConfigError, option_int
 from ..engines.sweep.spec import DEFAULT_CHUNK, DEFAULT_MAX_SCENARIOS
-from .common import (EXIT_OK, add_command, add_config_arguments, add_switches, config_stage, default_out_dir,
+from .common import (EXIT_OK, HeldWarnings, add_command, add_config_arguments, add_switches, config_stage, default_out_dir,
                      load_cli_config, prepare_out)
 
 
@@ -114,7 +113,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         jax.distributed.initialize(coordinator_address=args.coordinator, num_processes=args.num_processes,
                                    process_id=args.process_id)
 
-    warned = io.StringIO()
+    warned = HeldWarnings()
     with config_stage():
         if args.resume:      # the interrupted run's flags where none are given; changed ones refused
             # only for the folder: the final load below warns
@@ -136,7 +135,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         plan = S.plan_sweep(cfg, chunk_size=args.chunk_size, lanes=args.lanes)
     # --out before any compute: creatable, and a finished result only with --force / --resume
     out = prepare_out(args, out_dir, resumable=True, dry_run=args.dry_run)
-    sys.stderr.write(warned.getvalue())
+    warned.release()
     flags = {"chunk_size": args.chunk_size, "lanes": args.lanes, "set": list(args.overrides or [])}
     if args.dry_run:
         print(plan.describe())

@@ -30,7 +30,7 @@ from ..io import atomic_write_json, write_manifest, write_trace_csv
 from ..config import RunConfig
 from ..config.plausible import implausible
 from ..model import downhole, hoist, hoist_run
-from ..model.metric_units import in_output_units
+from ..model.metric_units import emw_columns, in_output_units
 from ..model.params import Params
 from ..report import plotting
 from ..report.flags import status_and_flags
@@ -265,6 +265,9 @@ def _trip_run(cfg: RunConfig):
     if int(p.sim.n_bb_cells) > 1:   # a column below the bit: the watch cell's extremes (sim.x_watch)
         names += ["p_watch_min_rel_bar", "p_watch_max_rel_bar"]
     summary.update({k: u[k] for k in names})
+    w = p.well
+    summary.update(emw_columns(m["p_static"], m["p_min_rel"], m["p_max_rel"], p_atm=float(w.p_atm), g=float(w.g),
+                               tvd=(float(w.L_d) + float(w.L_bb)) * math.cos(float(w.theta_d))))
     # achieved motion per stand against the plan (jaxtrip.model.trip_metrics.stand_progress)
     summary.update(in_output_units(per_stand))
     if m["diverged"]:   # as in a sweep row: no number from a run that left the model's range

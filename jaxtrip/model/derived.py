@@ -52,6 +52,7 @@ import numpy as np
 from . import downhole
 from .derived_grid import annulus_mode_period, section_values, sections_of
 from .drawworks import stand_top_speed
+from .metric_units import PPG_PER_SG, emw_sg
 from .params import Params
 
 __all__ = ["derived_values", "format_derived", "static_hook_load", "courant_numbers", "DERIVED", "CASING_ROWS",
@@ -72,8 +73,8 @@ DERIVED: dict[str, tuple[str, str]] = {
     "V_annulus_m3": ("annulus mud volume, surface to bit", "m^3"),
     "V_bore_m3": ("pipe bore mud volume", "m^3"),
     "TVD_m": ("true vertical depth of the well bottom", "m"),
-    "p_bh_static_bar": ("static bottom-hole pressure (absolute)", "bar"),
-    "emw_sg": ("its equivalent mud weight (p_bh - p_atm)/(g TVD)", "sg"),
+    "p_bh_static_bar": ("static bottom-hole pressure (absolute; with MPD on, + mpd.p_sp)", "bar"),
+    "emw_sg": ("its equivalent mud weight (p_bh - p_atm)/(1000 kg/m^3 g TVD)", "sg"),
     "weight_in_air_kN": ("string weight in air (pipe + BHA)", "kN"),
     "hook_load_static_kN": ("static hook load (buoyed weight)", "kN"),
     "buoyancy_factor": ("buoyed weight / weight in air", "-"),
@@ -196,7 +197,9 @@ def derived_values(params: Params) -> dict[str, float]:
     A_ap, A_ab = v["A_w"] - A_o, v["A_w"] - A_bit
     diam = lambda a: math.sqrt(4.0 * a / math.pi)  # noqa: E731
     tvd = (v["L_d"] + v["L_bb"]) * c_theta
-    p_bh = v["p_atm"] + v["p_choke"] + v["rho_a"] * gc * v["L_d"] + v["rho_bb"] * gc * v["L_bb"]
+    # the MPD modes hold the static choke target mpd.p_sp on top of p_choke (as simulate_trip)
+    p_sp = (float(np.max(np.asarray(params.mpd.on, float))) * float(params.mpd.p_sp)) if params.mpd.rcd else 0.0
+    p_bh = v["p_atm"] + v["p_choke"] + p_sp + v["rho_a"] * gc * v["L_d"] + v["rho_bb"] * gc * v["L_bb"]
     weight = gc * (v["lambda_d"] * (v["L_d"] - v["L_bha"]) + v["m_bha"])
     hook = static_hook_load(params)
     speeds = {k: float(s) for k, s in downhole.wave_speeds(params.well).items()}
@@ -209,7 +212,7 @@ def derived_values(params: Params) -> dict[str, float]:
         "V_bore_m3": v["A_d"] * v["L_d"],
         "TVD_m": tvd,
         "p_bh_static_bar": p_bh / 1e5,
-        "emw_sg": (p_bh - v["p_atm"]) / (v["g"] * tvd) / 1000.0 if tvd > 0 else math.nan,
+        "emw_sg": emw_sg(p_bh, v["p_atm"], tvd, v["g"]) if tvd > 0 else math.nan,
         "weight_in_air_kN": weight / 1e3,
         "hook_load_static_kN": hook / 1e3,
         "buoyancy_factor": hook / weight if weight > 0 else math.nan,
@@ -239,7 +242,7 @@ def _field_units(key: str, x: float) -> str:
     if key == "p_bh_static_bar":
         return f"{x * 1e5 / _PSI:.5g} psi"
     if key == "emw_sg":
-        return f"{x * 1000.0 / 119.82642731689663:.4g} ppg"
+        return f"{x * PPG_PER_SG:.4g} ppg"
     if key.endswith("_kN"):
         return f"{x * 1e3 / _LBF / 1e3:.4g} klbf"
     if key.endswith("_m2"):

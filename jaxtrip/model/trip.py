@@ -66,7 +66,8 @@ from .params import Params
 from .plant import faded, hermite_weights, plant_step, precision, run_dtype, static_plant, timeline
 from .reference import make_reference, stand_clock
 from .reference_family import sample_reference
-from .trip_metrics import accumulate, finish_metrics, hold_metrics, soft_window, sqrt0, stand_progress, track_stands
+from .trip_metrics import (accumulate, detrended_range, finish_metrics, hold_metrics, soft_window, sqrt0,
+                           stand_progress, track_stands)
 from .trip_state import TripContext, _init_loop, _Loop, _recorded, _stands_off, static_load
 
 __all__ = ["timeline", "precision", "simulate_trip", "TripContext", "plant_substep", "control_tick",
@@ -195,14 +196,14 @@ def run_block(ctx: TripContext, lp: _Loop, xs):
     return dataclasses.replace(lp, hfs=hf.update_cutoff(lp.hfs, ctx.params.sensors)), ys
 
 
-def _record_block(ctx: TripContext, carry, xs, *, block, twin: bool, decim: int, steps_per_block: int):
+def _record_block(ctx: TripContext, carry, xs, *, block, twin: bool, steps_per_block: int):
     """The recorded scan's body over 1 s blocks: the run, or with ``twin`` the run and its
     no-wave twin in lock-step (stacked on a leading axis of 2), accumulating the squared
     pressure difference over the window for the rms persistence (8.4). Returns the carry and
-    (every ``decim``-th bottom-hole pressure, the run's trace rows)."""
+    (every plant step's bottom-hole pressure, the run's trace rows)."""
     if not twin:
         lp, (p, rec) = block(ctx, carry, xs)
-        return lp, (p.reshape(-1)[::decim], rec)
+        return lp, (p.reshape(-1), rec)
     pair, sq, b = carry
     pair, (p, rec) = jax.vmap(block, in_axes=(None, 0, None))(ctx, pair, xs)
     t = ctx.t_begin + ctx.dt * (b * steps_per_block + 1 + jnp.arange(steps_per_block)).astype(ctx.dtype)
@@ -210,7 +211,7 @@ def _record_block(ctx: TripContext, carry, xs, *, block, twin: bool, decim: int,
     log_w, near = soft_window(t, ctx.t1, ctx.t2, ctx.soft_edge)
     d = (p[0] - p[1]).reshape(-1)
     sq = sq + jnp.stack([jnp.sum(jnp.where(win, d * d, 0.0)), jnp.sum(jnp.where(near, jnp.exp(log_w) * d * d, 0.0))])
-    return (pair, sq, b + 1), (p[0].reshape(-1)[::decim], jax.tree_util.tree_map(lambda r: r[0], rec))
+    return (pair, sq, b + 1), (p[0].reshape(-1), jax.tree_util.tree_map(lambda r: r[0], rec))
 
 
 def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0, twin: bool = False,
@@ -238,7 +239,9 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     caller's to check). The reported ``t1``, ``t2`` are then the fixed window's.
 
     Metrics (SI): ``dp_bh`` (8.3), max - min bottom-hole pressure over the constant-reference
-    window [t1, t2]; ``rms_persist`` (8.4) over the same window (NaN without ``twin``);
+    window [t1, t2]; ``dp_detrended``, the same about the window's least-squares line
+    (:func:`jaxtrip.model.trip_metrics.detrended_range`); ``rms_persist`` (8.4) over the same
+    window (NaN without ``twin``);
     ``window_complete`` (bool): the run covers [t1, t2]; if not, ``dp_bh``, ``rms_persist``,
     ``soft_dp`` and ``p_win_std`` are NaN, never the partial window's number;
     ``p_min_rel``/``p_max_rel`` over the recorded run (0 <= t <= ``sim.t_record``, default the
@@ -361,13 +364,15 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
                 default=1)
     init = functools.partial(_init_loop, ctx, field, noise.mru, tl["n_mru_pre"])
     body = functools.partial(_record_block, ctx, block=jax.checkpoint(run_block) if checkpoint else run_block,
-                             twin=twin, decim=decim, steps_per_block=steps_per_block)
+                             twin=twin, steps_per_block=steps_per_block)
     if twin:
         pair0 = jax.tree_util.tree_map(lambda a, b: jnp.stack([a, b]), init(wave_scale), init(0.0))
         carry0 = (pair0, jnp.zeros((2,), dtype), 0)
     else:
         carry0 = init(wave_scale)
-    carry, (p_dec, recs) = jax.lax.scan(body, carry0, xs)
+    carry, (p_all, recs) = jax.lax.scan(body, carry0, xs)
+    p_all = p_all.reshape(-1)                    # every plant step's bottom-hole pressure
+    t_all = tl["t_begin"] + dt * (1 + jnp.arange(p_all.shape[0])).astype(dtype)
     if twin:
         pair, sq, _ = carry
         final = jax.tree_util.tree_map(lambda a: a[0], pair)
@@ -381,13 +386,15 @@ def simulate_trip(params: Params, key, *, wave_scale=1.0, record_every: int = 0,
     metrics = finish_metrics(final.acc, p_static=p_static, t1=ctx.t1, t2=ctx.t2,
                              complete=ctx.t2 <= jnp.minimum(t_end, t_record) + 0.5 * dt, rms_persist=rms_persist,
                              diverged_twin=diverged_twin, soft_tau=soft_tau, soft_sq=soft_sq)
+    metrics["dp_detrended"] = jnp.where(metrics["window_complete"],
+                                        detrended_range(p_all - p_static, t_all, ctx.t1, ctx.t2), jnp.nan)
     metrics.update(stand_progress(final.acc, ref=ref, active=params.control.active, n_lines=params.hoist.n_lines,
                                   t_connection=t_conn, t_end=jnp.minimum(t_end, t_record) + 0.5 * dt))
     if use_mpd:
         metrics.update(mpd.finish(final.mpd.acc, params.mpd, params.well.p_atm))
     if chi_gammas:
-        t_dec = (tl["t_begin"] + dt * (1 + jnp.arange(n_blocks_total * steps_per_block)).astype(dtype))[::decim]
-        metrics.update(hold_metrics(p_dec, t_dec, ref.t0, p_static, chi_gammas, dtype, t_end=t_record))
+        metrics.update(hold_metrics(p_all[::decim], t_all[::decim], ref.t0, p_static, chi_gammas, dtype,
+                                    t_end=t_record))
     trace = None
     if record_every:
         start = tl["n_pre"] * steps_per_block

@@ -8,7 +8,8 @@ are the tuner's differentiable objectives.
 Differentiable and not. The extremes (``dp_bh``, ``p_min_rel``, ``p_max_rel``, the in-slips
 extremes, ``peak_power``, ``p_abs_min``) are maxima and minima of a hard window: their
 gradient is that of the extreme sample (a subgradient; it jumps where the extreme moves to
-another sample) and it ignores the window's edges. Counts and flags (``saturated_frac``,
+another sample) and it ignores the window's edges; so does ``dp_detrended``
+(:func:`detrended_range`). Counts and flags (``saturated_frac``,
 ``diverged``, ``window_complete``) have no gradient. The soft statistics weight each sample by
 the smooth window of :func:`soft_window` (sigmoid edges of width ``soft_edge``, 10 ms by
 default), so a window edge that moves with a_peak or v_peak changes the weights smoothly and
@@ -23,7 +24,7 @@ import jax
 import jax.numpy as jnp
 
 __all__ = ["sqrt0", "soft_window", "metrics_init", "accumulate", "track_stands", "stand_progress", "finish_metrics",
-           "hold_metrics", "TRAVEL_TOL", "MIN_TRAVEL_FRAC"]
+           "hold_metrics", "detrended_range", "TRAVEL_TOL", "MIN_TRAVEL_FRAC"]
 
 #: A stand is reached when the hoisted distance is at least (1 - TRAVEL_TOL) of the plan.
 TRAVEL_TOL = 0.01
@@ -207,6 +208,7 @@ def finish_metrics(acc, *, p_static, t1, t2, complete, rms_persist, diverged_twi
     metrics["p_slips_max_rel"] = jnp.where(had_slips, acc["slips_max"] - p_static, jnp.nan)
     n_w = jnp.maximum(acc["win_n"], 1.0)
     has_win = acc["win_n"] > 0
+    metrics["dp_bh"] = jnp.where(has_win, metrics["dp_bh"], 0.0)      # a window between two samples
     metrics["soft_dp"] = jnp.where(has_win, _soft_range(acc, "hi", "lo", soft_tau), 0.0)
     sw = jnp.maximum(acc["sw_n"], 1e-30)
     mean_sw = acc["sw_sum"] / sw
@@ -236,3 +238,26 @@ def hold_metrics(p_dec, t_dec, t0, p_static, chi_gammas, dtype, t_end=jnp.inf):
     for gmm in chi_gammas:
         out[f"chi_{gmm}"] = jnp.sum(w * (jnp.abs(dev) > gmm * rms)) / nw
     return out
+
+
+def detrended_range(p_rel, t, t1, t2):
+    """The detrended delta p: max - min over the window [t1, t2] of the pressure less its
+    least-squares straight line over the same samples (``p_rel`` [Pa], every plant step's
+    deviation from static at times ``t`` [s], the samples of ``dp_bh``). At calm sea the active
+    trip's window holds the annulus's ringing on a physical drift (the open bore drains through
+    the float, -0.032 bar/s over the Table 8.2 window at 1 m/s): ``dp_bh`` counts the drift's
+    fall over the window, this one only the oscillation about the line. It is not a bound on
+    ``dp_bh``: where the window opens on a ringing trough below the line (Table 8.2, Hs 0,
+    1 m/s: 1.31 against 1.25 bar) it is the larger. Equal to ``dp_bh`` for a window without
+    trend; a hard max/min (not a tuning objective); 0 for an empty window."""
+    w = (t >= t1) & (t <= t2)
+    n = jnp.maximum(jnp.sum(w), 1).astype(p_rel.dtype)
+    t_m = jnp.sum(jnp.where(w, t, 0.0)) / n
+    p_m = jnp.sum(jnp.where(w, p_rel, 0.0)) / n
+    tc = jnp.where(w, t - t_m, 0.0)
+    stt = jnp.sum(tc * tc)
+    slope = jnp.sum(tc * jnp.where(w, p_rel - p_m, 0.0)) / jnp.where(stt > 0, stt, 1.0)
+    r = p_rel - p_m - slope * (t - t_m)
+    big = jnp.asarray(jnp.inf, p_rel.dtype)
+    rng = jnp.max(jnp.where(w, r, -big)) - jnp.min(jnp.where(w, r, big))
+    return jnp.where(jnp.any(w), rng, 0.0)

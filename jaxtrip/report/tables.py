@@ -13,7 +13,8 @@ __all__ = ["UNITS"]
 #: Units of the summary columns (axes and metrics) of ``jaxtrip sweep`` / ``jaxtrip operability``
 #: (parameters not listed here take the unit of their config field).
 UNITS = {"v_peak": "m/s", "a_peak": "m/s^2", "Hs": "m", "Tp": "s", "zeta": "-", "omega_b": "rad/s",
-         "dp_bh_bar": "bar", "rms_persist_bar": "bar", "p_min_rel_bar": "bar", "p_max_rel_bar": "bar",
+         "dp_bh_bar": "bar", "dp_detrended_bar": "bar", "rms_persist_bar": "bar",
+         "emw_static_sg": "sg", "emw_min_sg": "sg", "emw_max_sg": "sg", "emw_min_ppg": "ppg", "emw_max_ppg": "ppg", "p_min_rel_bar": "bar", "p_max_rel_bar": "bar",
          "p_abs_min_bar": "bar",
          "peak_power_kW": "kW", "saturated_frac": "-", "bit_travel_m": "m", "trip_time_s": "s",
          "t1_s": "s", "t2_s": "s", "rms_hold_bar": "bar", "duration_s": "s",

@@ -7,12 +7,11 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from ...model.metric_units import RHO_WATER  # noqa: F401  (the plan's EMW imports it from here)
 from .keys import _err, _num
 
 #: Pa per bar.
 BAR = 1e5
-#: Density of water for specific gravities [kg/m^3].
-RHO_WATER = 1000.0
 #: The two ways to give the window: deviations [bar] or equivalent mud weights [sg].
 BAR_KEYS = ("dp_below_bar", "dp_above_bar")
 EMW_KEYS = ("pore_emw_sg", "frac_emw_sg")

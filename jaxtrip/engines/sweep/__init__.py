@@ -21,6 +21,7 @@ run with its metrics computed in the compiled graph::
     seeds = 20                             # a count (run.seed + 0..19) or a list [3, 7, 11]
     zip = [["Hs", "Tp"]]                   # optional: axes that vary together (equal lengths)
     twin = false                           # no-wave twin for the rms persistence (8.4); 2x the cost
+                                           # (without it summary.csv has no rms_persist_bar)
     window_mean = false                    # summary column p_win_mean_rel_bar: mean p_bh - p_static over [t1, t2]
     chi_gammas = [1.0, 1.5, 2.0]           # position-hold measure chi(gamma) (8.1); default for v_peak = 0
     chunk_size = 256                       # scenarios per checkpointed chunk file
@@ -32,9 +33,10 @@ run with its metrics computed in the compiled graph::
 
 Run it with ``jaxtrip sweep sweeps/example.toml [--out DIR] [--resume] [--set KEY=VALUE]``
 or from Python with :func:`run_sweep`. Outputs in DIR (default ``results/<config name>/``):
-``summary.csv`` (and ``summary.parquet`` with pyarrow), one row per scenario; ``tables.md``
-(statistics over the seeds of each cell: mean, std, 95 % CI of the mean, P95; and the report
-tables); labelled PNG figures; ``config.resolved.toml``; ``manifest.json``; ``fit.json`` for
+``summary.csv`` (and ``summary.parquet`` with pyarrow), one row per scenario (with the
+detrended dp and the bottom-hole EMW in sg and ppg beside the thesis's metrics); ``tables.md``
+(statistics over the seeds of each cell: mean, std, 95 % CI of the mean, P95, or with one
+seed per cell one table of the cells' values; and the report tables); labelled PNG figures; ``config.resolved.toml``; ``manifest.json``; ``fit.json`` for
 the acceleration report; ``chunks/`` (one ``chunk_NNNNN.npz`` per finished chunk plus
 ``fingerprint.json``, which also keeps the flags the run was given), from which ``--resume``
 continues an interrupted sweep (with those flags unless others are given: then it is refused).

@@ -6,13 +6,18 @@ from __future__ import annotations
 
 
 #: Metric columns of summary.csv (chi_* and rms_hold_bar added for position-hold sweeps).
-METRIC_COLUMNS = ("dp_bh_bar", "rms_persist_bar", "p_min_rel_bar", "p_max_rel_bar", "p_abs_min_bar", "peak_power_kW",
+METRIC_COLUMNS = ("dp_bh_bar", "dp_detrended_bar", "rms_persist_bar", "p_min_rel_bar", "p_max_rel_bar", "p_abs_min_bar", "peak_power_kW",
                   "saturated_frac", "bit_travel_m", "travel_frac_min", "trip_time_s", "trip_time_plan_s", "t1_s", "t2_s")
+#: The bottom-hole pressure as an equivalent mud weight (sg = 1000 kg/m^3, and ppg) at the
+#: bottom's TVD: static, and static + p_min_rel / p_max_rel (the run's lowest and highest).
+EMW_COLUMNS = ("emw_static_sg", "emw_min_sg", "emw_max_sg", "emw_min_ppg", "emw_max_ppg")
 #: The leading columns of summary.csv.
 SUMMARY_COLUMNS = ("scenario", "mode", "v_peak", "a_peak", "Hs", "Tp", "seed", "zeta", "omega_b")
 
 
 _LABELS = {"dp_bh_bar": "bottom-hole pressure variation dp [bar]",
+           "dp_detrended_bar": "dp with the window's linear trend removed [bar]",
+           "emw_min_sg": "lowest bottom-hole EMW [sg]", "emw_max_sg": "highest bottom-hole EMW [sg]",
            "rms_persist_bar": "rms persistence [bar]", "p_min_rel_bar": "min p_bh - p_static [bar]",
            "p_max_rel_bar": "max p_bh - p_static [bar]", "peak_power_kW": "peak motor power [kW]",
            "p_watch_min_rel_bar": "min deviation at sim.x_watch [bar]",
@@ -25,7 +30,7 @@ _LABELS = {"dp_bh_bar": "bottom-hole pressure variation dp [bar]",
            "v_peak": "peak tripping velocity v_peak [m/s]",
            "p_slips_swing_bar": "in-slips p_bh swing (max - min) [bar]"}
 # raw metrics of simulate_trip taken into the summary, in this order
-_RAW = ("dp_bh", "rms_persist", "p_min_rel", "p_max_rel", "peak_power", "saturated_frac", "bit_travel",
+_RAW = ("dp_bh", "dp_detrended", "rms_persist", "p_min_rel", "p_max_rel", "peak_power", "saturated_frac", "bit_travel",
         "trip_time", "t1", "t2", "p_static", "diverged", "p_slips_min_rel", "p_slips_max_rel", "p_abs_min",
         "p_win_mean_rel", "p_watch_min_rel", "p_watch_max_rel", "travel_frac_min", "trip_time_plan")
 # ... and those of the MPD topside, when a group compiles it in (mpd.rcd; NaN in non-MPD modes)

@@ -9,10 +9,10 @@ from typing import Any
 
 import numpy as np
 
-from ...report.plotting import save_png
+from ...report.plotting import _wrapped, save_png
 from ...stats import cell_stats
 from .columns import _LABELS
-from .summary import _free_axes, quadratic_fits, with_slips_swing
+from .summary import THESIS_DESIGN, _conditions, _free_axes, _group, _usable, quadratic_fits, with_slips_swing
 
 
 def _figure(n_panels: int, width_per: float = 4.2, height: float = 3.6, title: str | None = None):
@@ -159,6 +159,64 @@ def write_figures(df, out: Path, kinds: Sequence[str], tables: Mapping[str, Any]
     if "mpd" in kinds and "p_slips_min_rel_bar" in df:
         paths.append(fig_slips_swing(ok, out / "fig_mpd_slips_swing.png",
                                      title or "In-slips bottom-hole pressure swing vs Hs, with and without MPD"))
+    if "gains" in kinds:
+        paths.append(fig_gains(ok, out / "fig_gains_dp.png", title=title))
     if "position_control" in kinds and any(c.startswith("chi_") for c in df.columns):
         paths.append(fig_chi(ok, out / "fig_8_1_chi_vs_gamma.png", title or "Position control: χ(γ)"))
     return paths
+
+
+def _setting(column: str, value) -> str:
+    """An axis value as a panel title reads it: the last part of a dotted name, the value, its
+    unit (``L_d 1600 m``)."""
+    from ...report.tables import _col_label
+
+    label = _col_label(column)
+    unit = label[len(column) + 2:-1] if label != column else ""
+    return f"{column.rsplit('.', 1)[-1]} {value:g}" + (f" {unit}" if unit else "")
+
+
+def fig_gains(df, path: Path, metric: str = "dp_bh_bar", title: str | None = None) -> Path:
+    """delta p (mean over the seeds, 95 % CI band) against omega_b, a line per zeta, a panel
+    per condition (at most four a row), the thesis design marked."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from ...report.plotting import _wrapped, save_png
+
+    d = _usable(df)
+    by = _conditions(df)
+    groups = list(_group(d, by))
+    ncol = min(4, len(groups))
+    nrow = math.ceil(len(groups) / ncol)
+    fig = Figure(figsize=(3.6 * ncol + 0.6, 3.3 * nrow + 0.8), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = np.atleast_1d(fig.subplots(nrow, ncol, sharex=True, squeeze=False)).ravel()
+    for ax, (key, sub) in zip(axes, groups):
+        key = key if isinstance(key, tuple) else (key,)
+        for z, s in sub.groupby("zeta", sort=True):
+            xs, m, c = [], [], []
+            for w, sw in s.groupby("omega_b", sort=True):
+                st = cell_stats(sw[metric])
+                xs.append(float(w))
+                m.append(st["mean"])
+                c.append(st["ci95"] if math.isfinite(st["ci95"]) else 0.0)
+            xs, m, c = np.array(xs), np.array(m), np.array(c)
+            line, = ax.plot(xs, m, "o-", ms=3.5, label=f"zeta = {z:g}")
+            ax.fill_between(xs, m - c, m + c, color=line.get_color(), alpha=0.15, lw=0)
+        th = sub[(sub["zeta"] == THESIS_DESIGN[0]) & (sub["omega_b"] == THESIS_DESIGN[1])]
+        if len(th):
+            ax.plot([THESIS_DESIGN[1]], [cell_stats(th[metric])["mean"]], "k*", ms=9, label="thesis design")
+        ax.set_xscale("log", base=2)
+        ticks = sorted(float(w) for w in d["omega_b"].unique())
+        ax.set_xticks(ticks, [f"{w:g}" for w in ticks])
+        ax.minorticks_off()
+        ax.set_title(_wrapped(", ".join(_setting(n, v) for n, v in zip(by, key)), 40), fontsize="small")
+        ax.grid(alpha=0.3)
+        ax.set_xlabel("controller bandwidth omega_b [rad/s]")
+        ax.set_ylabel("delta p [bar]")
+    for ax in axes[len(groups):]:
+        ax.set_visible(False)
+    axes[0].legend(fontsize="x-small")
+    fig.suptitle(title or "Where the gains matter: delta p against the controller design", fontsize="medium")
+    return save_png(fig, path)

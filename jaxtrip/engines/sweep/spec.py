@@ -26,7 +26,7 @@ _COLUMN_OF = {v: k for k, v in NAMED_AXES.items() if v}
 OPTION_KEYS = ("seeds", "seed", "zip", "twin", "window_mean", "chi_gammas", "chunk_size", "lanes", "duration_margin",
                "tables", "figures", "max_scenarios")
 #: Report kinds for [sweep] tables / figures.
-REPORT_KINDS = ("table_8_2", "persistence", "acceleration", "position_control", "mpd")
+REPORT_KINDS = ("table_8_2", "persistence", "acceleration", "position_control", "mpd", "gains")
 _KIND_ALIASES = {"modes": "table_8_2", "fig_8_3": "table_8_2", "fig_8_6": "persistence", "fig_8_4": "acceleration",
                  "table_8_1": "position_control", "fig_8_1": "position_control"}
 DEFAULT_CHUNK = 256

@@ -3,14 +3,16 @@ in output units, status and flags), and its tables over the seeds (:func:`summar
 statistics, the report pivots, the quadratic fits of the acceleration report)."""
 from __future__ import annotations
 
+import functools
+import math
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ...model.metric_units import in_output_units
+from ...model.metric_units import emw_columns, in_output_units
 from ...stats import cell_stats, quadratic_fit
-from .columns import METRIC_COLUMNS, MPD_COLUMNS
+from .columns import EMW_COLUMNS, METRIC_COLUMNS, MPD_COLUMNS
 from .spec import _KIND_ALIASES, _derive_kinds
 
 if TYPE_CHECKING:
@@ -31,7 +33,9 @@ def _summary_frame(plan: SweepPlan, values: np.ndarray, names: list[str]):
     df = plan.grid.copy()
     df.index = pd.RangeIndex(len(df))
     df.insert(0, "scenario", np.arange(len(df)))
-    names_out = list(METRIC_COLUMNS)
+    # rms persistence (8.4) only where the no-wave twin ran ([sweep] twin, or the persistence
+    # table or figure): a column of NaN would read as computed
+    names_out = [c for c in METRIC_COLUMNS if plan.twin or c != "rms_persist_bar"]
     if any(float(np.max(np.asarray(g.params.trip.t_connection))) > 0 for g in plan.groups) \
             or "trip.t_connection" in df.columns:
         # time in slips between stands (multi-stand trips): NaN for scenarios without slips
@@ -67,7 +71,8 @@ def _summary_frame(plan: SweepPlan, values: np.ndarray, names: list[str]):
     # the window [t1, t2] inside the simulated run (simulate_trip's window_complete); the
     # sweep plan sizes every group to cover it, so this holds unless a group was cut short
     complete = hold | ~(v["t2"] > duration + 1e-6)
-    window_cols = ["dp_bh_bar", "rms_persist_bar"] + (["p_win_mean_rel_bar"] if plan.window_mean else [])
+    window_cols = [c for c in ("dp_bh_bar", "dp_detrended_bar", "rms_persist_bar", "p_win_mean_rel_bar")
+                   if c in metrics.columns]
     must = [c for c in metrics.columns if c not in window_cols + ["travel_frac_min", "p_slips_min_rel_bar", "p_slips_max_rel_bar",
                                                                   "p_watch_min_rel_bar", "p_watch_max_rel_bar"]
             + list(MPD_COLUMNS)]
@@ -80,6 +85,7 @@ def _summary_frame(plan: SweepPlan, values: np.ndarray, names: list[str]):
     metrics.loc[~complete, window_cols] = np.nan
     df = pd.concat([df, metrics], axis=1)
     df["p_static_bar"] = v["p_static"] / 1e5
+    df = df.assign(**_emw(plan, df, v))
     df["duration_s"] = duration
     mpd = ({"relief_open_s": v["relief_open_s"], "choke_limit_s": v["choke_limit_s"], "choke_p_max": v["choke_p_max"],
             "choke_p_min": v["choke_p_min"], "p_rcd_max": p_rcd} if "choke_p_max" in v else None)
@@ -91,9 +97,35 @@ def _summary_frame(plan: SweepPlan, values: np.ndarray, names: list[str]):
     return df
 
 
+def _row_values(plan: SweepPlan, df, key: str) -> np.ndarray:
+    """Per row, the value of the parameter ``key`` (dotted): its axis column where swept, else
+    its group's value."""
+    col = next((a.column for a in plan.axes if a.key == key), None)
+    if col is not None:
+        return np.asarray(df[col].to_numpy(), float)
+    out = np.zeros(len(df))
+    for g in plan.groups:
+        leaf = functools.reduce(getattr, key.split("."), g.params)
+        out[g.rows] = float(np.max(np.asarray(leaf, float)))
+    return out
+
+
+def _emw(plan: SweepPlan, df, v) -> dict[str, np.ndarray]:
+    """The EMW columns (:data:`EMW_COLUMNS`): the bottom-hole pressure as an equivalent mud
+    weight at the bottom's TVD, (L_d + L_bb) cos theta_d (:func:`jaxtrip.model.metric_units.emw_sg`,
+    as ``check --print``'s ``emw_sg``): static, and static + the run's lowest / highest deviation
+    (NaN where those are)."""
+    tvd = (_row_values(plan, df, "well.L_d") + _row_values(plan, df, "well.L_bb")) \
+        * np.cos(_row_values(plan, df, "well.theta_d"))
+    out = emw_columns(np.asarray(v["p_static"], float), df["p_min_rel_bar"].to_numpy(float) * 1e5,
+                      df["p_max_rel_bar"].to_numpy(float) * 1e5, p_atm=_row_values(plan, df, "well.p_atm"),
+                      tvd=tvd, g=_row_values(plan, df, "well.g"))
+    return {k: out[k] for k in EMW_COLUMNS}
+
+
 def _metric_cols(df) -> list[str]:
     cols = [c for c in METRIC_COLUMNS if c in df.columns and c not in ("t1_s", "t2_s")]
-    cols += [c for c in df.columns if c in ("rms_hold_bar", "p_slips_min_rel_bar", "p_slips_max_rel_bar",
+    cols += [c for c in df.columns if c in ("emw_min_sg", "emw_max_sg", "rms_hold_bar", "p_slips_min_rel_bar", "p_slips_max_rel_bar",
                                                  "p_slips_swing_bar", "p_win_mean_rel_bar", "p_watch_min_rel_bar",
                                                  "p_watch_max_rel_bar") + MPD_COLUMNS or c.startswith("chi_")]
     return cols
@@ -102,7 +134,7 @@ def _metric_cols(df) -> list[str]:
 def _cell_axes(df) -> list[str]:
     """Columns that define a cell: the scenario axes that vary, seeds aside."""
     skip = set(_metric_cols(df)) | {"scenario", "seed", "status", "flags", "t1_s", "t2_s", "p_static_bar",
-                                    "duration_s"}
+                                    "duration_s", *EMW_COLUMNS}
     return [c for c in df.columns if c not in skip and df[c].nunique(dropna=False) > 1]
 
 
@@ -133,7 +165,9 @@ def summarise(df, kinds: Sequence[str] | None = None) -> dict[str, Any]:
     pivot: ``"table_8_2"`` (rows Hs, columns v_peak x mode, mean dp in bar), ``"table_8_2_ci"``
     (the 95 % CI half-widths), ``"persistence"`` / ``"persistence_ci"`` (rms persistence),
     ``"position_control"`` (mean chi(gamma), rms and dp per mode and Hs), ``"acceleration"``
-    (mean dp per a_peak) and ``"acceleration_fit"`` (quadratic fits)."""
+    (mean dp per a_peak), ``"acceleration_fit"`` (quadratic fits) and ``"gains"`` (where the
+    controller's design matters, :func:`gains_table`, with ``"gains_dp"`` / ``"gains_dp_ci"``, the
+    mean dp per (zeta, omega_b) and condition)."""
     import pandas as pd
 
     from ...report.flags import has_numbers
@@ -175,6 +209,9 @@ def summarise(df, kinds: Sequence[str] | None = None) -> dict[str, Any]:
         out["acceleration_fit"] = pd.DataFrame(quadratic_fits(df))
     if "mpd" in kinds and "p_slips_min_rel_bar" in df:
         out["mpd"] = mpd_table(df)
+    if "gains" in kinds:
+        out["gains"] = gains_table(df)
+        out["gains_dp"], out["gains_dp_ci"] = gains_pivot(df)
     return out
 
 
@@ -266,3 +303,71 @@ def quadratic_fits(df) -> list[dict]:
         fits.append({**{k: (v.item() if hasattr(v, "item") else v) for k, v in zip(by, key)},
                      **quadratic_fit(sub["a_peak"], sub["dp_bh_bar"])})
     return fits
+
+
+#: The controller-design axes of the gains report (5.19-5.21) and the thesis's design.
+GAIN_AXES = ("zeta", "omega_b")
+THESIS_DESIGN = (1.0, 8.0)
+
+
+def _usable(df):
+    """The rows that did what was asked (status ``ok``): a design's delta p counts only where it
+    made the trip (a drive-limited or short stand is slower, not better)."""
+    return df[df["status"] == "ok"]
+
+
+def _conditions(df) -> list[str]:
+    return _free_axes(df, list(GAIN_AXES))
+
+
+def gains_table(df, metric: str = "dp_bh_bar"):
+    """One row per condition: the axes, ``n_designs``, ``best_zeta``, ``best_omega_b``,
+    ``best_bar`` (the lowest mean of ``metric`` over the seeds), the worst pair and its mean,
+    ``spread_bar`` (worst - best) and ``spread_frac`` (over best), ``thesis_bar`` (the thesis
+    design's mean; NaN where the grid lacks it), ``thesis_minus_best_bar`` with its paired 95 %
+    half-width ``thesis_minus_best_ci95_bar``, ``n_seeds`` and ``n_not_ok`` (the condition's
+    rows left out: not ``ok``). Over the ``ok`` rows only (:func:`_usable`)."""
+    import pandas as pd
+
+    d = _usable(df)
+    by = _conditions(df)
+    recs = []
+    for key, sub in _group(d, by):
+        key = key if isinstance(key, tuple) else (key,)
+        per = {(float(z), float(w)): s.set_index("seed")[metric] for (z, w), s in sub.groupby(list(GAIN_AXES))}
+        means = {k: cell_stats(v)["mean"] for k, v in per.items()}
+        means = {k: m for k, m in means.items() if math.isfinite(m)}
+        if not means:
+            continue
+        best, worst = min(means, key=means.get), max(means, key=means.get)
+        r = dict(zip(by, key), n_designs=len(means), best_zeta=best[0], best_omega_b=best[1], best_bar=means[best],
+                 worst_zeta=worst[0], worst_omega_b=worst[1], worst_bar=means[worst],
+                 spread_bar=means[worst] - means[best], spread_frac=(means[worst] - means[best]) / means[best])
+        thesis = means.get(THESIS_DESIGN, math.nan)
+        diff = (per[THESIS_DESIGN] - per[best]).dropna() if THESIS_DESIGN in means else pd.Series([], dtype=float)
+        st = cell_stats(diff)
+        r.update(thesis_bar=thesis, thesis_minus_best_bar=st["mean"], thesis_minus_best_ci95_bar=st["ci95"],
+                 n_seeds=int(len(diff)) if len(diff) else int(sub["seed"].nunique()))
+        everything = df if not by else df[(df[by] == pd.Series(dict(zip(by, key)))).all(axis=1)]
+        r["n_not_ok"] = int((everything["status"] != "ok").sum())
+        recs.append(r)
+    return pd.DataFrame(recs)
+
+
+def gains_pivot(df, metric: str = "dp_bh_bar"):
+    """(mean, ci95) of ``metric`` over the ``ok`` rows: a row per condition, a column per
+    (zeta, omega_b) design of the grid (only the combinations it holds)."""
+    import pandas as pd
+
+    d = _usable(df)
+    by = _conditions(df)
+    recs = []
+    for key, sub in _group(d, by + list(GAIN_AXES)):
+        st = cell_stats(sub[metric])
+        recs.append({**dict(zip(by + list(GAIN_AXES), key)), "mean": st["mean"], "ci95": st["ci95"]})
+    long = pd.DataFrame(recs)
+    if not by:
+        long["condition"] = "all"
+        by = ["condition"]
+    return (long.pivot(index=by, columns=list(GAIN_AXES), values="mean"),
+            long.pivot(index=by, columns=list(GAIN_AXES), values="ci95"))

@@ -31,17 +31,41 @@ def _nan_reason(metric: str) -> str | None:
             "p_slips_max_rel_bar": "no scenario spends time in slips (`trip.t_connection` = 0)"}.get(metric)
 
 
+def _one_seed_md(cells, axes: list[str]) -> list[str]:
+    """One seed per cell: one table, a row per cell and a column per metric (its value; a
+    statistic over one seed would repeat it), and why a column is - (NaN) throughout."""
+    metrics = list(dict.fromkeys(cells["metric"]))
+    lines = ["One seed per cell, so no statistics over seeds: each metric's value (- where NaN; "
+             "a diverged cell is - throughout).", ""]
+    for m in metrics:
+        why = _nan_reason(m) if int(cells.loc[cells["metric"] == m, "n"].sum()) == 0 else None
+        if why:
+            lines += [f"{_col_label(m)}: all - (NaN) by design: {why}.", ""]
+    keys = axes if axes else None
+    rows = []
+    for key, sub in (cells.groupby(keys, sort=False, dropna=False) if keys else [((), cells)]):
+        key = key if isinstance(key, tuple) else (key,)
+        val = dict(zip(sub["metric"], sub["mean"]))
+        rows.append([_fmt(k) for k in key] + [_fmt(val.get(m, math.nan)) for m in metrics])
+    head = [_col_label(a) for a in axes] + [_col_label(m) for m in metrics]
+    return lines + [markdown_table(head, rows), ""]
+
+
 def tables_markdown(tables: Mapping[str, Any], df=None, title: str | None = None) -> str:
     """The tables of :func:`summarise` as Markdown (tables.md)."""
     parts = [f"# {title}" if title else "# Sweep tables", ""]
     if df is not None:
         n_div = int((df["status"] == "diverged").sum())
         seeds = df["seed"].nunique()
+        stats = ("95 % CI: half-width of the Student-t confidence interval of the mean over the seeds; "
+                 "P95: 95th percentile over the seeds. " if seeds > 1 else "")
         parts += [f"{len(df)} scenarios, {seeds} seed(s) per cell, {n_div} diverged (left out of the "
-                  "statistics). 95 % CI: half-width of the Student-t confidence interval of the mean over "
-                  "the seeds; P95: 95th percentile over the seeds. Pressures in bar.", ""]
+                  f"statistics). {stats}Pressures in bar.", ""]
         if "flags" in df.columns:
             parts += [_flags_line(df), ""]
+        if "rms_persist_bar" not in df.columns:
+            parts += ["rms persistence (8.4) not computed: the sweep ran without the no-wave twin "
+                      "(`[sweep] twin = true`, or `tables = [\"persistence\"]`, runs it at twice the cost).", ""]
     if "table_8_2" in tables:
         parts += ["## Bottom-hole pressure variation dp [bar] (cf. thesis Table 8.2)", "",
                   "Rows: significant wave height Hs [m]; columns: peak velocity v_peak [m/s] x mode. "
@@ -73,13 +97,23 @@ def tables_markdown(tables: Mapping[str, Any], df=None, title: str | None = None
                   f"{CHOKE_LIMIT_S:g} s; the manifold below atmospheric); n_not_ok: realisations whose status is "
                   "not ok (operability and the trip plan count them as exceedances).", "",
                   _frame_md(tables["mpd"]), ""]
+    if "gains" in tables and len(tables["gains"]):
+        parts += ["## Where the gains matter: delta p over zeta x omega_b", "",
+                  "Per condition (the other varying axes): the mean delta p over the seeds of the best and the worst "
+                  "(zeta, omega_b) of the grid, their spread (what choosing the gains buys there), and the thesis "
+                  "design (zeta 1, omega_b 8 rad/s) minus the best, paired over the same seeds (95 % t-interval "
+                  "half-width). Over the rows that did what was asked (status ok; n_not_ok left out). Pressures "
+                  "in bar, omega_b in rad/s.", "",
+                  _frame_md(tables["gains"]), "",
+                  "Mean delta p [bar] per (zeta, omega_b) ± 95 % CI:", "",
+                  _pivot_md(tables["gains_dp"], tables.get("gains_dp_ci")), ""]
     cells = tables.get("cells")
     if cells is not None and len(cells):
-        parts += ["## Cell statistics over seeds", ""]
         axes = [c for c in cells.columns if c not in ("metric", "n", "n_diverged", "mean", "std", "ci95", "p95",
                                                        "min", "max")]
         if df is not None and df["seed"].nunique() < 2:
-            parts += ["One seed per cell: std and the 95 % CI need two seeds or more (shown as -, NaN in the CSV).", ""]
+            return "\n".join(parts + ["## Cell values (one seed per cell)", ""] + _one_seed_md(cells, axes))
+        parts += ["## Cell statistics over seeds", ""]
         for m, sub in cells.groupby("metric", sort=False):
             parts += [f"### {_col_label(m)}", ""]
             why = _nan_reason(m) if int(sub["n"].sum()) == 0 else None

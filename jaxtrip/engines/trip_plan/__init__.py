@@ -105,8 +105,10 @@ Method
 Outputs in DIR (default ``results/<config name>/``): ``schedule.csv`` (one row per bin: mode, Hs,
 Tp, bit_depth_m, bin_top_m, v_safe_m_s, v_safe_depth_m_s, governing_depth_m, spare_bar,
 swab_steady_bar, p_min_rel_bar, p_max_rel_bar, window_depth_m, dp_below_bar, dp_above_bar,
-stand_time_s, bin_stands, n_realisations, k_exceed, mpd_gain_scale; with MPD modes
-mpd_setpoint_bar, mpd_margin_no_bp_bar), ``trip_time.csv`` (mode,
+stand_time_s, bin_stands, n_realisations, k_exceed, mpd_gain_scale, the EMW columns and
+v_steady_m_s, the steady chart's trip-out limit; with MPD modes
+mpd_setpoint_bar, mpd_margin_no_bp_bar), ``steady_speed.csv`` / ``steady_speed.png`` (the steady
+surge/swab chart, :mod:`.steady_chart`), ``trip_time.csv`` (mode,
 Hs, Tp, trip_time_h, operable, v_safe_min_m_s, slowest_depth_m), ``counts.csv``,
 ``downtime.csv``, ``tables.md``, ``schedule.png``, ``emw.png``, ``trip_time.png``, ``config.resolved.toml``,
 ``manifest.json``, ``runs/`` (the resumable sweeps).

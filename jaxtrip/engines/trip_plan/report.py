@@ -219,9 +219,12 @@ def tables_markdown(spec: PlanSpec, schedule, trip_time, downtime, *, title: str
     plain_m = next((m for m in spec.modes if not mode_mpd(m)), None)
     mpd_m = next((m for m in spec.modes if mode_mpd(m)), None)
     windows = [(lab, m) for lab, m in (("", plain_m), ("MPD ", mpd_m)) if m is not None]
+    steady = "v_steady_m_s" in schedule.columns      # the plan's steady chart (with_steady_speed)
     head = (["bit depth [m]", "window at [m]"]
             + [f"{lab}allowed {k} [bar]" for lab, _ in windows for k in ("drop", "rise")]
-            + [f"steady swab {m} [bar]" for m in spec.modes] + (["MPD gain scale"] if scale else [])
+            + [f"steady swab {m} [bar]" for m in spec.modes]
+            + ([f"steady trip-out limit {m} [m/s]" for m in spec.modes] if steady else [])
+            + (["MPD gain scale"] if scale else [])
             + (["MPD setpoint [bar]", "MPD margin without BP [bar]"] if spec.mpd else []))
 
     def at(m, d, col):
@@ -234,10 +237,16 @@ def tables_markdown(spec: PlanSpec, schedule, trip_time, downtime, *, title: str
         rows.append([f"{d:g}", f"{at(m0, d, 'window_depth_m'):g}"]
                     + [_fmt(at(m, d, k), digits=4) for _, m in windows for k in ("dp_below_bar", "dp_above_bar")]
                     + [_fmt(at(m, d, "swab_steady_bar"), digits=3) for m in spec.modes]
+                    + ([_fmt(at(m, d, "v_steady_m_s"), digits=3) for m in spec.modes] if steady else [])
                     + ([_fmt(scale.get(d, math.nan), digits=3)] if scale else [])
                     + ([_fmt(at(mpd_m, d, k), digits=3) for k in ("mpd_setpoint_bar", "mpd_margin_no_bp_bar")]
                        if spec.mpd else []))
-    parts += [f"## Window and calm-sea steady swab at {spec.v_swab:g} m/s per bit depth", "",
+    parts += [f"## Window and calm-sea steady swab at {spec.v_swab:g} m/s per bit depth", ""] + ([
+              "Steady trip-out limit: the fastest steady trip out (no heave, closed end; steady_speed.csv and "
+              ".png, jaxtrip.engines.trip_plan.steady_chart) whose swab stays inside the window: what a steady "
+              "surge/swab program allows, beside the heave-aware safe speeds below. Closed end, so conservative "
+              "against the plan's open bore draining through the float; an MPD mode's line leaves out its choke's "
+              "feed-forward of the steady swab, so the plan can pass that mode faster.", ""] if steady else []) + [
               markdown_table(head, rows), ""]
     for m in spec.modes:
         parts += [f"## Safe peak speed [m/s], {m}", "", "Per bin (deep end - top); in brackets the shallower end "

@@ -17,6 +17,7 @@ from ..operability.downtime import downtime_table, finite_csv
 from .mpd_gains import gain_scales
 from .plan import CALM, CALM_MPD, describe_plan, plan_trip
 from .report import fig_emw, fig_schedule, fig_trip_time, tables_markdown
+from .steady_chart import steady_chart, steady_figure, with_steady_speed
 from .schedule import calm_swab, depth_counts, plan_downtime, schedule_table, trip_time_table
 from .spec import PlanSpec, parse_plan
 
@@ -90,6 +91,8 @@ def run_trip_plan(cfg, out_dir: str | os.PathLike | None = None, resume: bool = 
     summary = pd.concat(frames, ignore_index=True)
     counts = depth_counts(summary, spec, cfg.params)
     schedule = schedule_table(counts, pd.concat(calm, ignore_index=True), spec, gain_scales=scales, params=cfg.params)
+    steady = steady_chart(cfg, spec)     # the fast no-heave chart, next to the heave-aware schedule
+    schedule = with_steady_speed(schedule, steady)
     trip_time = trip_time_table(schedule, spec)
     mapped, downtime = plan_downtime(trip_time, spec)
     if spec.hindcast is not None:   # plan.hindcast: the same table with the waiting on weather with persistence
@@ -97,7 +100,8 @@ def run_trip_plan(cfg, out_dir: str | os.PathLike | None = None, resume: bool = 
     sessions = [r for tag, *_ in plans
                 for r in json.loads((out / "runs" / tag / "manifest.json").read_text()).get("compute_sessions", [])]
     with staged_dir(out, keep=("runs",)) as stage:
-        _write_results(cfg, spec, stage, counts=counts, schedule=schedule, trip_time=trip_time, downtime=downtime,
+        _write_results(cfg, spec, stage, counts=counts, schedule=schedule, steady=steady, trip_time=trip_time,
+                       downtime=downtime,
                        n_diverged=int((summary["status"] != "ok").sum()), sessions=sessions, resume=resume, T0=T0,
                        runs=[tag for tag, *_ in plans])
     if progress:
@@ -144,7 +148,7 @@ def _await_summary(run_dir: Path, plan, timeout: float = 3600.0):
         time.sleep(0.5)
 
 
-def _write_results(cfg, spec: PlanSpec, out: Path, *, counts, schedule, trip_time, downtime, n_diverged: int,
+def _write_results(cfg, spec: PlanSpec, out: Path, *, counts, schedule, steady, trip_time, downtime, n_diverged: int,
                    sessions, resume: bool, T0: float, runs) -> None:
     from ...config import resolved_toml
     from ...io import atomic_write_text, write_manifest
@@ -155,6 +159,7 @@ def _write_results(cfg, spec: PlanSpec, out: Path, *, counts, schedule, trip_tim
     atomic_write_text(out / "schedule.csv", finite_csv(schedule, csv_kw["float_format"]))
     atomic_write_text(out / "trip_time.csv", finite_csv(trip_time, csv_kw["float_format"]))
     atomic_write_text(out / "counts.csv", finite_csv(counts, csv_kw["float_format"]))
+    atomic_write_text(out / "steady_speed.csv", finite_csv(steady, csv_kw["float_format"]))
     # no inf / NaN as numbers: empty cells, explained by its never_operable and reason columns
     atomic_write_text(out / "downtime.csv", finite_csv(downtime, csv_kw["float_format"]))
     title = cfg.title or "Trip plan: safe speed against bit depth"
@@ -162,7 +167,8 @@ def _write_results(cfg, spec: PlanSpec, out: Path, *, counts, schedule, trip_tim
                                                          n_diverged=n_diverged))
     figs = [fig_schedule(schedule, spec, out / "schedule.png", title=title),
             fig_emw(schedule, spec, out / "emw.png", title=title),
-            fig_trip_time(trip_time, spec, out / "trip_time.png", title=title)]
+            fig_trip_time(trip_time, spec, out / "trip_time.png", title=title),
+            steady_figure(steady, out / "steady_speed.png", title=f"{title}: steady surge/swab")]
     write_manifest(out / "manifest.json", {
         "run": cfg.name, "kind": "plan", "modes": list(spec.modes), "Hs": list(spec.Hs), "Tp": list(spec.Tp),
         "speeds": list(spec.speeds), "bit_depths_m": list(spec.depths), "td_m": spec.td,

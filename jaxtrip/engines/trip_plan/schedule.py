@@ -12,10 +12,10 @@ import numpy as np
 from ..operability.downtime import downtime_table, map_scatter
 from ..operability.envelope import count_exceedances, safe_speeds
 from ..operability.window import BAR, RHO_WATER
+from ...model.metric_units import PPG_PER_SG
 from .spec import PlanSpec, window_bar, window_depth
 
 #: 1 sg in ppg (lb/US gal): 1000 kg/m^3 over 1 lb / 231 in^3 (jaxtrip.config.units).
-PPG_PER_SG = 1000.0 / 119.826427316897
 
 #: The summary column of the bit depth (the string length, the sweep's ``well.L_d`` axis).
 DEPTH_COLUMN = "well.L_d"
