@@ -69,7 +69,7 @@ def test_deep_string_above_top_speed_is_not_ok_through_sweep(tmp_path):
     df = jaxtrip.sweep(cfg, tmp_path / "deep").set_index("v_peak")
     text = (tmp_path / "deep" / "summary.csv").read_text()    # no number written as nan / inf (empty cells)
     assert "nan" not in text.lower() and "inf" not in text.lower()
-    assert df["rms_persist_bar"].isna().all()                  # read back as NaN (no twin here)
+    assert "rms_persist_bar" not in df.columns                 # no twin here: no persistence column
     slow, fast = df.loc[0.8], df.loc[1.1]
     assert slow["status"] == "ok", slow["flags"]
     assert slow["travel_frac_min"] == pytest.approx(1.0, abs=0.005)

@@ -7,7 +7,8 @@ names. Two rewrites of the sweep engine are not the pure function's: a position 
 diverged row's metrics are NaN.
 
 Pressures are in bar (1 bar = 1e5 Pa), power in kW, times in s, lengths in m, flow in
-m^3/s; fractions, flags and counts keep their names. A negative ``p_min_rel_bar`` is a swab
+m^3/s, equivalent mud weights in sg and ppg (:func:`emw_columns`); fractions, flags and
+counts keep their names. A negative ``p_min_rel_bar`` is a swab
 (the bottom-hole pressure below static), a positive ``p_max_rel_bar`` a surge.
 """
 from __future__ import annotations
@@ -52,7 +53,6 @@ def in_output_units(metrics: Mapping[str, Any]) -> dict[str, Any]:
         name, scale = OUTPUT_UNITS.get(k, (k, 1.0))
         out[name] = v / scale if scale != 1.0 else v
     return out
-
 
 
 def emw_sg(p_abs, p_atm, tvd, g):
