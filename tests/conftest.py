@@ -29,3 +29,29 @@ def pytest_configure(config):
 def pytest_unconfigure(config):
     if os.environ.get(_OWNER) == str(os.getpid()):
         shutil.rmtree(os.environ["JAXTRIP_CACHE_DIR"], ignore_errors=True)
+
+
+# ---- opt-in: where the suite's compile time goes ($JAXTRIP_TEST_COMPILE_LOG: a folder that
+# receives one line per compile, "test<TAB>event<TAB>seconds", per worker)
+_LOG = {"test": "", "file": None}
+
+
+def _on_duration(event, seconds, **_kw):
+    if _LOG["file"] is not None and ("compile" in event or "cache" in event):
+        _LOG["file"].write(f"{_LOG['test']}\t{event}\t{seconds:.3f}\n")
+        _LOG["file"].flush()
+
+
+def pytest_sessionstart(session):
+    folder = os.environ.get("JAXTRIP_TEST_COMPILE_LOG")
+    if folder:
+        import jax.monitoring
+
+        os.makedirs(folder, exist_ok=True)
+        _LOG["file"] = open(os.path.join(folder, f"compiles-{os.getpid()}.tsv"), "a")
+        jax.monitoring.register_event_duration_secs_listener(_on_duration)
+        jax.monitoring.register_event_listener(lambda event, **_kw: _on_duration(event, 0.0))
+
+
+def pytest_runtest_setup(item):
+    _LOG["test"] = item.nodeid
