@@ -8,6 +8,7 @@ import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
+from exact_annulus import concentric_moving_wall
 from jaxtrip.model import rheology as R
 
 TAU0, K = 5.0, 0.2
@@ -139,3 +140,28 @@ def test_concentric_factors_against_exact_annulus(kappa):
     assert float(f["share"]) == pytest.approx((lam2 - kappa ** 2) / (1 - kappa ** 2), rel=2e-3)
     A = np.pi * (r_o ** 2 - r_i ** 2)
     assert float(f["alpha"]) == pytest.approx(newtonian_couette_Q(1.0, r_i, r_o) / A, rel=2e-3)
+
+
+def test_annulus_superposition_error_against_the_exact_moving_wall_solution():
+    """The annulus law's steady closed-end swab gradient (Poiseuille on u - alpha v_p, the
+    fitted HB law, the pipe pulled at v_p) against the exact moving-wall HB concentric solution
+    (tests/exact_annulus.py): exact for a Newtonian mud, for HB (n = 0.7) it over-predicts,
+    most in a wide, Couette-dominated annulus (a riser), and never under-predicts the swab."""
+    with jax.enable_x64(True):
+        r_i, n = 2.5 * 0.0254, 0.7
+        ratios = {}
+        for kappa in (0.26, 0.4, 0.59, 0.77):
+            r_o = r_i / kappa
+            cf = R.concentric_factors(jnp.float64(r_i), jnp.float64(r_o), jnp.float64(n))
+            tab = R.hb_table("annulus", r_o - r_i, TAU0, K, n, jnp.float64, psi=cf["psi"])
+            A = np.pi * (r_o ** 2 - r_i ** 2)
+            for v in (0.1, 2.0):
+                Q = -np.pi * r_i ** 2 * v                   # closed end: the pipe's displacement
+                exact = concentric_moving_wall(Q, v, r_i, r_o, TAU0, K, n)["dpdx"]
+                tau_w = float(R.wall_stress(jnp.float64(Q / A - float(cf["alpha"]) * v), tab))
+                ratios[kappa, v] = (tau_w * 2 * np.pi * (r_o + r_i) / A) / exact
+    for (kappa, v), r in ratios.items():
+        assert 1.0 < r < (1.05 if kappa < 0.3 else 1.03), (kappa, v, r)
+    for v in (0.1, 2.0):                                    # the error grows as the annulus widens
+        errs = [ratios[k, v] for k in (0.77, 0.59, 0.4, 0.26)]
+        assert errs == sorted(errs), (v, errs)

@@ -139,33 +139,40 @@ def test_steady_swab_and_surge_match_the_exact_multi_section_solution(steady):
 @pytest.fixture(scope="module")
 def profile(cfg):
     """The steady annulus pressure deviation along the well (1 m/s out, a jit scan of the
-    same step as simulate_string_well) and the exact rows."""
+    same step as simulate_string_well) and the exact rows. The stepped annulus rings at its
+    first mode (about 10 s) with little damping in the riser: at 25 s a snapshot is still up to
+    30 % off the steady gradient, so the profile is the mean over 60-90 s of a 100 m stand."""
     p = _steady_params(cfg, 1.0)
+    p = dataclasses.replace(p, trip=dataclasses.replace(p.trip, stand_length=100.0))
     w = p.well
     grid = dh.make_grid(w, p.sim.n_cells, n_bha_cells=p.sim.n_bha_cells)
     from jaxtrip.model.reference import make_reference, reference
     ref = make_reference(p.trip)
     dt = float(p.sim.dt)
+    k_from, k_to = int(round(60.0 / dt)), int(round(90.0 / dt))
 
-    def body(s, k):
+    def body(carry, k):
+        s, acc = carry
         s, _ = dh.downhole_step(s, jnp.asarray(reference(ref, (k + 1) * dt).velocity, jnp.float32), grid, dt)
-        return s, None
+        return (s, acc + jnp.where(k >= k_from, s.p_a, 0.0)), None
 
-    s, _ = jax.jit(lambda: jax.lax.scan(body, dh.static_state(grid), jnp.arange(int(round(25.0 / dt)))))()
+    s0 = dh.static_state(grid)
+    (_, acc), _ = jax.jit(lambda: jax.lax.scan(body, (s0, jnp.zeros_like(s0.p_a)), jnp.arange(k_to)))()
     _, rows = se.steady_swab(WALL, STRING, BIT, 1.0, w.tau_0, w.K_hb, w.n_hb, details=True)
-    return np.asarray(grid.x_cell, float), np.asarray(s.p_a, float), rows
+    return np.asarray(grid.x_cell, float), np.asarray(acc, float) / (k_to - k_from), rows
 
 
 _RISER_XFAIL = pytest.mark.xfail(strict=True, reason=(
     "the concentric-annulus law (fixed-wall Poiseuille on u - alpha v_p plus annular Couette, "
-    "jaxtrip.model.rheology) under-predicts the swab gradient of a Couette-dominated wide "
-    "annulus: -10 % in the 19.5 in riser around 5 in pipe (kappa 0.26), -3.3 % in 12.415 in "
-    "casing; measured here, not yet mended"))
+    "jaxtrip.model.rheology) is exact for a Newtonian mud only; for this HB mud (n = 0.7) it "
+    "over-predicts the swab gradient of the Couette-dominated 19.5 in riser around 5 in pipe "
+    "(kappa 0.26) by 3.7 % at 1 m/s (2 % at 0.1 m/s, 4.4 % at 2 m/s), the law's own error, "
+    "which the simulated steady gradient reproduces to 0.1 %"))
 
 
 @pytest.mark.parametrize("section", [
     pytest.param((0.0, 325.0), marks=_RISER_XFAIL, id="riser"),
-    pytest.param((325.0, 700.0), marks=_RISER_XFAIL, id="casing"),
+    pytest.param((325.0, 700.0), id="casing"),
     pytest.param((700.0, 1400.0), id="liner"),
     pytest.param((1560.0, 1650.0), id="bha"),
 ])
