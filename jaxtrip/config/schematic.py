@@ -14,7 +14,8 @@ Keys of ``[well]`` (lengths and diameters bare SI or with a unit, e.g. ``"19.5 i
     string = [                   # from the bit up; the last (no length) takes the rest to the floor
       { name = "collars", od = "6.75 in", id = "2.8125 in", length = "180 m", bha = true },
       { name = "HWDP", od = "5 in", id = "3 in", length = "140 m", weight = "49.3 lb/ft" },
-      { name = "DP", od = "5 in", id = "4.276 in", weight = "19.5 lb/ft" },
+      { name = "DP", od = "5 in", id = "4.276 in", weight = "19.5 lb/ft",
+        tool_joint = { od = "6.625 in", id = "3.25 in", length = "18 in" } },   # optional
     ]
 
 The annulus' outer wall at each depth is the innermost tubular there: the riser to the BOP,
@@ -22,6 +23,13 @@ each casing from its top (the BOP for a casing, the hanger for a liner) down to 
 string's top is, the last one to its shoe, then the open hole. The string's sections are plain
 tubes of their OD and ID (steel mass rho_p pi/4 (OD^2 - ID^2) per metre; a nominal ``weight``,
 which includes tool joints, is only compared: a warning beyond 15 %, as ``well.pipe_weight``).
+A ``tool_joint`` (OD, length per joint, optionally its ID, the body's by default, and the joint
+length, 30 ft by default: API range 2) makes the section the volume-equivalent tube: OD^2 and
+ID^2 length-weighted, so its steel mass, displacement and volumes are exact; its friction is
+the series law of :mod:`jaxtrip.model.tool_joints` and its axial compliance that of body and
+tool joint in series. Refused: a tool joint not wider than the body, its ID not inside its OD,
+a length of more than a quarter of the joint, a joint outside API ranges 1-3 (18-45 ft). The OD
+that must pass the walls above is the tool joint's.
 The ``bha = true`` sections (the first ones from the bit; the first section if none is marked)
 are the model's rigid BHA (``well.L_bha``, ``well.m_bha``); the last section is the drill pipe
 (``well.A_d``, ``well.lambda_d``). The bit is at ``well.L_d`` if given, else ``well.L_bb`` (40 m
@@ -64,13 +72,18 @@ SCHEMATIC_KEYS: dict[str, tuple[str, str]] = {
     "well.riser_id": ("m", "marine riser inner diameter, rig floor to the BOP"),
     "well.casings": ("list", "casing and liner program, outermost first: {id, shoe[, top]} (a top makes a liner)"),
     "well.open_hole": ("list", "open-hole sections below the last shoe: {diameter, bottom}, the last bottom is TD"),
-    "well.string": ("list", "string sections from the bit up: {od, id, length[, weight, bha, name]}; "
-                            "the last, without a length, is the drill pipe to the rig floor"),
+    "well.string": ("list", "string sections from the bit up: {od, id, length[, weight, bha, name, tool_joint]}; "
+                            "the last, without a length, is the drill pipe to the rig floor; tool_joint = "
+                            "{od, length[, id, joint]} per joint (joint: 30 ft unless given)"),
 }
 #: The parameters a schematic sets (given with it: refused, except L_d / L_bb as documented).
 SETS = ("well.schematic", "well.L_d", "well.L_bb", "well.L_bha", "well.m_bha", "well.A_d", "well.lambda_d", "well.A_w")
 _SINGLE_HOLE = ("well.casing", "well.A_c", "well.shoe_depth")
 _TOLERANCE = 0.15
+#: A drill-pipe joint's length when a tool joint gives none: 30 ft, the long end of API 5DP's
+#: range 2 (27-30 ft); a joint outside ranges 1-3 (18-45 ft, m) is refused.
+JOINT_LENGTH = 30 * 0.3048
+_JOINT_RANGE = (18 * 0.3048, 45 * 0.3048)
 
 
 def _length(key: str, value: Any, *, diameter: bool = False) -> float:
@@ -105,8 +118,8 @@ def check_schematic_value(key: str, value: Any) -> Any:
     return value
 
 
-def _fields(key: str, i: int, item: Mapping, need: tuple[str, ...], allowed: tuple[str, ...]) -> dict:
-    where = f"{key}[{i}]"
+def _fields(key: str, i: int | None, item: Mapping, need: tuple[str, ...], allowed: tuple[str, ...]) -> dict:
+    where = key if i is None else f"{key}[{i}]"
     for k in item:
         if k not in need + allowed:
             raise ConfigError(f"{where}.{k}", item[k], "unknown field; expected " + ", ".join(need + allowed))
@@ -182,8 +195,33 @@ def _walls(given: Mapping[str, Any]) -> tuple[list[tuple[float, float]], float]:
     return walls, prev_shoe, shoe
 
 
+def _tool_joint(where: str, raw: Any, od: float, d_in: float) -> tuple[float, float, float]:
+    """(fraction of the length, OD, ID) of a section's tool joints, ``{od, length[, id, joint]}``."""
+    if not isinstance(raw, Mapping):
+        raise ConfigError(f"{where}.tool_joint", raw, 'expected a table, e.g. { od = "6.625 in", length = "18 in" }')
+    t = _fields(f"{where}.tool_joint", None, raw, ("od", "length"), ("id", "joint"))
+    key = f"{where}.tool_joint"
+    od_tj = _length(f"{key}.od", t["od"], diameter=True)
+    id_tj = _length(f"{key}.id", t["id"], diameter=True) if "id" in t else d_in
+    length = _length(f"{key}.length", t["length"])
+    joint = _length(f"{key}.joint", t["joint"]) if "joint" in t else JOINT_LENGTH
+    if od_tj <= od:
+        raise ConfigError(f"{key}.od", t["od"], f"not larger than the pipe body's OD ({od / 0.0254:.3f} in)")
+    if id_tj >= od_tj:
+        raise ConfigError(f"{key}.id", t.get("id", d_in), f"not smaller than the tool joint's OD ({od_tj / 0.0254:.3f} in)")
+    if not _JOINT_RANGE[0] <= joint <= _JOINT_RANGE[1]:
+        raise ConfigError(f"{key}.joint", t["joint"], f"{joint:g} m is no pipe joint (API 5DP ranges 1-3: "
+                          f"{_JOINT_RANGE[0]:g}-{_JOINT_RANGE[1]:g} m, 18-45 ft)")
+    if length > 0.25 * joint:
+        raise ConfigError(f"{key}.length", t["length"], f"is more than a quarter of the joint ({joint:g} m): then it "
+                          "is not a tool joint but the pipe; give the section that OD")
+    return length / joint, od_tj, id_tj
+
+
 def _strings(given: Mapping[str, Any], rho_p: float, warnings: list[str]):
-    """((length, od, id, mass per m, name), ...) from the bit up (the last length None), and n_bha."""
+    """((length, od, id, mass per m, name, od_max, joint), ...) from the bit up (the last length
+    None; od and id volume-equivalent with tool joints, joint (f, od, od_tj, id, id_tj) or None),
+    and n_bha."""
     raw = given.get("well.string")
     if not raw:
         raise ConfigError("well.string", None, "a schematic needs the string: [{ od, id, length, bha = true }, ..., "
@@ -193,7 +231,7 @@ def _strings(given: Mapping[str, Any], rho_p: float, warnings: list[str]):
     for i, item in enumerate(raw):
         last = i == len(raw) - 1
         s = _fields("well.string", i, item, ("od", "id") if last else ("od", "id", "length"),
-                    ("weight", "bha", "name", "length"))
+                    ("weight", "bha", "name", "length", "tool_joint"))
         where = f"well.string[{i}]"
         od, d_in = _length(f"{where}.od", s["od"], diameter=True), _length(f"{where}.id", s["id"], diameter=True)
         if d_in >= od:
@@ -211,6 +249,12 @@ def _strings(given: Mapping[str, Any], rho_p: float, warnings: list[str]):
             if last:
                 raise ConfigError(f"{where}.bha", bha, "the last section is the drill pipe, not BHA")
             n_bha += 1
+        joint, od_max = None, od
+        if "tool_joint" in s:
+            frac, od_tj, id_tj = _tool_joint(where, s["tool_joint"], od, d_in)
+            joint, od_max = (frac, od, od_tj, d_in, id_tj), od_tj
+            od = math.sqrt((1.0 - frac) * od * od + frac * od_tj * od_tj)        # volume-equivalent
+            d_in = math.sqrt((1.0 - frac) * d_in * d_in + frac * id_tj * id_tj)
         mass = rho_p * math.pi / 4.0 * (od * od - d_in * d_in)
         if "weight" in s:
             try:
@@ -220,9 +264,10 @@ def _strings(given: Mapping[str, Any], rho_p: float, warnings: list[str]):
             if not (math.isfinite(wgt) and wgt > 0):
                 raise ConfigError(f"{where}.weight", s["weight"], "must be > 0 kg/m")
             if abs(wgt - mass) > _TOLERANCE * mass:
-                warnings.append(f"{where}.weight = {s['weight']!r} differs from the plain tube's {mass:.1f} kg/m by "
-                                f"{100 * (wgt / mass - 1):+.0f} % (tool joints, upsets): the model keeps the tube")
-        out.append((length, od, d_in, mass, s.get("name", f"section {i}")))
+                what = "tube and tool joints" if joint else "plain tube; tool joints, upsets?"
+                warnings.append(f"{where}.weight = {s['weight']!r} differs from the model's {mass:.1f} kg/m ({what}) "
+                                f"by {100 * (wgt / mass - 1):+.0f} %: the model keeps its own")
+        out.append((length, od, d_in, mass, s.get("name", f"section {i}"), od_max, joint))
     return out, max(n_bha, 1)
 
 
@@ -254,12 +299,14 @@ def derive_schematic(given: Mapping[str, Any], explicit: Mapping[str, Any], rho_
     # every section passes the narrowest wall above its bottom
     tops = [0.0] + [x for x, _ in walls[:-1]]
     bottom = L_d
-    for i, (length, od, _, _, name) in enumerate(strings):
+    for i, (length, _, _, _, name, od, joint) in enumerate(strings):
         narrow = min(d for (_, d), t in zip(walls, tops) if t < bottom)
         if od >= narrow:
-            raise ConfigError(f"well.string[{i}].od", given["well.string"][i]["od"],
-                              f"{od / 0.0254:.3f} in ({name}) does not pass the narrowest ID above its bottom "
-                              f"({narrow / 0.0254:.3f} in)")
+            item = given["well.string"][i]
+            key, value = (f"well.string[{i}].tool_joint.od", item["tool_joint"]["od"]) if joint else \
+                (f"well.string[{i}].od", item["od"])
+            raise ConfigError(key, value, f"{od / 0.0254:.3f} in ({name}) does not pass the narrowest ID above its "
+                              f"bottom ({narrow / 0.0254:.3f} in)")
         bottom -= length if length is not None else 0.0
     area = lambda d: math.pi / 4.0 * d * d  # noqa: E731
     wall_si = [(x, area(d)) for x, d in walls]
@@ -267,7 +314,8 @@ def derive_schematic(given: Mapping[str, Any], explicit: Mapping[str, Any], rho_
     dp = strings[-1]
     A_w = next(a for x, a in wall_si if x > L_d)
     values = {
-        "well.schematic": schematic_json(wall_si, lower_si, n_bha, shoe),
+        "well.schematic": schematic_json(wall_si, lower_si, n_bha, shoe,
+                                         [(i, *s[6]) for i, s in enumerate(strings) if s[6] is not None]),
         "well.L_d": L_d, "well.L_bb": td - L_d,
         "well.L_bha": sum(s[0] for s in strings[:n_bha]),
         "well.m_bha": sum(s[0] * s[3] for s in strings[:n_bha]),

@@ -49,8 +49,8 @@ import numpy as np
 
 from .pytree import pytree_dataclass
 
-__all__ = ["HBTable", "hb_table", "u_pipe", "u_slot", "wall_stress", "viscous_stress",
-           "implicit_friction_update", "concentric_factors", "select_faces", "api13d_friction_factor",
+__all__ = ["HBTable", "hb_table", "table_from_law", "law_log_speeds", "u_pipe", "u_slot", "wall_stress",
+           "viscous_stress", "implicit_friction_update", "concentric_factors", "select_faces", "api13d_friction_factor",
            "TAU0_FLOOR", "V_SECANT", "BLEND_EXPONENT"]
 
 #: Yield stresses below this are replaced by it (Pa) so the dimensionless form stays finite.
@@ -184,6 +184,37 @@ def hb_table(kind: str, length, tau_0, K, n, dtype=jnp.float32, *, psi=1.0, rho=
                    L_lo=L_lo, L_c=L_c, L_hi=L_hi, slope_lo=slope_lo,
                    slope_hi=(jnp.interp(L_hi, log_y, log_x1_turb) - jnp.interp(L_hi - d, log_y, log_x1_turb)) / d,
                    log_y_offset=jnp.asarray(log_y_offset, dtype), tau_0=tau_0)
+
+
+def law_log_speeds(dtype=jnp.float32, n_samples: int = 2001):
+    """Log speeds (m/s) on which to sample a law for :func:`table_from_law`: its fitted range
+    with one e-fold each side."""
+    return jnp.linspace(np.log(_S_LO) - 1.0, np.log(_S_HI) + 1.0, n_samples, dtype=dtype)
+
+
+def table_from_law(log_u, excess, tau_0, K, n, length, dtype=jnp.float32, *, laminar_until=None) -> HBTable:
+    """An :class:`HBTable` of a steady law given by samples: ``excess`` = tau_w - tau_0 (Pa, > 0)
+    at the ascending log speeds ``log_u`` (covering [_S_LO, _S_HI] m/s), yield stress ``tau_0``,
+    its coordinate scaled with K, n and ``length`` as :func:`hb_table`'s. ``laminar_until``
+    (m/s): the speed to which the law is laminar, the junction of the two pieces (None: one
+    laminar piece). Used for a law that has no closed form, the series law of a string section
+    with tool joints (:mod:`jaxtrip.model.tool_joints`)."""
+    tau_0 = jnp.asarray(tau_0, dtype)
+    log_y_offset = jnp.log((K / tau_0) ** (1.0 / n) / length)
+    log_y = log_u + log_y_offset
+    log_x1 = jnp.log(excess) - jnp.log(tau_0)
+    L_lo, L_hi = jnp.log(_S_LO) + log_y_offset, jnp.log(_S_HI) + log_y_offset
+    d = 0.5
+    slope_lo = (jnp.interp(L_lo + d, log_y, log_x1) - jnp.interp(L_lo, log_y, log_x1)) / d
+    slope_hi = (jnp.interp(L_hi, log_y, log_x1) - jnp.interp(L_hi - d, log_y, log_x1)) / d
+    if laminar_until is None:
+        coef = _cheb_fit(L_lo, L_hi, log_y, log_x1, dtype)
+        return HBTable(coef=coef, coef_hi=coef, L_lo=L_lo, L_c=L_hi, L_hi=L_hi, slope_lo=slope_lo,
+                       slope_hi=slope_hi, log_y_offset=log_y_offset, tau_0=tau_0)
+    L_c = jnp.clip(jnp.log(laminar_until) + log_y_offset, L_lo + 1.0, L_hi - 1.0)
+    return HBTable(coef=_cheb_fit(L_lo, L_c, log_y, log_x1, dtype), coef_hi=_cheb_fit(L_c, L_hi, log_y, log_x1, dtype),
+                   L_lo=L_lo, L_c=L_c, L_hi=L_hi, slope_lo=slope_lo, slope_hi=slope_hi,
+                   log_y_offset=log_y_offset, tau_0=tau_0)
 
 
 def _re_critical(n_prime):

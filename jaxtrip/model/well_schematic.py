@@ -8,11 +8,17 @@ The schematic is ``well.schematic``, a static JSON text in SI (written by
     {"wall": [[x_bottom, A_wall], ...],            # from the annulus top (rig floor) down
      "string": [[length, A_outer, A_bore, lambda], ...],   # from the bit up, below the top pipe
      "n_bha": k,                                   # the first k sections are the rigid BHA
-     "shoe": x_shoe}                               # the last casing or liner shoe (0: none)
+     "shoe": x_shoe,                               # the last casing or liner shoe (0: none)
+     "joints": [[i, f, od, od_tj, id, id_tj], ...]}  # optional: tool joints (below)
 
 The top pipe (the drill pipe at the rig floor) is the model's ``A_d``, ``lambda_d`` and takes
-the rest of ``L_d``; the BHA's length is ``L_bha`` (= the sum of its k components) and its mass
-``m_bha``. The last wall section extends below its listed bottom (the hole to TD).
+the rest of ``L_d``; string index ``i = len(string)`` in ``joints`` is the top pipe. A section
+with tool joints has the volume-equivalent areas in ``string`` (``A_d``, ``lambda_d`` for the
+top pipe) and its body's and tool joints' diameters in ``joints`` (``f`` the tool-joint
+fraction of its length), from which :mod:`jaxtrip.model.tool_joints` gives its faces' friction laws;
+without ``joints`` the key is absent and the text, the program and its bits are as before.
+The BHA's length is ``L_bha`` (= the sum of its k components) and its mass ``m_bha``.
+The last wall section extends below its listed bottom (the hole to TD).
 
 On the grid (:func:`schematic_grid`; the two-zone grid of :mod:`jaxtrip.model.well_grid`
 with its face positions, so the cell counts stay static and every length traced):
@@ -22,9 +28,11 @@ with its face positions, so the cell counts stay static and every length traced)
   boundary: the error of not placing faces on section boundaries, measured by
   ``tests/test_schematic.py`` against the exact section-by-section solution within 3 %);
   area, perimeters, concentric factors and the friction table per face from the
-  (wall, string) pair found there;
+  (wall, string) pair found there (a section with tool joints: their series law);
 * cell volumes (annulus, bore, below the bit) are exact integrals of the piecewise-constant
-  areas; node masses and the pipe's stiffness (series springs, E / int dy / A_steel) exact too;
+  areas; node masses and the pipe's stiffness (series springs, E / int dy / A_steel) exact too
+  (with tool joints: the length-weighted steel area for the mass, body and tool joint in series,
+  (1 - f) / A_body + f / A_tj, for the compliance);
   the faces of the column below the bit (``sim.n_bb_cells`` > 1) take the wall they lie in
   (area, wall, friction), so a bit high in the casing sees the liner and the hole below it;
 * every section boundary of the string is a *shoulder*: the annulus pressure acts on its
@@ -47,6 +55,7 @@ import jax.numpy as jnp
 
 from .pytree import pytree_dataclass
 from .rheology import concentric_factors, hb_table, select_faces
+from .tool_joints import annulus_table, bore_table
 
 __all__ = ["Schematic", "SectionData", "parse_schematic", "schematic_json", "schematic_grid", "step_integral"]
 
@@ -55,11 +64,13 @@ class Schematic:
     """A parsed ``well.schematic``: ``wall`` ((x_bottom, A_wall), ...) from the top, ``string``
     ((length, A_outer, A_bore, lambda), ...) from the bit up, ``n_bha``."""
 
-    def __init__(self, wall, string, n_bha, shoe=0.0):
+    def __init__(self, wall, string, n_bha, shoe=0.0, joints=()):
         self.wall = tuple((float(x), float(a)) for x, a in wall)
         self.string = tuple(tuple(float(v) for v in s) for s in string)
         self.n_bha = int(n_bha)
         self.shoe = float(shoe)
+        #: {string index (len(string) = the top pipe): (f, od, od_tj, id, id_tj)}, m
+        self.joints = {int(j[0]): tuple(float(v) for v in j[1:]) for j in joints}
 
     @property
     def lower_length(self) -> float:
@@ -79,12 +90,15 @@ class Schematic:
         return self.wall[-1][0]
 
 
-def schematic_json(wall, string, n_bha: int, shoe: float = 0.0) -> str:
+def schematic_json(wall, string, n_bha: int, shoe: float = 0.0, joints=()) -> str:
     """The canonical ``well.schematic`` text (SI; see the module docstring; ``shoe``: the last
-    casing or liner shoe, where the open hole starts, 0 for none)."""
-    return json.dumps({"wall": [[float(x), float(a)] for x, a in wall],
-                       "string": [[float(v) for v in s] for s in string], "n_bha": int(n_bha),
-                       "shoe": float(shoe)}, separators=(",", ":"))
+    casing or liner shoe, where the open hole starts, 0 for none; ``joints``: the tool joints,
+    ``(i, f, od, od_tj, id, id_tj)`` each)."""
+    d = {"wall": [[float(x), float(a)] for x, a in wall],
+         "string": [[float(v) for v in s] for s in string], "n_bha": int(n_bha), "shoe": float(shoe)}
+    if joints:
+        d["joints"] = [[int(j[0])] + [float(v) for v in j[1:]] for j in joints]
+    return json.dumps(d, separators=(",", ":"))
 
 
 def parse_schematic(text: str) -> Schematic | None:
@@ -94,7 +108,7 @@ def parse_schematic(text: str) -> Schematic | None:
         return None
     try:
         d = json.loads(text)
-        sch = Schematic(d["wall"], d["string"], d["n_bha"], d.get("shoe", 0.0))
+        sch = Schematic(d["wall"], d["string"], d["n_bha"], d.get("shoe", 0.0), d.get("joints", ()))
     except (ValueError, KeyError, TypeError) as e:
         raise ValueError(f"well.schematic = {text[:60]!r}...: not a schematic ({e})") from None
     if not sch.wall or not 1 <= sch.n_bha <= len(sch.string):
@@ -208,6 +222,9 @@ def schematic_grid(sch: Schematic, well, base: dict, *, n: int, n_p: int, dtype,
     for j in range(len(A_i)):
         tab = hb_table("pipe", jnp.sqrt(A_i[j] / jnp.pi), tau_0, K, n_hb, rho=rho_i, **law)
         tab_i = tab if tab_i is None else select_faces(js == j, tab, tab_i)
+    if sch.joints:   # static: the tool joints' series laws over their sections' faces
+        tab_a, tab_i = _joint_tables(sch, tab_a, tab_i, A_wall, iw, js,
+                                     dict(tau_0=tau_0, K=K, n=n_hb, rho_a=rho_a, rho_i=rho_i), law)
     # exact volumes
     V_wall = step_integral(A_wall[0], _steps(A_wall, w_bounds), top, bot)
     V_a_cell = V_wall - step_integral(A_o[0], _steps(A_o, bounds), top, bot)
@@ -222,6 +239,9 @@ def schematic_grid(sch: Schematic, well, base: dict, *, n: int, n_p: int, dtype,
     node_mass = node_mass + jnp.where(last, m_bha, 0.0)
     node_steel = node_steel + jnp.where(last, m_bha / rho_p, 0.0)
     inv_A = [1.0 / a for a in A_s]
+    steel = lambda o, d: jnp.pi / 4.0 * (f(o) ** 2 - f(d) ** 2)  # noqa: E731
+    for i, (frac, od, od_tj, d_in, id_tj) in sch.joints.items():   # body and tool joint in series
+        inv_A[len(sch.string) - i] = (1.0 - frac) / steel(od, d_in) + frac / steel(od_tj, id_tj)
     compliance = step_integral(inv_A[0], _steps(inv_A, bounds), y[:-1], y[1:])   # int dy / A_steel
     # shoulders: every boundary of the string (top to bit)
     sh_depth = jnp.stack(bounds)
@@ -265,3 +285,15 @@ def schematic_grid(sch: Schematic, well, base: dict, *, n: int, n_p: int, dtype,
                              sh_cell=sh_cell, sh_dA_o=sh_dA_o, sh_dA_i=sh_dA_i, sh_node_w=sh_node_w))
 
 
+def _joint_tables(sch: Schematic, tab_a, tab_i, A_wall, iw, js, mud: dict, law: dict):
+    """The annulus and bore laws with the series laws of the sections with tool joints on
+    their faces (annulus per wall and section, bore per section; :mod:`jaxtrip.model.tool_joints`)."""
+    f = lambda x: jnp.asarray(x, law["dtype"])  # noqa: E731
+    hb = (mud["tau_0"], mud["K"], mud["n"])
+    for i, (frac, od, od_tj, d_in, id_tj) in sorted(sch.joints.items()):
+        j = len(sch.string) - i                         # the layout's index, top to bit
+        for w, A in enumerate(A_wall):
+            tab = annulus_table(jnp.sqrt(A / jnp.pi), f(frac), f(0.5 * od), f(0.5 * od_tj), *hb, rho=mud["rho_a"], **law)
+            tab_a = select_faces((iw == w) & (js == j), tab, tab_a)
+        tab_i = select_faces(js == j, bore_table(f(frac), f(d_in), f(id_tj), *hb, rho=mud["rho_i"], **law), tab_i)
+    return tab_a, tab_i
